@@ -1,0 +1,13 @@
+//! tractor-sweep: full-factorial sweep of electric tractor drivetrains over
+//! real-world load cycles (see ../shared/MODEL.md for the model).
+//!
+//! Data flow: cycle → demand → lane → step → metrics → Pareto → CSV.
+
+pub mod cycle;
+pub mod error;
+pub mod io;
+pub mod maps;
+pub mod model;
+pub mod params;
+
+pub use error::{Error, Result};

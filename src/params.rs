@@ -1,0 +1,203 @@
+//! Tractor, tire–soil and simulation parameters (MODEL.md §2, §6, §7).
+//! Every symbol of MODEL.md has a field here; `Default` is the MODEL.md value.
+
+use serde::{Deserialize, Serialize};
+
+pub const G: f64 = 9.81;
+
+/// One tire (MODEL.md §2): width b, diameter d, deflection δ, section height h.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tire {
+    pub width_m: f64,
+    pub diameter_m: f64,
+    pub deflection_m: f64,
+    pub section_height_m: f64,
+    pub wheel_mass_kg: f64,
+}
+
+impl Tire {
+    /// r = d/2 − (2/3)·δ.
+    pub fn rolling_radius_m(&self) -> f64 {
+        self.diameter_m / 2.0 - 2.0 / 3.0 * self.deflection_m
+    }
+    /// J = ½·m_wheel·r².
+    pub fn inertia_kgm2(&self) -> f64 {
+        let r = self.rolling_radius_m();
+        0.5 * self.wheel_mass_kg * r * r
+    }
+}
+
+/// Coefficient set of the Brixius-type tire–soil equations (MODEL.md §6):
+/// GT(s) = gt_a·(1 − e^(−gt_b·Bn))·(1 − e^(−gt_c·s)) + gt_d,
+/// ρ(s) = rr_a/Bn + rr_b·s/√Bn + rr_c.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SoilCoefficients {
+    pub gt_a: f64,
+    pub gt_b: f64,
+    pub gt_c: f64,
+    pub gt_d: f64,
+    pub rr_a: f64,
+    pub rr_b: f64,
+    pub rr_c: f64,
+    /// Multi-pass: CI_r = CI·(1 + mp_a·e^(−mp_b·Bn_f)).
+    pub mp_a: f64,
+    pub mp_b: f64,
+}
+
+impl SoilCoefficients {
+    /// The set MODEL.md §6 gives (the method paper's).
+    pub const MODEL: Self = Self {
+        gt_a: 0.88,
+        gt_b: 0.08,
+        gt_c: 7.0,
+        gt_d: 0.03,
+        rr_a: 1.2,
+        rr_b: 0.5,
+        rr_c: 0.03,
+        mp_a: 1.8,
+        mp_b: 0.11,
+    };
+    /// Brixius (1987) original coefficients.
+    pub const BRIXIUS_1987: Self = Self {
+        gt_a: 0.88,
+        gt_b: 0.1,
+        gt_c: 7.5,
+        gt_d: 0.04,
+        rr_a: 1.0,
+        rr_b: 0.5,
+        rr_c: 0.04,
+        mp_a: 1.8,
+        mp_b: 0.11,
+    };
+}
+
+impl Default for SoilCoefficients {
+    fn default() -> Self {
+        Self::MODEL
+    }
+}
+
+/// The tractor of the method paper, Tables A1 and A3.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Tractor {
+    pub mass_kg: f64,
+    pub mass_front_kg: f64,
+    pub mass_rear_kg: f64,
+    pub wheelbase_m: f64,
+    pub h_cog_m: f64,
+    pub h_hitch_m: f64,
+    pub front_tire: Tire,
+    pub rear_tire: Tire,
+    pub c_w: f64,
+    pub rho_air_kg_m3: f64,
+    pub frontal_area_m2: f64,
+    pub eta_diff: f64,
+    pub i_diff: f64,
+    pub eta_final_drive: f64,
+    pub i_final_drive: f64,
+    pub eta_transfer: f64,
+    pub v_max_kmh: f64,
+    pub v_shift_kmh: f64,
+}
+
+impl Default for Tractor {
+    fn default() -> Self {
+        Self {
+            mass_kg: 6380.0,
+            mass_front_kg: 2320.0,
+            mass_rear_kg: 4060.0,
+            wheelbase_m: 2.42,
+            h_cog_m: 0.5,
+            h_hitch_m: 0.5,
+            front_tire: Tire {
+                width_m: 0.532,
+                diameter_m: 1.312,
+                deflection_m: 0.0830,
+                section_height_m: 0.3458,
+                wheel_mass_kg: 171.0,
+            },
+            rear_tire: Tire {
+                width_m: 0.677,
+                diameter_m: 1.735,
+                deflection_m: 0.1185,
+                section_height_m: 0.4062,
+                wheel_mass_kg: 266.0,
+            },
+            c_w: 0.9,
+            rho_air_kg_m3: 1.2,
+            frontal_area_m2: 5.6,
+            eta_diff: 0.97,
+            i_diff: 4.0,
+            eta_final_drive: 0.98,
+            i_final_drive: 7.0,
+            eta_transfer: 0.96,
+            v_max_kmh: 50.0,
+            v_shift_kmh: 15.0,
+        }
+    }
+}
+
+impl Tractor {
+    /// COG to rear axle, l_r = L·m_front/m (MODEL.md §2 corrects the paper's table).
+    pub fn l_r_m(&self) -> f64 {
+        self.wheelbase_m * self.mass_front_kg / self.mass_kg
+    }
+    /// COG to front axle, l_f = L·m_rear/m.
+    pub fn l_f_m(&self) -> f64 {
+        self.wheelbase_m * self.mass_rear_kg / self.mass_kg
+    }
+    /// Transfer-case ratio of the central motor: equal circumferential speed.
+    pub fn i_transfer(&self) -> f64 {
+        self.rear_tire.rolling_radius_m() / self.front_tire.rolling_radius_m()
+    }
+}
+
+/// Driver, numerics, feasibility and battery settings (MODEL.md §6, §7).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimParams {
+    pub dt_s: f64,
+    pub v_min_mps: f64,
+    /// Preview time T_p of the single-point preview driver.
+    pub preview_s: f64,
+    /// Integral gain on the speed error, (m/s²) per (m/s·s).
+    pub driver_ki: f64,
+    /// Anti-windup bound of the integral term, m/s².
+    pub driver_integral_max: f64,
+    /// Throttle at or above this counts as full throttle.
+    pub full_throttle: f64,
+    /// Feasibility thresholds per cycle.
+    pub max_full_throttle_s: f64,
+    pub max_stall_s: f64,
+    /// A lane stops after this multiple of the recorded duration (a stalled
+    /// design would otherwise never reach the end of the cycle).
+    pub time_limit_factor: f64,
+    pub battery_kwh: f64,
+    pub aux_electric_kw: f64,
+    /// Slip at which traction control limits the drive torque.
+    pub slip_limit: f64,
+    pub soil: SoilCoefficients,
+}
+
+impl Default for SimParams {
+    fn default() -> Self {
+        Self {
+            dt_s: 0.001,
+            v_min_mps: 0.1,
+            preview_s: 0.5,
+            driver_ki: 0.5,
+            driver_integral_max: 1.0,
+            full_throttle: 0.999,
+            max_full_throttle_s: 10.0,
+            max_stall_s: 10.0,
+            time_limit_factor: 3.0,
+            battery_kwh: 100.0,
+            aux_electric_kw: 0.0,
+            slip_limit: 0.6,
+            soil: SoilCoefficients::MODEL,
+        }
+    }
+}
