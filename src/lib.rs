@@ -9,5 +9,6 @@ pub mod io;
 pub mod maps;
 pub mod model;
 pub mod params;
+pub mod space;
 
 pub use error::{Error, Result};

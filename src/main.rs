@@ -1,1 +1,60 @@
-fn main(){}
+//! Thin CLI: parse flags, call the library, print errors with their cause chain.
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+mod cli;
+
+#[derive(Parser)]
+#[command(
+    name = "tractor-sweep",
+    version,
+    about = "Sweep electric tractor drivetrains over real-world load cycles"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Load cycles: inspect recordings, synthesize the reference operations.
+    #[command(subcommand)]
+    Cycles(cli::cycles::CyclesCmd),
+    /// Efficiency maps: generate, inspect and validate, plot.
+    #[command(subcommand)]
+    Maps(cli::maps::MapsCmd),
+    /// Print the design space: candidate counts per topology and gear count.
+    Space(cli::sweep::SpaceArgs),
+    /// Run every candidate over every cycle and write the result tables.
+    Sweep(cli::sweep::SweepArgs),
+    /// Simulate one candidate on one cycle and write its time series.
+    Simulate(cli::sweep::SimulateArgs),
+    /// Lane-steps per second of each backend on a fixed workload.
+    Bench(cli::sweep::BenchArgs),
+    /// Run a sample of lanes on GPU and CPU and compare them.
+    Check(cli::sweep::CheckArgs),
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Cycles(c) => cli::cycles::run(c)?,
+        Command::Maps(c) => cli::maps::run(c)?,
+        Command::Space(a) => cli::sweep::space(a)?,
+        Command::Sweep(a) => cli::sweep::sweep(a)?,
+        Command::Simulate(a) => cli::sweep::simulate(a)?,
+        Command::Bench(a) => cli::sweep::bench(a)?,
+        Command::Check(a) => return cli::sweep::check(a),
+    }
+    Ok(ExitCode::SUCCESS)
+}

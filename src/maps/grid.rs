@@ -138,7 +138,9 @@ impl EffMap {
         let e10 = self.eta[k + 1];
         let e01 = self.eta[k + n];
         let e11 = self.eta[k + n + 1];
-        (1.0 - c.a) * (1.0 - c.b) * e00 + c.a * (1.0 - c.b) * e10 + (1.0 - c.a) * c.b * e01
+        (1.0 - c.a) * (1.0 - c.b) * e00
+            + c.a * (1.0 - c.b) * e10
+            + (1.0 - c.a) * c.b * e01
             + c.a * c.b * e11
     }
 

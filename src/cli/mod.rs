@@ -1,0 +1,6 @@
+//! One file per subcommand group; each turns raw flags into validated settings
+//! and calls the library.
+
+pub mod cycles;
+pub mod maps;
+pub mod sweep;

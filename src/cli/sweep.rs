@@ -1,0 +1,28 @@
+use clap::Args;
+
+#[derive(Args)]
+pub struct SpaceArgs {}
+#[derive(Args)]
+pub struct SweepArgs {}
+#[derive(Args)]
+pub struct SimulateArgs {}
+#[derive(Args)]
+pub struct BenchArgs {}
+#[derive(Args)]
+pub struct CheckArgs {}
+
+pub fn space(_a: SpaceArgs) -> anyhow::Result<()> {
+    anyhow::bail!("not built yet")
+}
+pub fn sweep(_a: SweepArgs) -> anyhow::Result<()> {
+    anyhow::bail!("not built yet")
+}
+pub fn simulate(_a: SimulateArgs) -> anyhow::Result<()> {
+    anyhow::bail!("not built yet")
+}
+pub fn bench(_a: BenchArgs) -> anyhow::Result<()> {
+    anyhow::bail!("not built yet")
+}
+pub fn check(_a: CheckArgs) -> anyhow::Result<std::process::ExitCode> {
+    anyhow::bail!("not built yet")
+}
