@@ -25,7 +25,7 @@ enum Command {
     #[command(subcommand)]
     Maps(cli::maps::MapsCmd),
     /// Print the design space: candidate counts per topology and gear count.
-    Space(cli::sweep::SpaceArgs),
+    Space(cli::space::SpaceArgs),
     /// Run every candidate over every cycle and write the result tables.
     Sweep(cli::sweep::SweepArgs),
     /// Simulate one candidate on one cycle and write its time series.
@@ -50,7 +50,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Cycles(c) => cli::cycles::run(c)?,
         Command::Maps(c) => cli::maps::run(c)?,
-        Command::Space(a) => cli::sweep::space(a)?,
+        Command::Space(a) => cli::space::space(a)?,
         Command::Sweep(a) => cli::sweep::sweep(a)?,
         Command::Simulate(a) => cli::sweep::simulate(a)?,
         Command::Bench(a) => cli::sweep::bench(a)?,

@@ -3,4 +3,5 @@
 
 pub mod cycles;
 pub mod maps;
+pub mod space;
 pub mod sweep;

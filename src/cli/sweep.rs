@@ -1,8 +1,6 @@
 use clap::Args;
 
 #[derive(Args)]
-pub struct SpaceArgs {}
-#[derive(Args)]
 pub struct SweepArgs {}
 #[derive(Args)]
 pub struct SimulateArgs {}
@@ -11,9 +9,6 @@ pub struct BenchArgs {}
 #[derive(Args)]
 pub struct CheckArgs {}
 
-pub fn space(_a: SpaceArgs) -> anyhow::Result<()> {
-    anyhow::bail!("not built yet")
-}
 pub fn sweep(_a: SweepArgs) -> anyhow::Result<()> {
     anyhow::bail!("not built yet")
 }
