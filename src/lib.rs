@@ -10,5 +10,6 @@ pub mod maps;
 pub mod model;
 pub mod params;
 pub mod space;
+pub mod sweep;
 
 pub use error::{Error, Result};

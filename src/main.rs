@@ -33,7 +33,7 @@ enum Command {
     /// Lane-steps per second of each backend on a fixed workload.
     Bench(cli::sweep::BenchArgs),
     /// Run a sample of lanes on GPU and CPU and compare them.
-    Check(cli::sweep::CheckArgs),
+    Check(cli::check::CheckArgs),
 }
 
 fn main() -> ExitCode {
@@ -54,7 +54,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Sweep(a) => cli::sweep::sweep(a)?,
         Command::Simulate(a) => cli::sweep::simulate(a)?,
         Command::Bench(a) => cli::sweep::bench(a)?,
-        Command::Check(a) => return cli::sweep::check(a),
+        Command::Check(a) => return cli::check::check(a),
     }
     Ok(ExitCode::SUCCESS)
 }

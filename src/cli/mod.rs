@@ -1,6 +1,7 @@
 //! One file per subcommand group; each turns raw flags into validated settings
 //! and calls the library.
 
+pub mod check;
 pub mod cycles;
 pub mod maps;
 pub mod space;

@@ -6,8 +6,6 @@ pub struct SweepArgs {}
 pub struct SimulateArgs {}
 #[derive(Args)]
 pub struct BenchArgs {}
-#[derive(Args)]
-pub struct CheckArgs {}
 
 pub fn sweep(_a: SweepArgs) -> anyhow::Result<()> {
     anyhow::bail!("not built yet")
@@ -16,8 +14,5 @@ pub fn simulate(_a: SimulateArgs) -> anyhow::Result<()> {
     anyhow::bail!("not built yet")
 }
 pub fn bench(_a: BenchArgs) -> anyhow::Result<()> {
-    anyhow::bail!("not built yet")
-}
-pub fn check(_a: CheckArgs) -> anyhow::Result<std::process::ExitCode> {
     anyhow::bail!("not built yet")
 }

@@ -1,0 +1,273 @@
+//! Drivetrain (MODEL.md §3, §4, §6): a motor scaled from its reference maps, its
+//! gears, the chain efficiency inverter·motor·gearbox·differential·final drive
+//! (·transfer case), gear choice, and the PTO drive.
+//!
+//! Convention of MODEL.md §6: the torque command T = p·T_max(n) is what the
+//! battery pays for (P_bat = T·ω_motor in motoring, also in generating), and the
+//! wheel receives T·i·η_chain in motoring and T·i/η_chain in generating.
+
+use crate::maps::grid::Cell;
+use crate::maps::MachineMaps;
+use crate::model::vehicle::top_gear_ratio;
+use crate::params::Tractor;
+
+/// Floor of a chain efficiency before it divides: maps give η = 0 where the
+/// output power is zero, and the power there is zero too.
+pub const ETA_FLOOR: f64 = 1e-3;
+
+/// One traction motor with its reduction to the wheels.
+#[derive(Debug, Clone, Copy)]
+pub struct MotorDrive<'a> {
+    pub maps: &'a MachineMaps,
+    /// Scale k = P/P_ref of the torque axis.
+    pub k: f64,
+    /// Gearbox map: 0 single-speed, 1 two-speed.
+    pub gearbox: usize,
+    /// Overall motor-to-wheel ratio i_gear·i_diff·i_FD in gear 1 and gear 2
+    /// (equal for a single-speed drive).
+    pub ratio: [f64; 2],
+    /// η_diff·η_FD (·η_transfer): the constant part of the chain.
+    pub eta_fixed: f64,
+}
+
+impl<'a> MotorDrive<'a> {
+    /// A motor of `power_kw` whose top gear reaches n_max at v_max on wheels of `radius_m`.
+    pub fn new(
+        maps: &'a MachineMaps,
+        power_kw: f64,
+        gears: u32,
+        gear_step: f64,
+        radius_m: f64,
+        eta_fixed: f64,
+        t: &Tractor,
+    ) -> Self {
+        let i_top = top_gear_ratio(t, maps.motor.meta.max_speed_rpm, radius_m);
+        let axle = t.i_diff * t.i_final_drive;
+        let (ratio, gearbox) = if gears >= 2 {
+            ([gear_step * i_top * axle, i_top * axle], 1)
+        } else {
+            ([i_top * axle, i_top * axle], 0)
+        };
+        Self {
+            maps,
+            k: power_kw / maps.motor.meta.reference_power_kw,
+            gearbox,
+            ratio,
+            eta_fixed,
+        }
+    }
+
+    /// T_max(n) of the scaled envelope: k·T_max,ref(n).
+    #[inline]
+    pub fn torque_max(&self, speed_rpm: f64) -> f64 {
+        self.k * self.maps.motor.torque_max(speed_rpm)
+    }
+
+    /// η_chain(T, n) with |T| clamped to the envelope; the flag reports a clamp.
+    #[inline]
+    pub fn chain_efficiency(&self, speed_rpm: f64, torque_nm: f64) -> (f64, bool) {
+        let n = speed_rpm.abs();
+        let t_ref = torque_nm.abs() / self.k;
+        let t_env = self.maps.motor.torque_max(n);
+        let clamped = t_ref > t_env * (1.0 + 1e-9);
+        let c = self.maps.motor.grid.cell(n, t_ref.min(t_env));
+        (self.eta_at(c), clamped)
+    }
+
+    #[inline]
+    fn eta_at(&self, c: Cell) -> f64 {
+        self.maps.inverter.bilinear(c)
+            * self.maps.motor.bilinear(c)
+            * self.maps.gearbox[self.gearbox].bilinear(c)
+            * self.eta_fixed
+    }
+}
+
+/// Wheel torque of a torque command: T·i·η in motoring, T·i/η in generating.
+#[inline]
+pub fn wheel_torque(torque_cmd_nm: f64, ratio: f64, eta: f64) -> f64 {
+    let eta = eta.max(ETA_FLOOR);
+    if torque_cmd_nm >= 0.0 {
+        torque_cmd_nm * ratio * eta
+    } else {
+        torque_cmd_nm * ratio / eta
+    }
+}
+
+/// Gear engaged at a vehicle speed: gear 1 below v_shift, gear 2 at or above (0-based index).
+#[inline]
+pub fn gear_for_speed(v_mps: f64, v_shift_mps: f64, gears: u32) -> usize {
+    usize::from(gears >= 2 && v_mps >= v_shift_mps)
+}
+
+/// Motor speed (rpm) of a wheel turning at `wheel_speed_mps` on radius r through ratio i.
+#[inline]
+pub fn motor_speed_rpm(wheel_speed_mps: f64, radius_m: f64, ratio: f64) -> f64 {
+    wheel_speed_mps / radius_m * ratio * 30.0 / std::f64::consts::PI
+}
+
+/// The PTO drive: inverter + motor + single gear, ratio so that 1100 rpm at the PTO
+/// is the motor's n_max, rated for the largest PTO demand (MODEL.md §3).
+#[derive(Debug, Clone, Copy)]
+pub struct PtoDrive<'a> {
+    pub maps: &'a MachineMaps,
+    pub k: f64,
+    /// Motor speed over PTO speed.
+    pub ratio: f64,
+}
+
+pub const PTO_SPEED_AT_NMAX_RPM: f64 = 1100.0;
+
+impl<'a> PtoDrive<'a> {
+    pub fn new(maps: &'a MachineMaps, rated_kw: f64) -> Self {
+        Self {
+            maps,
+            k: rated_kw.max(1e-3) / maps.motor.meta.reference_power_kw,
+            ratio: maps.motor.meta.max_speed_rpm / PTO_SPEED_AT_NMAX_RPM,
+        }
+    }
+
+    /// P_pto,el = T_pto·ω_pto/η_pto-chain(T, n) for a PTO load.
+    pub fn electric_power_w(&self, pto_torque_nm: f64, pto_speed_rpm: f64) -> f64 {
+        let p_mech = pto_torque_nm * pto_speed_rpm * std::f64::consts::PI / 30.0;
+        if p_mech <= 0.0 {
+            return 0.0;
+        }
+        let n = pto_speed_rpm * self.ratio;
+        let t_ref = pto_torque_nm / self.ratio / self.k;
+        let c = self
+            .maps
+            .motor
+            .grid
+            .cell(n, t_ref.min(self.maps.motor.torque_max(n)));
+        let eta = self.maps.inverter.bilinear(c)
+            * self.maps.motor.bilinear(c)
+            * self.maps.gearbox[0].bilinear(c);
+        p_mech / eta.max(ETA_FLOOR)
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::maps::grid::{EffMap, Grid, MapMeta};
+    use crate::maps::MachineType;
+
+    /// A machine set with constant efficiencies (motor 0.9, inverter 0.98, gearbox 0.97)
+    /// and an envelope of 300 N·m to 5000 rpm, constant power to 15 000 rpm.
+    pub fn flat_machine() -> MachineMaps {
+        let grid = Grid {
+            speed_step_rpm: 1000.0,
+            torque_step_nm: 30.0,
+            n_speed: 16,
+            n_torque: 11,
+        };
+        let env: Vec<f64> = (0..16)
+            .map(|i| {
+                if i <= 5 {
+                    300.0
+                } else {
+                    300.0 * 5.0 / i as f64
+                }
+            })
+            .collect();
+        let map = |eta: f64, component: &str| EffMap {
+            meta: MapMeta {
+                name: format!("flat_{component}"),
+                component: component.into(),
+                machine: MachineType::Psm,
+                reference_power_kw: 157.08,
+                base_speed_rpm: 5000.0,
+                max_speed_rpm: 15000.0,
+                max_torque_nm: 300.0,
+                gears: 0,
+                generator: "test".into(),
+            },
+            grid,
+            eta: vec![eta; 16 * 11],
+            torque_max_nm: env.clone(),
+        };
+        MachineMaps {
+            motor: map(0.9, "motor"),
+            inverter: map(0.98, "inverter"),
+            gearbox: [map(0.97, "gearbox"), map(0.96, "gearbox")],
+        }
+    }
+
+    #[test]
+    fn chain_efficiency_is_the_product_along_the_chain() {
+        let m = flat_machine();
+        let t = Tractor::default();
+        let d = MotorDrive::new(
+            &m,
+            157.08,
+            1,
+            1.0,
+            0.7885,
+            t.eta_diff * t.eta_final_drive,
+            &t,
+        );
+        let (eta, clamped) = d.chain_efficiency(3000.0, 150.0);
+        // 0.98·0.9·0.97·0.97·0.98
+        assert!((eta - 0.98 * 0.9 * 0.97 * 0.97 * 0.98).abs() < 1e-12);
+        assert!(!clamped);
+        assert!(
+            d.chain_efficiency(10000.0, 200.0).1,
+            "150 N·m is the limit at 10 000 rpm"
+        );
+        let d2 = MotorDrive::new(&m, 157.08, 2, 2.0, 0.7885, 1.0, &t);
+        assert!((d2.chain_efficiency(3000.0, -150.0).0 - 0.98 * 0.9 * 0.96).abs() < 1e-12);
+    }
+
+    #[test]
+    fn gear_ratios_from_top_speed_and_gear_step() {
+        let m = flat_machine();
+        let t = Tractor::default();
+        // i_top = 15000·π/30·0.7885/(13.8889·28) = 3.18490; overall ×28
+        let d = MotorDrive::new(&m, 100.0, 2, 2.5, 0.7885, 1.0, &t);
+        assert!((d.ratio[1] / 28.0 - 3.18490).abs() < 1e-4);
+        assert!((d.ratio[0] / d.ratio[1] - 2.5).abs() < 1e-12);
+        assert!((d.k - 100.0 / 157.08).abs() < 1e-12);
+        // at v_max in top gear the motor turns at n_max
+        let n = motor_speed_rpm(50.0 / 3.6, 0.7885, d.ratio[1]);
+        assert!((n - 15000.0).abs() < 1e-6);
+        assert_eq!(d.gearbox, 1);
+    }
+
+    #[test]
+    fn motor_torque_limit_scales_with_power() {
+        let m = flat_machine();
+        let t = Tractor::default();
+        let d = MotorDrive::new(&m, 2.0 * 157.08, 1, 1.0, 0.7885, 1.0, &t);
+        assert!((d.torque_max(2000.0) - 600.0).abs() < 1e-9);
+        // 7500 rpm: 300·5/7.5 between grid points 7000 (214.29) and 8000 (187.5) → 200.89; ×2
+        assert!((d.torque_max(7500.0) - 2.0 * 0.5 * (300.0 * 5.0 / 7.0 + 187.5)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn wheel_torque_in_motoring_and_generating() {
+        assert!((wheel_torque(100.0, 20.0, 0.8) - 1600.0).abs() < 1e-9);
+        assert!((wheel_torque(-100.0, 20.0, 0.8) + 2500.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn gear_choice_at_shift_speed() {
+        let vs = 15.0 / 3.6;
+        assert_eq!(gear_for_speed(vs - 1e-9, vs, 2), 0);
+        assert_eq!(gear_for_speed(vs, vs, 2), 1);
+        assert_eq!(gear_for_speed(20.0, vs, 1), 0);
+    }
+
+    #[test]
+    fn pto_power_by_hand() {
+        let m = flat_machine();
+        let pto = PtoDrive::new(&m, 20.0);
+        // 100 N·m at 1000 rpm = 10.472 kW mechanical; η = 0.98·0.9·0.97
+        let p = pto.electric_power_w(100.0, 1000.0);
+        assert!(
+            (p - 100.0 * 1000.0 * std::f64::consts::PI / 30.0 / (0.98 * 0.9 * 0.97)).abs() < 1e-6
+        );
+        assert_eq!(pto.electric_power_w(0.0, 1000.0), 0.0);
+        assert!((pto.ratio - 15000.0 / 1100.0).abs() < 1e-12);
+    }
+}
