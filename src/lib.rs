@@ -3,12 +3,15 @@
 //!
 //! Data flow: cycle → demand → lane → step → metrics → Pareto → CSV.
 
+pub mod config;
 pub mod cycle;
 pub mod error;
 pub mod io;
 pub mod maps;
 pub mod model;
 pub mod params;
+pub mod pareto;
+pub mod report;
 pub mod space;
 pub mod sweep;
 

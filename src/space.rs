@@ -1,8 +1,13 @@
 //! The full-factorial design space (MODEL.md §3): one candidate per combination
 //! of topology, machine types, gear count, motor powers and gear step.
+//!
+//! The grid comes from `SpaceConfig` (the `[space]` section of the config), so a
+//! finer step or another level list needs no code change. Grid values are
+//! `min + k·step` for integer k (never accumulated), rounded to 1e-9.
 
 use crate::maps::MachineType;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -48,5 +53,221 @@ pub struct Candidate {
 impl Candidate {
     pub fn installed_power_kw(&self) -> f64 {
         self.power_front_kw + self.power_rear_kw + self.power_central_kw
+    }
+}
+
+/// A motor power range, inclusive at both ends.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PowerRange {
+    pub min_kw: f64,
+    pub max_kw: f64,
+    pub step_kw: f64,
+}
+
+impl PowerRange {
+    pub fn values(&self) -> Vec<f64> {
+        grid_values(self.min_kw, self.max_kw, self.step_kw)
+    }
+}
+
+/// A dimensionless range (the gear step i_1/i_2), inclusive at both ends.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StepRange {
+    pub min: f64,
+    pub max: f64,
+    pub step: f64,
+}
+
+impl StepRange {
+    pub fn values(&self) -> Vec<f64> {
+        grid_values(self.min, self.max, self.step)
+    }
+}
+
+/// Number of grid points of [min, max] with spacing `step`:
+/// round((max − min)/step) + 1, except that the last point never exceeds max
+/// (a span that is not a whole number of steps stops below max).
+pub fn grid_count(min: f64, max: f64, step: f64) -> usize {
+    if !(step > 0.0) || !(max >= min) {
+        return 0;
+    }
+    let span = (max - min) / step;
+    let mut n = span.round();
+    if n > span + 1e-9 * span.max(1.0) {
+        n -= 1.0;
+    }
+    n as usize + 1
+}
+
+/// Grid points min + k·step, k = 0..grid_count, each rounded to 1e-9 so that
+/// 1.0 + 3·0.1 is written as 1.3 and not 1.3000000000000003.
+pub fn grid_values(min: f64, max: f64, step: f64) -> Vec<f64> {
+    (0..grid_count(min, max, step))
+        .map(|k| round_1e9(min + k as f64 * step))
+        .collect()
+}
+
+fn round_1e9(x: f64) -> f64 {
+    (x * 1e9).round() / 1e9
+}
+
+/// The levels and ranges of the full-factorial design (MODEL.md §3, Table 2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SpaceConfig {
+    pub topologies: Vec<Topology>,
+    pub machine_types: Vec<MachineType>,
+    /// Let the AI front and rear machine types differ (doubles AI).
+    pub mixed_axle_machines: bool,
+    /// Gear counts; each is 1 or 2. In AI only the rear axle has gears.
+    pub gears: Vec<u32>,
+    pub ai_rear_kw: PowerRange,
+    pub ai_front_kw: PowerRange,
+    pub central_kw: PowerRange,
+    /// Gear step i_1/i_2 of two-gear designs.
+    pub gear_step: StepRange,
+}
+
+impl Default for SpaceConfig {
+    fn default() -> Self {
+        Self {
+            topologies: vec![Topology::AxleIndividual, Topology::CentralMotor],
+            machine_types: vec![MachineType::Psm, MachineType::Im],
+            mixed_axle_machines: false,
+            gears: vec![1, 2],
+            ai_rear_kw: PowerRange {
+                min_kw: 50.0,
+                max_kw: 150.0,
+                step_kw: 5.0,
+            },
+            ai_front_kw: PowerRange {
+                min_kw: 30.0,
+                max_kw: 100.0,
+                step_kw: 5.0,
+            },
+            central_kw: PowerRange {
+                min_kw: 70.0,
+                max_kw: 220.0,
+                step_kw: 5.0,
+            },
+            gear_step: StepRange {
+                min: 1.0,
+                max: 3.0,
+                step: 0.1,
+            },
+        }
+    }
+}
+
+/// Every candidate of the space, ids 0..N in this fixed order:
+/// topology (config order), then for AI: front machine, rear machine (equal to
+/// the front unless `mixed_axle_machines`), gear count (config order), rear
+/// power, front power, gear step; for CM: machine, gear count, central power,
+/// gear step. Powers and gear steps ascend. One-gear designs have gear step 1.
+pub fn enumerate(space: &SpaceConfig) -> Vec<Candidate> {
+    let rear = space.ai_rear_kw.values();
+    let front = space.ai_front_kw.values();
+    let central = space.central_kw.values();
+    let steps = space.gear_step.values();
+    let steps_for = |gears: u32| -> Vec<f64> {
+        if gears >= 2 {
+            steps.clone()
+        } else {
+            vec![1.0]
+        }
+    };
+    let mut out = Vec::new();
+    let mut push = |c: Candidate| {
+        out.push(Candidate { id: out.len(), ..c });
+    };
+    for &topology in &space.topologies {
+        match topology {
+            Topology::AxleIndividual => {
+                for &mf in &space.machine_types {
+                    let rear_types: Vec<MachineType> = if space.mixed_axle_machines {
+                        space.machine_types.clone()
+                    } else {
+                        vec![mf]
+                    };
+                    for &mr in &rear_types {
+                        for &gears in &space.gears {
+                            for &pr in &rear {
+                                for &pf in &front {
+                                    for &gear_step in &steps_for(gears) {
+                                        push(Candidate {
+                                            id: 0,
+                                            topology,
+                                            machine_front: mf,
+                                            machine_rear: mr,
+                                            gears,
+                                            power_front_kw: pf,
+                                            power_rear_kw: pr,
+                                            power_central_kw: 0.0,
+                                            gear_step,
+                                        });
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            Topology::CentralMotor => {
+                for &m in &space.machine_types {
+                    for &gears in &space.gears {
+                        for &pc in &central {
+                            for &gear_step in &steps_for(gears) {
+                                push(Candidate {
+                                    id: 0,
+                                    topology,
+                                    machine_front: m,
+                                    machine_rear: m,
+                                    gears,
+                                    power_front_kw: 0.0,
+                                    power_rear_kw: 0.0,
+                                    power_central_kw: pc,
+                                    gear_step,
+                                });
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Number of candidates per (topology, gear count).
+pub fn counts(candidates: &[Candidate]) -> BTreeMap<(Topology, u32), usize> {
+    let mut m = BTreeMap::new();
+    for c in candidates {
+        *m.entry((c.topology, c.gears)).or_insert(0) += 1;
+    }
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_values_do_not_accumulate() {
+        // 1.0 + 20·0.1 = 3.0: 21 values; accumulation would give 2.9999999999999996.
+        let v = grid_values(1.0, 3.0, 0.1);
+        assert_eq!(v.len(), 21);
+        assert_eq!(v[3], 1.3);
+        assert_eq!(v[20], 3.0);
+        // (150 − 50)/5 + 1 = 21
+        assert_eq!(grid_count(50.0, 150.0, 5.0), 21);
+        // 50, 57, …, 148: (150 − 50)/7 = 14.29 → 15 values, the last below max
+        assert_eq!(grid_count(50.0, 150.0, 7.0), 15);
+        // 14.5 steps would round up past max: stop at 14 steps.
+        assert_eq!(grid_values(0.0, 14.5, 1.0).last(), Some(&14.0));
+        assert_eq!(grid_count(5.0, 5.0, 1.0), 1);
+        assert_eq!(grid_count(5.0, 4.0, 1.0), 0);
+        assert_eq!(grid_count(5.0, 6.0, 0.0), 0);
     }
 }

@@ -1,0 +1,423 @@
+//! The run configuration: tractor (MODEL.md §2), simulation and feasibility
+//! settings (§6, §7) and the design space (§3), read from TOML.
+//!
+//! `Config::default()` is the embedded `src/default.toml`; a user file needs
+//! only the fields it changes (every section and field has a default) and a
+//! misspelt field is refused. `validate` refuses out-of-range values naming the
+//! field and the value. A new section is one more field with `#[serde(default)]`
+//! and one more `validate_*` call.
+
+use crate::error::{Error, Result};
+use crate::params::{SimParams, Tire, Tractor};
+use crate::space::SpaceConfig;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeSet;
+use std::fmt::Display;
+use std::path::Path;
+
+/// The embedded default configuration file.
+pub const DEFAULT_TOML: &str = include_str!("default.toml");
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    #[serde(default)]
+    pub tractor: Tractor,
+    #[serde(default)]
+    pub sim: SimParams,
+    #[serde(default)]
+    pub space: SpaceConfig,
+}
+
+impl Default for Config {
+    /// The embedded `default.toml` (equal to the Rust defaults; a test says so).
+    fn default() -> Self {
+        Self::from_toml_str(DEFAULT_TOML, "default.toml").expect("embedded default.toml parses")
+    }
+}
+
+impl Config {
+    /// Reads, parses and validates a TOML config file.
+    pub fn from_file(path: &Path) -> Result<Config> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let name = path.display().to_string();
+        let cfg = Self::from_toml_str(&text, &name)?;
+        cfg.validate_in(&name)?;
+        Ok(cfg)
+    }
+
+    /// Parses TOML text (no validation); `source_name` goes into errors.
+    pub fn from_toml_str(text: &str, source_name: &str) -> Result<Config> {
+        toml::from_str(text).map_err(|e| parse_error(text, source_name, &e))
+    }
+
+    /// The config as TOML text (what `from_toml_str` reads back).
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).expect("config serializes to TOML")
+    }
+
+    /// Refuses out-of-range values with `Error::Config` naming field and value.
+    pub fn validate(&self) -> Result<()> {
+        self.validate_in("config")
+    }
+
+    fn validate_in(&self, source: &str) -> Result<()> {
+        let c = Check { source };
+        validate_tractor(&c, &self.tractor)?;
+        validate_sim(&c, &self.sim)?;
+        validate_space(&c, &self.space)?;
+        Ok(())
+    }
+}
+
+fn parse_error(text: &str, source_name: &str, e: &toml::de::Error) -> Error {
+    let (line_no, line) = match e.span() {
+        Some(span) => {
+            let start = span.start.min(text.len());
+            let line_no = text[..start].matches('\n').count() + 1;
+            let line = text.lines().nth(line_no - 1).unwrap_or("");
+            (line_no, line.trim())
+        }
+        None => (0, ""),
+    };
+    let (field, value) = match line.split_once('=') {
+        Some((k, v)) => (k.trim().to_string(), v.trim().to_string()),
+        None => (line.to_string(), String::new()),
+    };
+    Error::Config {
+        source_name: source_name.to_string(),
+        field: if field.is_empty() {
+            "(file)".into()
+        } else {
+            field
+        },
+        value,
+        reason: format!("line {line_no}: {}", e.message().trim()),
+    }
+}
+
+/// Range checks that name the field; every check refuses NaN.
+struct Check<'a> {
+    source: &'a str,
+}
+
+impl Check<'_> {
+    fn fail(&self, field: &str, value: impl Display, reason: impl Into<String>) -> Error {
+        Error::Config {
+            source_name: self.source.to_string(),
+            field: field.to_string(),
+            value: value.to_string(),
+            reason: reason.into(),
+        }
+    }
+    fn positive(&self, field: &str, v: f64) -> Result<()> {
+        if v > 0.0 && v.is_finite() {
+            Ok(())
+        } else {
+            Err(self.fail(field, v, "must be > 0"))
+        }
+    }
+    fn non_negative(&self, field: &str, v: f64) -> Result<()> {
+        if v >= 0.0 && v.is_finite() {
+            Ok(())
+        } else {
+            Err(self.fail(field, v, "must be ≥ 0"))
+        }
+    }
+    /// An efficiency or fraction in (0, 1].
+    fn unit(&self, field: &str, v: f64) -> Result<()> {
+        if v > 0.0 && v <= 1.0 {
+            Ok(())
+        } else {
+            Err(self.fail(field, v, "must be in (0, 1]"))
+        }
+    }
+    fn at_least(&self, field: &str, v: f64, min: f64) -> Result<()> {
+        if v >= min && v.is_finite() {
+            Ok(())
+        } else {
+            Err(self.fail(field, v, format!("must be ≥ {min}")))
+        }
+    }
+    fn non_empty<T>(&self, field: &str, v: &[T]) -> Result<()> {
+        if v.is_empty() {
+            Err(self.fail(field, "[]", "must not be empty"))
+        } else {
+            Ok(())
+        }
+    }
+    fn unique<T: Ord + Display + Copy>(&self, field: &str, v: &[T]) -> Result<()> {
+        let mut seen = BTreeSet::new();
+        for &x in v {
+            if !seen.insert(x) {
+                return Err(self.fail(field, x, "listed twice"));
+            }
+        }
+        Ok(())
+    }
+    /// A grid {min, max, step}: step > 0 and finite min ≤ max.
+    fn grid(&self, field: &str, names: [&str; 3], min: f64, max: f64, step: f64) -> Result<()> {
+        let [n_min, n_max, n_step] = names;
+        self.positive(&format!("{field}.{n_step}"), step)?;
+        if !min.is_finite() {
+            return Err(self.fail(&format!("{field}.{n_min}"), min, "must be finite"));
+        }
+        if !(max >= min) || !max.is_finite() {
+            return Err(self.fail(
+                &format!("{field}.{n_max}"),
+                max,
+                format!("must be ≥ {n_min} ({min})"),
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn validate_tire(c: &Check, name: &str, t: &Tire) -> Result<()> {
+    c.positive(&format!("{name}.width_m"), t.width_m)?;
+    c.positive(&format!("{name}.diameter_m"), t.diameter_m)?;
+    c.non_negative(&format!("{name}.deflection_m"), t.deflection_m)?;
+    c.positive(&format!("{name}.section_height_m"), t.section_height_m)?;
+    c.positive(&format!("{name}.wheel_mass_kg"), t.wheel_mass_kg)?;
+    if !(t.rolling_radius_m() > 0.0) {
+        return Err(c.fail(
+            &format!("{name}.deflection_m"),
+            t.deflection_m,
+            format!(
+                "rolling radius d/2 − (2/3)·δ = {} m must be > 0",
+                t.rolling_radius_m()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn validate_tractor(c: &Check, t: &Tractor) -> Result<()> {
+    c.positive("tractor.mass_kg", t.mass_kg)?;
+    c.positive("tractor.mass_front_kg", t.mass_front_kg)?;
+    c.positive("tractor.mass_rear_kg", t.mass_rear_kg)?;
+    let axle_sum = t.mass_front_kg + t.mass_rear_kg;
+    if !((axle_sum - t.mass_kg).abs() <= 1.0) {
+        return Err(c.fail(
+            "tractor.mass_kg",
+            t.mass_kg,
+            format!("must equal mass_front_kg + mass_rear_kg = {axle_sum} kg within 1 kg"),
+        ));
+    }
+    c.positive("tractor.wheelbase_m", t.wheelbase_m)?;
+    c.non_negative("tractor.h_cog_m", t.h_cog_m)?;
+    c.non_negative("tractor.h_hitch_m", t.h_hitch_m)?;
+    validate_tire(c, "tractor.front_tire", &t.front_tire)?;
+    validate_tire(c, "tractor.rear_tire", &t.rear_tire)?;
+    c.non_negative("tractor.c_w", t.c_w)?;
+    c.non_negative("tractor.rho_air_kg_m3", t.rho_air_kg_m3)?;
+    c.non_negative("tractor.frontal_area_m2", t.frontal_area_m2)?;
+    c.unit("tractor.eta_diff", t.eta_diff)?;
+    c.unit("tractor.eta_final_drive", t.eta_final_drive)?;
+    c.unit("tractor.eta_transfer", t.eta_transfer)?;
+    c.positive("tractor.i_diff", t.i_diff)?;
+    c.positive("tractor.i_final_drive", t.i_final_drive)?;
+    c.positive("tractor.v_max_kmh", t.v_max_kmh)?;
+    c.non_negative("tractor.v_shift_kmh", t.v_shift_kmh)?;
+    Ok(())
+}
+
+fn validate_sim(c: &Check, s: &SimParams) -> Result<()> {
+    if !(s.dt_s > 0.0 && s.dt_s <= 0.01) {
+        return Err(c.fail("sim.dt_s", s.dt_s, "must be in (0, 0.01] s"));
+    }
+    c.positive("sim.v_min_mps", s.v_min_mps)?;
+    c.positive("sim.preview_s", s.preview_s)?;
+    c.non_negative("sim.driver_ki", s.driver_ki)?;
+    c.non_negative("sim.driver_integral_max", s.driver_integral_max)?;
+    c.unit("sim.full_throttle", s.full_throttle)?;
+    c.non_negative("sim.max_full_throttle_s", s.max_full_throttle_s)?;
+    c.non_negative("sim.max_stall_s", s.max_stall_s)?;
+    c.at_least("sim.time_limit_factor", s.time_limit_factor, 1.0)?;
+    c.positive("sim.battery_kwh", s.battery_kwh)?;
+    c.non_negative("sim.aux_electric_kw", s.aux_electric_kw)?;
+    c.unit("sim.slip_limit", s.slip_limit)?;
+    Ok(())
+}
+
+fn validate_space(c: &Check, s: &SpaceConfig) -> Result<()> {
+    c.non_empty("space.topologies", &s.topologies)?;
+    c.unique("space.topologies", &s.topologies)?;
+    c.non_empty("space.machine_types", &s.machine_types)?;
+    c.unique("space.machine_types", &s.machine_types)?;
+    c.non_empty("space.gears", &s.gears)?;
+    c.unique("space.gears", &s.gears)?;
+    if let Some(&g) = s.gears.iter().find(|&&g| g != 1 && g != 2) {
+        return Err(c.fail("space.gears", g, "gear counts must be 1 or 2"));
+    }
+    let names = ["min_kw", "max_kw", "step_kw"];
+    for (field, r) in [
+        ("space.ai_rear_kw", &s.ai_rear_kw),
+        ("space.ai_front_kw", &s.ai_front_kw),
+        ("space.central_kw", &s.central_kw),
+    ] {
+        c.grid(field, names, r.min_kw, r.max_kw, r.step_kw)?;
+        c.positive(&format!("{field}.min_kw"), r.min_kw)?;
+    }
+    let g = &s.gear_step;
+    c.grid(
+        "space.gear_step",
+        ["min", "max", "step"],
+        g.min,
+        g.max,
+        g.step,
+    )?;
+    c.at_least("space.gear_step.min", g.min, 1.0)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn embedded_default_equals_rust_defaults() {
+        let c = Config::default();
+        assert_eq!(c.tractor, Tractor::default());
+        assert_eq!(c.sim, SimParams::default());
+        assert_eq!(c.space, SpaceConfig::default());
+        c.validate().unwrap();
+    }
+
+    #[test]
+    fn empty_and_partial_files_take_defaults() {
+        let empty = Config::from_toml_str("", "empty").unwrap();
+        assert_eq!(empty, Config::default());
+        let partial = Config::from_toml_str("[sim]\ndt_s = 0.0005\n", "p").unwrap();
+        assert_eq!(partial.sim.dt_s, 0.0005);
+        assert_eq!(partial.sim.battery_kwh, 100.0);
+        assert_eq!(partial.tractor, Tractor::default());
+    }
+
+    #[test]
+    fn typo_is_refused_naming_line_and_field() {
+        let e = Config::from_toml_str("[sim]\ndt_s = 0.001\nbatery_kwh = 80\n", "my.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("my.toml"), "{e}");
+        assert!(e.contains("batery_kwh"), "{e}");
+        assert!(e.contains("line 3"), "{e}");
+        let e = Config::from_toml_str("[simm]\n", "x")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("simm"), "{e}");
+    }
+
+    #[test]
+    fn round_trips_through_toml() {
+        let c = Config::default();
+        let back = Config::from_toml_str(&c.to_toml_string(), "rt").unwrap();
+        assert_eq!(back, c);
+    }
+
+    fn refused(edit: impl FnOnce(&mut Config), field: &str, value: &str) {
+        let mut c = Config::default();
+        edit(&mut c);
+        match c.validate() {
+            Err(Error::Config {
+                field: f, value: v, ..
+            }) => {
+                assert_eq!(f, field);
+                assert_eq!(v, value);
+            }
+            other => panic!("expected a config error on {field}, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn out_of_range_values_are_refused() {
+        refused(|c| c.sim.dt_s = 0.0, "sim.dt_s", "0");
+        refused(|c| c.sim.dt_s = 0.02, "sim.dt_s", "0.02");
+        refused(|c| c.sim.dt_s = f64::NAN, "sim.dt_s", "NaN");
+        refused(|c| c.sim.v_min_mps = -0.1, "sim.v_min_mps", "-0.1");
+        refused(|c| c.tractor.mass_kg = 0.0, "tractor.mass_kg", "0");
+        refused(
+            |c| c.tractor.mass_rear_kg = -1.0,
+            "tractor.mass_rear_kg",
+            "-1",
+        );
+        // 2320 + 4060 = 6380; 6382 is 2 kg off.
+        refused(|c| c.tractor.mass_kg = 6382.0, "tractor.mass_kg", "6382");
+        refused(|c| c.tractor.eta_diff = 1.01, "tractor.eta_diff", "1.01");
+        refused(
+            |c| c.tractor.eta_transfer = 0.0,
+            "tractor.eta_transfer",
+            "0",
+        );
+        refused(|c| c.tractor.i_diff = 0.0, "tractor.i_diff", "0");
+        refused(
+            |c| c.tractor.i_final_drive = -7.0,
+            "tractor.i_final_drive",
+            "-7",
+        );
+        refused(
+            |c| c.tractor.rear_tire.wheel_mass_kg = 0.0,
+            "tractor.rear_tire.wheel_mass_kg",
+            "0",
+        );
+        refused(|c| c.sim.max_stall_s = -1.0, "sim.max_stall_s", "-1");
+        refused(
+            |c| c.sim.max_full_throttle_s = -0.5,
+            "sim.max_full_throttle_s",
+            "-0.5",
+        );
+        refused(|c| c.sim.battery_kwh = 0.0, "sim.battery_kwh", "0");
+        refused(
+            |c| c.space.ai_rear_kw.step_kw = 0.0,
+            "space.ai_rear_kw.step_kw",
+            "0",
+        );
+        refused(
+            |c| c.space.central_kw.max_kw = 60.0,
+            "space.central_kw.max_kw",
+            "60",
+        );
+        refused(
+            |c| c.space.ai_front_kw.min_kw = 0.0,
+            "space.ai_front_kw.min_kw",
+            "0",
+        );
+        refused(
+            |c| c.space.gear_step.min = 0.9,
+            "space.gear_step.min",
+            "0.9",
+        );
+        refused(
+            |c| c.space.gear_step.step = -0.1,
+            "space.gear_step.step",
+            "-0.1",
+        );
+        refused(|c| c.space.gears = vec![1, 3], "space.gears", "3");
+        refused(|c| c.space.gears = vec![2, 2], "space.gears", "2");
+        refused(|c| c.space.gears.clear(), "space.gears", "[]");
+        refused(|c| c.space.topologies.clear(), "space.topologies", "[]");
+        refused(
+            |c| c.space.machine_types.clear(),
+            "space.machine_types",
+            "[]",
+        );
+    }
+
+    #[test]
+    fn from_file_validates_and_names_the_file() {
+        let dir = std::env::temp_dir().join(format!("ts-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("bad.toml");
+        std::fs::write(&p, "[sim]\ndt_s = 0.05\n").unwrap();
+        let e = Config::from_file(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("bad.toml") && e.contains("sim.dt_s") && e.contains("0.05"),
+            "{e}"
+        );
+        std::fs::write(&p, "[space]\ngears = [2]\n").unwrap();
+        assert_eq!(Config::from_file(&p).unwrap().space.gears, vec![2]);
+        let missing = Config::from_file(&dir.join("none.toml")).unwrap_err();
+        assert!(matches!(missing, Error::Io { .. }));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -1,0 +1,615 @@
+//! Results and tables (MODEL.md §7, §8): feasibility of a candidate, the
+//! reference-mix metrics, Pareto rank and crowding over the feasible
+//! candidates, the best design per topology × gear count, and the CSV files
+//! `sweep.csv`, `pareto.csv`, `best.csv` with a `README.md` explaining them.
+//!
+//! Reference mix (weights wᵢ = time shareᵢ / Σ time shares):
+//!   kWh/h_mix = Σ wᵢ·kWh/hᵢ,  runtime = battery / kWh/h_mix,
+//!   η_DE,mix = Σ wᵢ·wheelᵢ/tᵢ / Σ wᵢ·tractionᵢ/tᵢ,
+//!   η_TE,mix = Σ wᵢ·productiveᵢ/tᵢ / Σ wᵢ·wheelᵢ/tᵢ,  η_PDE,mix = η_DE,mix·η_TE,mix
+//! (efficiencies are ratios of time-share-weighted mean powers).
+
+use crate::error::{Error, Result};
+use crate::model::metrics::LaneMetrics;
+use crate::params::SimParams;
+use crate::space::{Candidate, Topology};
+use std::cmp::Ordering;
+use std::collections::{BTreeMap, BTreeSet};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// What the report needs to know of one cycle (built from `cycle::Demand`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CycleInfo {
+    /// Operation key, used as the column prefix.
+    pub name: String,
+    pub width_m: Option<f64>,
+    pub time_share: f64,
+}
+
+impl CycleInfo {
+    pub fn from_demand(d: &crate::cycle::Demand) -> Self {
+        Self {
+            name: d.name.clone(),
+            width_m: d.width_m,
+            time_share: d.time_share,
+        }
+    }
+}
+
+/// Feasibility thresholds per cycle (MODEL.md §7).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Feasibility {
+    pub max_full_throttle_s: f64,
+    pub max_stall_s: f64,
+}
+
+impl Feasibility {
+    pub fn from_sim(sim: &SimParams) -> Self {
+        Self {
+            max_full_throttle_s: sim.max_full_throttle_s,
+            max_stall_s: sim.max_stall_s,
+        }
+    }
+}
+
+/// Feasible when every cycle completed with full-throttle and stalled time at
+/// or below the thresholds; otherwise the reasons, joined by "; ", e.g.
+/// "transport: full throttle 35.2 s > 10 s".
+pub fn feasibility(
+    per_cycle: &[LaneMetrics],
+    cycles: &[CycleInfo],
+    f: &Feasibility,
+) -> (bool, String) {
+    assert_eq!(per_cycle.len(), cycles.len(), "one LaneMetrics per cycle");
+    let mut reasons = Vec::new();
+    for (m, c) in per_cycle.iter().zip(cycles) {
+        if !(m.full_throttle_s <= f.max_full_throttle_s) {
+            reasons.push(format!(
+                "{}: full throttle {:.1} s > {} s",
+                c.name, m.full_throttle_s, f.max_full_throttle_s
+            ));
+        }
+        if !(m.stall_s <= f.max_stall_s) {
+            reasons.push(format!(
+                "{}: stalled {:.1} s > {} s",
+                c.name, m.stall_s, f.max_stall_s
+            ));
+        }
+        if !m.completed {
+            reasons.push(format!(
+                "{}: did not complete within the time limit",
+                c.name
+            ));
+        }
+    }
+    (reasons.is_empty(), reasons.join("; "))
+}
+
+/// Reference-mix aggregate of one candidate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MixMetrics {
+    pub energy_kwh_per_h: f64,
+    /// Operating hours on the battery at the mix consumption.
+    pub runtime_h: f64,
+    pub eta_drivetrain: f64,
+    pub eta_tractive: f64,
+    pub eta_power_delivery: f64,
+}
+
+/// The reference mix weighted by time share (normalised by the sum of the
+/// shares). A zero sum of shares gives NaN everywhere.
+pub fn mix(per_cycle: &[LaneMetrics], cycles: &[CycleInfo], battery_kwh: f64) -> MixMetrics {
+    assert_eq!(per_cycle.len(), cycles.len(), "one LaneMetrics per cycle");
+    let total: f64 = cycles.iter().map(|c| c.time_share).sum();
+    let (mut kwh_h, mut wheel, mut traction, mut productive) = (0.0, 0.0, 0.0, 0.0);
+    for (m, c) in per_cycle.iter().zip(cycles) {
+        let w = c.time_share / total;
+        if w == 0.0 {
+            continue; // a cycle outside the mix adds nothing, even when its time is 0
+        }
+        let h = m.time_s / 3600.0;
+        kwh_h += w * m.energy_kwh / h;
+        wheel += w * m.wheel_kwh / h;
+        traction += w * m.traction_kwh / h;
+        productive += w * m.productive_kwh / h;
+    }
+    let eta_drivetrain = wheel / traction;
+    let eta_tractive = productive / wheel;
+    MixMetrics {
+        energy_kwh_per_h: kwh_h,
+        runtime_h: battery_kwh / kwh_h,
+        eta_drivetrain,
+        eta_tractive,
+        eta_power_delivery: eta_drivetrain * eta_tractive,
+    }
+}
+
+/// One simulated candidate: its metrics on every cycle, in the cycles' order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CandidateResult {
+    pub candidate: Candidate,
+    pub per_cycle: Vec<LaneMetrics>,
+}
+
+/// A Pareto objective (all minimised).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Objective {
+    /// Reference-mix battery energy per hour, kWh/h.
+    MixEnergy,
+    /// Sum of the traction motors' rated powers, kW.
+    InstalledPower,
+    /// Number of gears.
+    Gears,
+}
+
+impl Objective {
+    /// The objectives of the method paper.
+    pub const DEFAULT: [Objective; 2] = [Objective::MixEnergy, Objective::InstalledPower];
+    pub fn column(self) -> &'static str {
+        match self {
+            Objective::MixEnergy => "mix_energy_kwh_per_h",
+            Objective::InstalledPower => "installed_power_kw",
+            Objective::Gears => "gears",
+        }
+    }
+    fn value(self, row: &Row) -> f64 {
+        match self {
+            Objective::MixEnergy => row.mix.energy_kwh_per_h,
+            Objective::InstalledPower => row.candidate.installed_power_kw(),
+            Objective::Gears => row.candidate.gears as f64,
+        }
+    }
+}
+
+/// One row of the result table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    pub candidate: Candidate,
+    pub per_cycle: Vec<LaneMetrics>,
+    pub feasible: bool,
+    /// Empty when feasible.
+    pub infeasible_reason: String,
+    pub mix: MixMetrics,
+    /// Pareto rank among the feasible candidates; None when infeasible.
+    pub pareto_rank: Option<usize>,
+    pub crowding: Option<f64>,
+}
+
+/// The whole result: rows in candidate-id order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table {
+    pub cycles: Vec<CycleInfo>,
+    pub rows: Vec<Row>,
+    pub feasibility: Feasibility,
+    pub battery_kwh: f64,
+    pub objectives: Vec<Objective>,
+    /// Index into `rows` of the best feasible design (lowest mix energy, then
+    /// lowest installed power, then lowest id) of every topology × gear count
+    /// present; None where no design of that group is feasible.
+    pub best: BTreeMap<(Topology, u32), Option<usize>>,
+}
+
+/// `build_table_with` on the default objectives (mix kWh/h, installed kW).
+pub fn build_table(results: Vec<CandidateResult>, cycles: &[CycleInfo], sim: &SimParams) -> Table {
+    build_table_with(results, cycles, sim, &Objective::DEFAULT)
+}
+
+/// Feasibility, mix, Pareto rank and crowding (over the feasible candidates,
+/// on `objectives`) and the best design per topology × gear count.
+pub fn build_table_with(
+    mut results: Vec<CandidateResult>,
+    cycles: &[CycleInfo],
+    sim: &SimParams,
+    objectives: &[Objective],
+) -> Table {
+    results.sort_by_key(|r| r.candidate.id);
+    let feas = Feasibility::from_sim(sim);
+    let mut rows: Vec<Row> = results
+        .into_iter()
+        .map(|r| {
+            let (feasible, infeasible_reason) = feasibility(&r.per_cycle, cycles, &feas);
+            let mix = mix(&r.per_cycle, cycles, sim.battery_kwh);
+            Row {
+                candidate: r.candidate,
+                per_cycle: r.per_cycle,
+                feasible,
+                infeasible_reason,
+                mix,
+                pareto_rank: None,
+                crowding: None,
+            }
+        })
+        .collect();
+
+    let feasible: Vec<usize> = (0..rows.len()).filter(|&i| rows[i].feasible).collect();
+    let points: Vec<Vec<f64>> = feasible
+        .iter()
+        .map(|&i| objectives.iter().map(|o| o.value(&rows[i])).collect())
+        .collect();
+    let (rank, crowd) = crate::pareto::rank_and_crowding(&points);
+    for (k, &i) in feasible.iter().enumerate() {
+        rows[i].pareto_rank = Some(rank[k]);
+        rows[i].crowding = Some(crowd[k]);
+    }
+
+    let mut best: BTreeMap<(Topology, u32), Option<usize>> = BTreeMap::new();
+    for (i, r) in rows.iter().enumerate() {
+        let slot = best
+            .entry((r.candidate.topology, r.candidate.gears))
+            .or_insert(None);
+        if r.feasible && slot.is_none_or(|b| better_design(r, &rows[b]) == Ordering::Less) {
+            *slot = Some(i);
+        }
+    }
+
+    Table {
+        cycles: cycles.to_vec(),
+        rows,
+        feasibility: feas,
+        battery_kwh: sim.battery_kwh,
+        objectives: objectives.to_vec(),
+        best,
+    }
+}
+
+fn better_design(a: &Row, b: &Row) -> Ordering {
+    a.mix
+        .energy_kwh_per_h
+        .total_cmp(&b.mix.energy_kwh_per_h)
+        .then(
+            a.candidate
+                .installed_power_kw()
+                .total_cmp(&b.candidate.installed_power_kw()),
+        )
+        .then(a.candidate.id.cmp(&b.candidate.id))
+}
+
+impl Table {
+    /// Rows of the first feasible front, by installed power (then mix energy, id).
+    pub fn front(&self) -> Vec<&Row> {
+        let mut f: Vec<&Row> = self
+            .rows
+            .iter()
+            .filter(|r| r.pareto_rank == Some(0))
+            .collect();
+        f.sort_by(|a, b| {
+            a.candidate
+                .installed_power_kw()
+                .total_cmp(&b.candidate.installed_power_kw())
+                .then(a.mix.energy_kwh_per_h.total_cmp(&b.mix.energy_kwh_per_h))
+                .then(a.candidate.id.cmp(&b.candidate.id))
+        });
+        f
+    }
+
+    /// The header of every CSV file.
+    pub fn header(&self) -> Vec<String> {
+        let mut h: Vec<String> = CANDIDATE_COLUMNS
+            .iter()
+            .map(|(c, _)| c.to_string())
+            .collect();
+        for c in &self.cycles {
+            h.extend(CYCLE_COLUMNS.iter().map(|(s, _)| format!("{}_{s}", c.name)));
+        }
+        h
+    }
+
+    fn record(&self, r: &Row) -> Vec<String> {
+        let c = &r.candidate;
+        let mut v = vec![
+            c.id.to_string(),
+            c.topology.to_string(),
+            c.machine_front.to_string(),
+            c.machine_rear.to_string(),
+            c.gears.to_string(),
+            num(c.power_front_kw),
+            num(c.power_rear_kw),
+            num(c.power_central_kw),
+            num(c.gear_step),
+            num(c.installed_power_kw()),
+            r.feasible.to_string(),
+            r.infeasible_reason.clone(),
+            num(r.mix.energy_kwh_per_h),
+            num(r.mix.runtime_h),
+            num(r.mix.eta_drivetrain),
+            num(r.mix.eta_tractive),
+            num(r.mix.eta_power_delivery),
+            r.pareto_rank.map(|x| x.to_string()).unwrap_or_default(),
+            r.crowding.map(num).unwrap_or_default(),
+        ];
+        for (m, cy) in r.per_cycle.iter().zip(&self.cycles) {
+            v.extend([
+                num(m.energy_kwh),
+                m.kwh_per_ha(cy.width_m).map(num).unwrap_or_default(),
+                num(m.kwh_per_h()),
+                num(m.eta_drivetrain()),
+                num(m.eta_tractive()),
+                num(m.eta_power_delivery()),
+                num(self.battery_kwh / m.kwh_per_h()),
+                num(m.mean_throttle_pct),
+                num(m.full_throttle_s),
+                num(m.stall_s),
+                num(m.regen_kwh),
+                num(m.pto_kwh),
+                num(m.rms_speed_error_kmh),
+                num(m.mean_slip_front),
+                num(m.mean_slip_rear),
+                num(m.traction_kwh),
+                num(m.aux_kwh),
+                num(m.friction_brake_kwh),
+                num(m.wheel_kwh),
+                num(m.productive_kwh),
+                num(m.time_s),
+                num(m.distance_m),
+                m.envelope_clamps.to_string(),
+                m.completed.to_string(),
+            ]);
+        }
+        v
+    }
+}
+
+/// Rust's f64 Display: shortest text that parses back to the same value;
+/// ∞ is written `inf`, NaN `NaN`.
+fn num(x: f64) -> String {
+    format!("{x}")
+}
+
+/// Candidate and mix columns with their meaning (the README lists them).
+pub const CANDIDATE_COLUMNS: [(&str, &str); 19] = [
+    ("candidate_id", "index of the design in the enumeration of the design space (0..N)"),
+    ("topology", "axle_individual (one motor per axle) or central_motor (one motor, transfer case)"),
+    ("machine_front", "front motor type, psm or im (central_motor: the central motor's type)"),
+    ("machine_rear", "rear motor type, psm or im (central_motor: the central motor's type)"),
+    ("gears", "gear count, 1 or 2 (axle_individual: rear axle only; the front is single-speed)"),
+    ("power_front_kw", "rated power of the front motor, kW (0 for central_motor)"),
+    ("power_rear_kw", "rated power of the rear motor, kW (0 for central_motor)"),
+    ("power_central_kw", "rated power of the central motor, kW (0 for axle_individual)"),
+    ("gear_step", "i_1/i_2 of two-gear designs; 1 for single-speed designs"),
+    ("installed_power_kw", "sum of the traction motors' rated powers, kW"),
+    ("feasible", "true when every cycle completed with full-throttle and stalled time within the thresholds"),
+    ("infeasible_reason", "why not, per cycle, joined by '; ' (empty when feasible)"),
+    ("mix_energy_kwh_per_h", "reference-mix battery energy per operating hour, Σ wᵢ·kWh/hᵢ with wᵢ the normalised time shares, kWh/h"),
+    ("mix_runtime_h", "operating hours on the battery at the mix consumption, h"),
+    ("mix_eta_drivetrain", "η_DE of the mix: Σ wᵢ·wheel powerᵢ / Σ wᵢ·battery traction powerᵢ (mean powers)"),
+    ("mix_eta_tractive", "η_TE of the mix: Σ wᵢ·productive powerᵢ / Σ wᵢ·wheel powerᵢ (mean powers)"),
+    ("mix_eta_power_delivery", "η_PDE of the mix = mix_eta_drivetrain · mix_eta_tractive"),
+    ("pareto_rank", "non-dominated front among the feasible candidates, 0 = Pareto front (empty when infeasible)"),
+    ("crowding", "NSGA-II crowding distance within its front, normalised by the front's range; inf at the extremes (empty when infeasible)"),
+];
+
+/// Per-cycle column suffixes with their meaning; columns are `<cycle>_<suffix>`.
+pub const CYCLE_COLUMNS: [(&str, &str); 24] = [
+    ("energy_kwh", "net battery energy ∫P_bat dt over the cycle, kWh"),
+    ("kwh_per_ha", "battery energy per worked hectare (distance × implement width), kWh/ha; empty where the operation has no width"),
+    ("kwh_per_h", "battery energy per hour, kWh/h"),
+    ("eta_drivetrain", "η_DE = ∫T_wheel·ω dt / ∫P_bat,traction dt"),
+    ("eta_tractive", "η_TE = ∫(F_draft + F_slope + F_acc + F_air)·v dt / ∫T_wheel·ω dt"),
+    ("eta_power_delivery", "η_PDE = η_TE·η_DE"),
+    ("runtime_h", "operating hours on the battery doing only this operation, h"),
+    ("mean_throttle_pct", "mean driver throttle, %"),
+    ("full_throttle_s", "time at full throttle, s"),
+    ("stall_s", "time stalled (v < v_min while v_target > v_min), s"),
+    ("regen_kwh", "energy returned to the battery by regenerative braking, kWh"),
+    ("pto_kwh", "battery energy of the PTO drive, kWh"),
+    ("rms_speed_error_kmh", "RMS of target minus actual speed, km/h"),
+    ("mean_slip_front", "mean slip of the front tires (fraction)"),
+    ("mean_slip_rear", "mean slip of the rear tires (fraction)"),
+    ("traction_kwh", "battery energy of the traction drive, net of regeneration, kWh"),
+    ("aux_kwh", "battery energy of the electric auxiliaries, kWh"),
+    ("friction_brake_kwh", "energy dissipated in the friction brakes, kWh"),
+    ("wheel_kwh", "∫T_drive,wheel·ω dt over the driven axles, kWh"),
+    ("productive_kwh", "∫(F_draft + F_slope + F_acc + F_air)·v dt, kWh"),
+    ("time_s", "simulated time, s"),
+    ("distance_m", "simulated distance, m"),
+    ("envelope_clamps", "steps in which a map lookup clamped torque to the motor envelope"),
+    ("completed", "true when the lane reached the end of the cycle within the time limit"),
+];
+
+/// Writes `sweep.csv`, `pareto.csv`, `best.csv` and `README.md` into `out_dir`,
+/// each atomically.
+pub fn write_outputs(table: &Table, out_dir: &Path) -> Result<()> {
+    let mut names = BTreeSet::new();
+    for c in &table.cycles {
+        if c.name.is_empty() || !names.insert(c.name.as_str()) {
+            return Err(Error::input(
+                out_dir.join("sweep.csv"),
+                0,
+                "cycle name",
+                &c.name,
+                "cycle names must be non-empty and distinct: they prefix the per-cycle columns",
+            ));
+        }
+    }
+    let all: Vec<&Row> = table.rows.iter().collect();
+    write_csv(table, &out_dir.join("sweep.csv"), &all)?;
+    write_csv(table, &out_dir.join("pareto.csv"), &table.front())?;
+    let best: Vec<&Row> = table
+        .best
+        .values()
+        .flatten()
+        .map(|&i| &table.rows[i])
+        .collect();
+    write_csv(table, &out_dir.join("best.csv"), &best)?;
+    let readme = readme(table);
+    crate::io::write_atomic(&out_dir.join("README.md"), |w| {
+        w.write_all(readme.as_bytes())
+    })
+}
+
+fn write_csv(table: &Table, path: &Path, rows: &[&Row]) -> Result<()> {
+    crate::io::write_atomic(path, |w| {
+        let mut csv = csv::Writer::from_writer(w);
+        csv.write_record(table.header())?;
+        for r in rows {
+            csv.write_record(table.record(r))?;
+        }
+        csv.flush()
+    })
+}
+
+fn readme(t: &Table) -> String {
+    let mut s = String::new();
+    let objectives: Vec<&str> = t.objectives.iter().map(|o| o.column()).collect();
+    let _ = writeln!(s, "# Sweep results\n");
+    let _ = writeln!(
+        s,
+        "- `sweep.csv`: one row per candidate ({} rows).\n\
+         - `pareto.csv`: the Pareto front (pareto_rank 0) of the feasible candidates, sorted by installed_power_kw.\n\
+         - `best.csv`: per topology × gear count, the feasible design with the lowest mix_energy_kwh_per_h \
+         (ties: lower installed power, then lower id); a group with no feasible design has no row.\n",
+        t.rows.len()
+    );
+    let _ = writeln!(
+        s,
+        "Every objective is minimised. The Pareto front is taken over the feasible candidates on ({}).\n",
+        objectives.join(", ")
+    );
+    let _ = writeln!(
+        s,
+        "A candidate is feasible when, in every cycle, the lane completed, full-throttle time ≤ {} s and stalled time ≤ {} s. \
+         Runtimes are on a {} kWh battery.\n",
+        t.feasibility.max_full_throttle_s, t.feasibility.max_stall_s, t.battery_kwh
+    );
+    let _ = writeln!(
+        s,
+        "Numbers are written with the shortest digits that read back to the same f64; `inf` is infinity, \
+         `NaN` a ratio with a zero denominator, an empty cell a value that does not apply.\n"
+    );
+    let _ = writeln!(s, "## Cycles (reference mix)\n");
+    let _ = writeln!(
+        s,
+        "| cycle | implement width (m) | time share |\n|---|---|---|"
+    );
+    for c in &t.cycles {
+        let w = c
+            .width_m
+            .map(|w| w.to_string())
+            .unwrap_or_else(|| "none".into());
+        let _ = writeln!(s, "| {} | {} | {} |", c.name, w, c.time_share);
+    }
+    let _ = writeln!(s, "\n## Columns\n\n| column | meaning |\n|---|---|");
+    for (c, m) in CANDIDATE_COLUMNS {
+        let _ = writeln!(s, "| `{c}` | {m} |");
+    }
+    let _ = writeln!(s, "\nThen, for every cycle `<cycle>` above, in that order:\n\n| column | meaning |\n|---|---|");
+    for (c, m) in CYCLE_COLUMNS {
+        let _ = writeln!(s, "| `<cycle>_{c}` | {m} |");
+    }
+    s
+}
+
+/// Feasible/infeasible counts with the most common reasons, and the best
+/// design per topology × gears, as an aligned text table.
+pub fn summary(table: &Table, battery_kwh: f64) -> String {
+    let mut s = String::new();
+    let n = table.rows.len();
+    let feasible = table.rows.iter().filter(|r| r.feasible).count();
+    let _ = writeln!(
+        s,
+        "{n} candidates: {feasible} feasible, {} infeasible",
+        n - feasible
+    );
+    // Count each "<cycle>: <quantity>" once per candidate, without the values.
+    let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
+    for r in table.rows.iter().filter(|r| !r.feasible) {
+        let kinds: BTreeSet<String> = r.infeasible_reason.split("; ").map(reason_kind).collect();
+        for k in kinds {
+            *reasons.entry(k).or_insert(0) += 1;
+        }
+    }
+    let mut reasons: Vec<(String, usize)> = reasons.into_iter().collect();
+    reasons.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+    for (k, c) in reasons.iter().take(5) {
+        let _ = writeln!(s, "  {c:>7} × {k}");
+    }
+    let _ = writeln!(
+        s,
+        "\nbest design per topology × gears (lowest mix energy among feasible):"
+    );
+    let header = [
+        "topology",
+        "gears",
+        "id",
+        "machines",
+        "power_kw",
+        "step",
+        "mix_kwh_per_h",
+        "eta_DE",
+        "eta_TE",
+        "eta_PDE",
+        "runtime_h",
+    ];
+    let mut lines: Vec<Vec<String>> = vec![header.iter().map(|h| h.to_string()).collect()];
+    for (&(topo, gears), best) in &table.best {
+        let Some(i) = *best else {
+            lines.push(vec![
+                topo.to_string(),
+                gears.to_string(),
+                "no feasible design".into(),
+            ]);
+            continue;
+        };
+        let r = &table.rows[i];
+        let c = &r.candidate;
+        let (machines, power) = match topo {
+            Topology::AxleIndividual => (
+                format!("{}/{}", c.machine_front, c.machine_rear),
+                format!("{}+{}", c.power_front_kw, c.power_rear_kw),
+            ),
+            Topology::CentralMotor => (c.machine_front.to_string(), c.power_central_kw.to_string()),
+        };
+        lines.push(vec![
+            topo.to_string(),
+            gears.to_string(),
+            c.id.to_string(),
+            machines,
+            power,
+            format!("{:.1}", c.gear_step),
+            format!("{:.3}", r.mix.energy_kwh_per_h),
+            format!("{:.4}", r.mix.eta_drivetrain),
+            format!("{:.4}", r.mix.eta_tractive),
+            format!("{:.4}", r.mix.eta_power_delivery),
+            format!("{:.2}", battery_kwh / r.mix.energy_kwh_per_h),
+        ]);
+    }
+    let widths: Vec<usize> = (0..header.len())
+        .map(|k| {
+            lines
+                .iter()
+                .filter(|l| l.len() == header.len())
+                .map(|l| l[k].chars().count())
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    for l in &lines {
+        let cells: Vec<String> = l
+            .iter()
+            .enumerate()
+            .map(|(k, cell)| {
+                if l.len() < header.len() && k == l.len() - 1 {
+                    cell.clone()
+                } else if k < 2 || k == 3 {
+                    format!("{cell:<w$}", w = widths[k])
+                } else {
+                    format!("{cell:>w$}", w = widths[k])
+                }
+            })
+            .collect();
+        let _ = writeln!(s, "  {}", cells.join("  ").trim_end());
+    }
+    s
+}
+
+/// "transport: full throttle 35.2 s > 10 s" → "transport: full throttle".
+fn reason_kind(reason: &str) -> String {
+    match reason.split_once(": ") {
+        Some((cycle, what)) => {
+            let end = what.find(|c: char| c.is_ascii_digit()).unwrap_or(what.len());
+            format!("{cycle}: {}", what[..end].trim_end())
+        }
+        None => reason.to_string(),
+    }
+}
