@@ -162,7 +162,7 @@ impl Check<'_> {
         if !min.is_finite() {
             return Err(self.fail(&format!("{field}.{n_min}"), min, "must be finite"));
         }
-        if !(max >= min) || !max.is_finite() {
+        if !max.is_finite() || max < min {
             return Err(self.fail(
                 &format!("{field}.{n_max}"),
                 max,
@@ -179,7 +179,8 @@ fn validate_tire(c: &Check, name: &str, t: &Tire) -> Result<()> {
     c.non_negative(&format!("{name}.deflection_m"), t.deflection_m)?;
     c.positive(&format!("{name}.section_height_m"), t.section_height_m)?;
     c.positive(&format!("{name}.wheel_mass_kg"), t.wheel_mass_kg)?;
-    if !(t.rolling_radius_m() > 0.0) {
+    let r = t.rolling_radius_m();
+    if r.is_nan() || r <= 0.0 {
         return Err(c.fail(
             &format!("{name}.deflection_m"),
             t.deflection_m,
@@ -197,7 +198,8 @@ fn validate_tractor(c: &Check, t: &Tractor) -> Result<()> {
     c.positive("tractor.mass_front_kg", t.mass_front_kg)?;
     c.positive("tractor.mass_rear_kg", t.mass_rear_kg)?;
     let axle_sum = t.mass_front_kg + t.mass_rear_kg;
-    if !((axle_sum - t.mass_kg).abs() <= 1.0) {
+    let off = (axle_sum - t.mass_kg).abs();
+    if off.is_nan() || off > 1.0 {
         return Err(c.fail(
             "tractor.mass_kg",
             t.mass_kg,

@@ -105,22 +105,34 @@ pub fn crowding_distance(pts: &[Vec<f64>], front: &[usize]) -> Vec<f64> {
     if k <= 2 {
         return vec![f64::INFINITY; k];
     }
-    let m = pts[front[0]].len();
     let mut pos: Vec<usize> = (0..k).collect();
-    for obj in 0..m {
-        let f = |j: usize| pts[front[j]][obj];
-        pos.sort_by(|&a, &b| f(a).total_cmp(&f(b)).then(front[a].cmp(&front[b])));
-        let range = f(pos[k - 1]) - f(pos[0]);
-        if !(range > 0.0) || !range.is_finite() {
-            continue;
-        }
-        d[pos[0]] = f64::INFINITY;
-        d[pos[k - 1]] = f64::INFINITY;
-        for w in 1..k - 1 {
-            d[pos[w]] += (f(pos[w + 1]) - f(pos[w - 1])) / range;
-        }
+    for obj in 0..pts[front[0]].len() {
+        add_objective_crowding(pts, front, obj, &mut pos, &mut d);
     }
     d
+}
+
+/// Adds objective `obj`'s share of the crowding distance to `d`.
+fn add_objective_crowding(
+    pts: &[Vec<f64>],
+    front: &[usize],
+    obj: usize,
+    pos: &mut [usize],
+    d: &mut [f64],
+) {
+    let k = front.len();
+    let f = |j: usize| pts[front[j]][obj];
+    pos.sort_by(|&a, &b| f(a).total_cmp(&f(b)).then(front[a].cmp(&front[b])));
+    let range = f(pos[k - 1]) - f(pos[0]);
+    let spread = range.is_finite() && range > 0.0;
+    if !spread {
+        return;
+    }
+    d[pos[0]] = f64::INFINITY;
+    d[pos[k - 1]] = f64::INFINITY;
+    for w in 1..k - 1 {
+        d[pos[w]] += (f(pos[w + 1]) - f(pos[w - 1])) / range;
+    }
 }
 
 fn canonical(x: f64) -> f64 {

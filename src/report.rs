@@ -64,13 +64,13 @@ pub fn feasibility(
     assert_eq!(per_cycle.len(), cycles.len(), "one LaneMetrics per cycle");
     let mut reasons = Vec::new();
     for (m, c) in per_cycle.iter().zip(cycles) {
-        if !(m.full_throttle_s <= f.max_full_throttle_s) {
+        if m.full_throttle_s.is_nan() || m.full_throttle_s > f.max_full_throttle_s {
             reasons.push(format!(
                 "{}: full throttle {:.1} s > {} s",
                 c.name, m.full_throttle_s, f.max_full_throttle_s
             ));
         }
-        if !(m.stall_s <= f.max_stall_s) {
+        if m.stall_s.is_nan() || m.stall_s > f.max_stall_s {
             reasons.push(format!(
                 "{}: stalled {:.1} s > {} s",
                 c.name, m.stall_s, f.max_stall_s
@@ -607,7 +607,9 @@ pub fn summary(table: &Table, battery_kwh: f64) -> String {
 fn reason_kind(reason: &str) -> String {
     match reason.split_once(": ") {
         Some((cycle, what)) => {
-            let end = what.find(|c: char| c.is_ascii_digit()).unwrap_or(what.len());
+            let end = what
+                .find(|c: char| c.is_ascii_digit())
+                .unwrap_or(what.len());
             format!("{cycle}: {}", what[..end].trim_end())
         }
         None => reason.to_string(),

@@ -90,7 +90,7 @@ impl StepRange {
 /// round((max − min)/step) + 1, except that the last point never exceeds max
 /// (a span that is not a whole number of steps stops below max).
 pub fn grid_count(min: f64, max: f64, step: f64) -> usize {
-    if !(step > 0.0) || !(max >= min) {
+    if step.is_nan() || step <= 0.0 || min.is_nan() || max.is_nan() || max < min {
         return 0;
     }
     let span = (max - min) / step;

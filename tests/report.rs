@@ -1,0 +1,419 @@
+//! Result tables (MODEL.md §7, §8): feasibility, reference mix, Pareto columns,
+//! CSV files and their README. LaneMetrics here are fabricated for the tests.
+
+use std::path::PathBuf;
+use tractor_sweep::maps::MachineType;
+use tractor_sweep::model::metrics::LaneMetrics;
+use tractor_sweep::params::SimParams;
+use tractor_sweep::report::{
+    build_table, feasibility, mix, summary, write_outputs, CandidateResult, CycleInfo, Feasibility,
+};
+use tractor_sweep::space::{Candidate, Topology};
+
+fn cycles() -> Vec<CycleInfo> {
+    vec![
+        CycleInfo {
+            name: "transport".into(),
+            width_m: None,
+            time_share: 0.3,
+        },
+        CycleInfo {
+            name: "tillage".into(),
+            width_m: Some(3.0),
+            time_share: 0.1,
+        },
+    ]
+}
+
+/// A completed lane within the thresholds.
+fn lane(energy_kwh: f64, time_s: f64) -> LaneMetrics {
+    LaneMetrics {
+        energy_kwh,
+        traction_kwh: 0.9 * energy_kwh,
+        wheel_kwh: 0.8 * energy_kwh,
+        productive_kwh: 0.6 * energy_kwh,
+        time_s,
+        distance_m: 5000.0,
+        completed: true,
+        ..Default::default()
+    }
+}
+
+const LIMITS: Feasibility = Feasibility {
+    max_full_throttle_s: 10.0,
+    max_stall_s: 10.0,
+};
+
+#[test]
+fn feasibility_names_cycle_quantity_value_and_threshold() {
+    let c = cycles();
+    let ok = [lane(1.0, 100.0), lane(1.0, 100.0)];
+    assert_eq!(feasibility(&ok, &c, &LIMITS), (true, String::new()));
+
+    // Exactly at the threshold is still feasible.
+    let mut edge = ok;
+    edge[0].full_throttle_s = 10.0;
+    edge[1].stall_s = 10.0;
+    assert!(feasibility(&edge, &c, &LIMITS).0);
+
+    let mut bad = ok;
+    bad[0].full_throttle_s = 35.2;
+    bad[1].stall_s = 12.04;
+    bad[1].completed = false;
+    let (feasible, reason) = feasibility(&bad, &c, &LIMITS);
+    assert!(!feasible);
+    assert_eq!(
+        reason,
+        "transport: full throttle 35.2 s > 10 s; tillage: stalled 12.0 s > 10 s; \
+         tillage: did not complete within the time limit"
+    );
+
+    let mut nan = ok;
+    nan[0].full_throttle_s = f64::NAN;
+    assert!(!feasibility(&nan, &c, &LIMITS).0);
+}
+
+#[test]
+fn mix_weights_by_normalised_time_share() {
+    // Shares 0.3 and 0.1 → weights 0.75 and 0.25.
+    // transport: 20 kWh in 2 h → 10 kWh/h; wheel 14/2 = 7 kW, traction 18/2 = 9 kW, productive 9/2 = 4.5 kW
+    // tillage: 3 kWh in 0.5 h → 6 kWh/h; wheel 2/0.5 = 4 kW, traction 2.5/0.5 = 5 kW, productive 1/0.5 = 2 kW
+    // kWh/h = 0.75·10 + 0.25·6 = 9; runtime = 100/9 h
+    // wheel = 0.75·7 + 0.25·4 = 6.25; traction = 0.75·9 + 0.25·5 = 8; productive = 0.75·4.5 + 0.25·2 = 3.875
+    // η_DE = 6.25/8 = 0.78125; η_TE = 3.875/6.25 = 0.62; η_PDE = 0.484375
+    let a = LaneMetrics {
+        energy_kwh: 20.0,
+        wheel_kwh: 14.0,
+        traction_kwh: 18.0,
+        productive_kwh: 9.0,
+        time_s: 7200.0,
+        ..Default::default()
+    };
+    let b = LaneMetrics {
+        energy_kwh: 3.0,
+        wheel_kwh: 2.0,
+        traction_kwh: 2.5,
+        productive_kwh: 1.0,
+        time_s: 1800.0,
+        ..Default::default()
+    };
+    let m = mix(&[a, b], &cycles(), 100.0);
+    let close = |x: f64, y: f64| assert!((x - y).abs() < 1e-12, "{x} vs {y}");
+    close(m.energy_kwh_per_h, 9.0);
+    close(m.runtime_h, 100.0 / 9.0);
+    close(m.eta_drivetrain, 0.78125);
+    close(m.eta_tractive, 0.62);
+    close(m.eta_power_delivery, 0.484375);
+}
+
+fn ai(id: usize, front: f64, rear: f64, gears: u32) -> Candidate {
+    Candidate {
+        id,
+        topology: Topology::AxleIndividual,
+        machine_front: MachineType::Psm,
+        machine_rear: MachineType::Psm,
+        gears,
+        power_front_kw: front,
+        power_rear_kw: rear,
+        power_central_kw: 0.0,
+        gear_step: if gears == 2 { 1.5 } else { 1.0 },
+    }
+}
+
+fn cm(id: usize, power: f64) -> Candidate {
+    Candidate {
+        id,
+        topology: Topology::CentralMotor,
+        machine_front: MachineType::Im,
+        machine_rear: MachineType::Im,
+        gears: 1,
+        power_front_kw: 0.0,
+        power_rear_kw: 0.0,
+        power_central_kw: power,
+        gear_step: 1.0,
+    }
+}
+
+/// Both cycles 1 h long, so mix kWh/h = 0.75·E_transport + 0.25·E_tillage;
+/// with E equal in both cycles the mix energy is E.
+fn result(c: Candidate, e: f64) -> CandidateResult {
+    CandidateResult {
+        candidate: c,
+        per_cycle: vec![lane(e, 3600.0), lane(e, 3600.0)],
+    }
+}
+
+/// Installed kW / mix kWh/h:
+/// 0: 80 / 30    front (lowest power)
+/// 1: 120 / 20   front
+/// 2: 150 / 25   dominated by 1 → rank 1
+/// 3: 200 / 15   front (lowest energy among feasible); CM
+/// 4: 100 / 10   infeasible (transport full throttle), would dominate 1 and 2
+/// 5: 160 / 22   two gears, front? 160 ≥ 120 and 22 ≥ 20 → dominated by 1 → rank 1
+fn synthetic() -> Vec<CandidateResult> {
+    let mut r = vec![
+        result(ai(0, 30.0, 50.0, 1), 30.0),
+        result(ai(1, 40.0, 80.0, 1), 20.0),
+        result(ai(2, 50.0, 100.0, 1), 25.0),
+        result(cm(3, 200.0), 15.0),
+        result(ai(4, 30.0, 70.0, 1), 10.0),
+        result(ai(5, 60.0, 100.0, 2), 22.0),
+    ];
+    r[4].per_cycle[0].full_throttle_s = 35.2;
+    // out of order on purpose: the table sorts by id
+    r.swap(0, 5);
+    r
+}
+
+#[test]
+fn table_ranks_only_feasible_candidates() {
+    let t = build_table(synthetic(), &cycles(), &SimParams::default());
+    let ids: Vec<usize> = t.rows.iter().map(|r| r.candidate.id).collect();
+    assert_eq!(ids, vec![0, 1, 2, 3, 4, 5]);
+    let rank: Vec<Option<usize>> = t.rows.iter().map(|r| r.pareto_rank).collect();
+    assert_eq!(
+        rank,
+        vec![Some(0), Some(0), Some(1), Some(0), None, Some(1)]
+    );
+    assert!(!t.rows[4].feasible);
+    assert_eq!(
+        t.rows[4].infeasible_reason,
+        "transport: full throttle 35.2 s > 10 s"
+    );
+    assert_eq!(t.rows[4].crowding, None);
+    // Front 0 by power: 80/30, 120/20, 200/15. Middle: (200−80)/(200−80) + (30−15)/(30−15) = 2.
+    assert_eq!(t.rows[0].crowding, Some(f64::INFINITY));
+    assert_eq!(t.rows[1].crowding, Some(2.0));
+    assert_eq!(t.rows[3].crowding, Some(f64::INFINITY));
+    // Front 1: 150/25 and 160/22, two points → ∞.
+    assert_eq!(t.rows[2].crowding, Some(f64::INFINITY));
+    assert_eq!(t.rows[1].mix.energy_kwh_per_h, 20.0);
+    // Best: AI 1 gear → id 1 (20 kWh/h; id 4 has 10 but is infeasible); AI 2 → 5; CM 1 → 3.
+    let best: Vec<(Topology, u32, Option<usize>)> = t
+        .best
+        .iter()
+        .map(|(&(tp, g), b)| (tp, g, b.map(|i| t.rows[i].candidate.id)))
+        .collect();
+    assert_eq!(
+        best,
+        vec![
+            (Topology::AxleIndividual, 1, Some(1)),
+            (Topology::AxleIndividual, 2, Some(5)),
+            (Topology::CentralMotor, 1, Some(3)),
+        ]
+    );
+}
+
+fn out_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ts-report-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+const CANDIDATE_HEADER: [&str; 19] = [
+    "candidate_id",
+    "topology",
+    "machine_front",
+    "machine_rear",
+    "gears",
+    "power_front_kw",
+    "power_rear_kw",
+    "power_central_kw",
+    "gear_step",
+    "installed_power_kw",
+    "feasible",
+    "infeasible_reason",
+    "mix_energy_kwh_per_h",
+    "mix_runtime_h",
+    "mix_eta_drivetrain",
+    "mix_eta_tractive",
+    "mix_eta_power_delivery",
+    "pareto_rank",
+    "crowding",
+];
+const CYCLE_HEADER: [&str; 24] = [
+    "energy_kwh",
+    "kwh_per_ha",
+    "kwh_per_h",
+    "eta_drivetrain",
+    "eta_tractive",
+    "eta_power_delivery",
+    "runtime_h",
+    "mean_throttle_pct",
+    "full_throttle_s",
+    "stall_s",
+    "regen_kwh",
+    "pto_kwh",
+    "rms_speed_error_kmh",
+    "mean_slip_front",
+    "mean_slip_rear",
+    "traction_kwh",
+    "aux_kwh",
+    "friction_brake_kwh",
+    "wheel_kwh",
+    "productive_kwh",
+    "time_s",
+    "distance_m",
+    "envelope_clamps",
+    "completed",
+];
+
+fn expected_header() -> Vec<String> {
+    let mut h: Vec<String> = CANDIDATE_HEADER.iter().map(|s| s.to_string()).collect();
+    for c in ["transport", "tillage"] {
+        h.extend(CYCLE_HEADER.iter().map(|s| format!("{c}_{s}")));
+    }
+    h
+}
+
+fn read(path: &std::path::Path) -> (Vec<String>, Vec<csv::StringRecord>) {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let h = r.headers().unwrap().iter().map(String::from).collect();
+    let rows = r.records().map(|x| x.unwrap()).collect();
+    (h, rows)
+}
+
+#[test]
+fn csv_files_parse_back_with_the_exact_header() {
+    let mut input = synthetic();
+    // a value that needs all 17 digits to round-trip
+    input[1].per_cycle[0].regen_kwh = 0.1 + 0.2;
+    let t = build_table(input, &cycles(), &SimParams::default());
+    let dir = out_dir("csv");
+    write_outputs(&t, &dir).unwrap();
+
+    let (h, rows) = read(&dir.join("sweep.csv"));
+    assert_eq!(h, expected_header());
+    assert_eq!(rows.len(), 6);
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let r3 = &rows[3];
+    assert_eq!(&r3[col("candidate_id")], "3");
+    assert_eq!(&r3[col("topology")], "central_motor");
+    assert_eq!(&r3[col("machine_front")], "im");
+    assert_eq!(&r3[col("power_front_kw")], "0");
+    assert_eq!(&r3[col("power_central_kw")], "200");
+    assert_eq!(&r3[col("installed_power_kw")], "200");
+    assert_eq!(&r3[col("feasible")], "true");
+    assert_eq!(&r3[col("infeasible_reason")], "");
+    assert_eq!(&r3[col("pareto_rank")], "0");
+    assert_eq!(&r3[col("crowding")], "inf");
+    // runtime on 100 kWh at 0.75·15 + 0.25·15 = 15 kWh/h (to rounding)
+    let mix_e: f64 = r3[col("mix_energy_kwh_per_h")].parse().unwrap();
+    assert!((mix_e - 15.0).abs() < 1e-12, "{mix_e}");
+    let runtime: f64 = r3[col("mix_runtime_h")].parse().unwrap();
+    assert_eq!(runtime, 100.0 / mix_e);
+    // transport has no width → empty; tillage: 15 kWh over 5000 m × 3 m = 1.5 ha → 10 kWh/ha
+    assert_eq!(&r3[col("transport_kwh_per_ha")], "");
+    assert_eq!(r3[col("tillage_kwh_per_ha")].parse::<f64>().unwrap(), 10.0);
+    // η_DE = 0.8/0.9 of the fabricated lane, written to round-trip exactly
+    assert_eq!(
+        r3[col("tillage_eta_drivetrain")].parse::<f64>().unwrap(),
+        (0.8 * 15.0) / (0.9 * 15.0)
+    );
+    assert_eq!(
+        rows[1][col("transport_regen_kwh")].parse::<f64>().unwrap(),
+        0.1 + 0.2
+    );
+    let r4 = &rows[4];
+    assert_eq!(&r4[col("feasible")], "false");
+    assert_eq!(
+        &r4[col("infeasible_reason")],
+        "transport: full throttle 35.2 s > 10 s"
+    );
+    assert_eq!((&r4[col("pareto_rank")], &r4[col("crowding")]), ("", ""));
+
+    // pareto.csv: the feasible rank-0 designs by installed power: 80, 120, 200 kW
+    let (hp, front) = read(&dir.join("pareto.csv"));
+    assert_eq!(hp, expected_header());
+    let ids: Vec<&str> = front.iter().map(|r| &r[0]).collect();
+    assert_eq!(ids, vec!["0", "1", "3"]);
+
+    // best.csv: one row per topology × gears
+    let (hb, best) = read(&dir.join("best.csv"));
+    assert_eq!(hb, expected_header());
+    let best: Vec<(&str, &str, &str)> = best.iter().map(|r| (&r[0], &r[1], &r[4])).collect();
+    assert_eq!(
+        best,
+        vec![
+            ("1", "axle_individual", "1"),
+            ("5", "axle_individual", "2"),
+            ("3", "central_motor", "1")
+        ]
+    );
+
+    // the README explains every column and says objectives are minimised
+    let readme = std::fs::read_to_string(dir.join("README.md")).unwrap();
+    assert!(readme.contains("Every objective is minimised"));
+    for c in CANDIDATE_HEADER {
+        assert!(readme.contains(&format!("`{c}`")), "README lacks {c}");
+    }
+    for c in CYCLE_HEADER {
+        assert!(
+            readme.contains(&format!("`<cycle>_{c}`")),
+            "README lacks {c}"
+        );
+    }
+    assert!(readme.contains("| tillage | 3 | 0.1 |"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn atomic_writes_leave_no_partial_files() {
+    let t = build_table(synthetic(), &cycles(), &SimParams::default());
+    let dir = out_dir("atomic");
+    write_outputs(&t, &dir).unwrap();
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["README.md", "best.csv", "pareto.csv", "sweep.csv"]);
+
+    // A directory where pareto.csv should go makes its rename fail: the error
+    // names the file, sweep.csv stays whole and no temporary file is left.
+    let dir2 = out_dir("atomic-fail");
+    std::fs::create_dir_all(dir2.join("pareto.csv")).unwrap();
+    let e = write_outputs(&t, &dir2).unwrap_err().to_string();
+    assert!(e.contains("pareto.csv"), "{e}");
+    let (_, rows) = read(&dir2.join("sweep.csv"));
+    assert_eq!(rows.len(), 6);
+    let left: Vec<String> = std::fs::read_dir(&dir2)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+    std::fs::remove_dir_all(&dir2).unwrap();
+}
+
+#[test]
+fn duplicate_cycle_names_are_refused() {
+    let mut c = cycles();
+    c[1].name = "transport".into();
+    let t = build_table(synthetic(), &c, &SimParams::default());
+    let dir = out_dir("dup");
+    let e = write_outputs(&t, &dir).unwrap_err().to_string();
+    assert!(e.contains("transport") && e.contains("distinct"), "{e}");
+    assert!(!dir.join("sweep.csv").exists());
+}
+
+#[test]
+fn summary_counts_and_lists_the_best_designs() {
+    let t = build_table(synthetic(), &cycles(), &SimParams::default());
+    let s = summary(&t, 100.0);
+    eprintln!("{s}");
+    assert!(s.contains("6 candidates: 5 feasible, 1 infeasible"), "{s}");
+    assert!(s.contains("1 × transport: full throttle"), "{s}");
+    let table: Vec<&str> = s
+        .lines()
+        .skip_while(|l| !l.trim_start().starts_with("topology "))
+        .collect();
+    assert_eq!(table.len(), 4, "{s}");
+    // CM best: id 3 at 15 kWh/h → 100/15 = 6.67 h on the battery
+    let cm = table.iter().find(|l| l.contains("central_motor")).unwrap();
+    assert!(cm.contains("15.000") && cm.contains("6.67"), "{cm}");
+    // aligned: every line has the same width up to the last column's end
+    let widths: Vec<usize> = table.iter().map(|l| l.chars().count()).collect();
+    assert!(widths.iter().all(|&w| w == widths[0]), "{s}");
+}
