@@ -66,14 +66,18 @@ pub fn feasibility(
     for (m, c) in per_cycle.iter().zip(cycles) {
         if m.full_throttle_s.is_nan() || m.full_throttle_s > f.max_full_throttle_s {
             reasons.push(format!(
-                "{}: full throttle {:.1} s > {} s",
-                c.name, m.full_throttle_s, f.max_full_throttle_s
+                "{}: full throttle {} s > {} s",
+                c.name,
+                over(m.full_throttle_s, f.max_full_throttle_s),
+                f.max_full_throttle_s
             ));
         }
         if m.stall_s.is_nan() || m.stall_s > f.max_stall_s {
             reasons.push(format!(
-                "{}: stalled {:.1} s > {} s",
-                c.name, m.stall_s, f.max_stall_s
+                "{}: stalled {} s > {} s",
+                c.name,
+                over(m.stall_s, f.max_stall_s),
+                f.max_stall_s
             ));
         }
         if !m.completed {
@@ -84,6 +88,17 @@ pub fn feasibility(
         }
     }
     (reasons.is_empty(), reasons.join("; "))
+}
+
+/// A value above its threshold with one decimal, or all its digits where one
+/// decimal would not show it above (10.04 > 10 is not written "10.0 > 10").
+fn over(value: f64, threshold: f64) -> String {
+    let short = format!("{value:.1}");
+    if short.parse::<f64>().is_ok_and(|v| v > threshold) {
+        short
+    } else {
+        format!("{value}")
+    }
 }
 
 /// Reference-mix aggregate of one candidate.

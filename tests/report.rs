@@ -68,6 +68,14 @@ fn feasibility_names_cycle_quantity_value_and_threshold() {
          tillage: did not complete within the time limit"
     );
 
+    // One decimal would hide that 10.04 is above 10.
+    let mut just = ok;
+    just[0].stall_s = 10.04;
+    assert_eq!(
+        feasibility(&just, &c, &LIMITS).1,
+        "transport: stalled 10.04 s > 10 s"
+    );
+
     let mut nan = ok;
     nan[0].full_throttle_s = f64::NAN;
     assert!(!feasibility(&nan, &c, &LIMITS).0);
@@ -416,4 +424,27 @@ fn summary_counts_and_lists_the_best_designs() {
     // aligned: every line has the same width up to the last column's end
     let widths: Vec<usize> = table.iter().map(|l| l.chars().count()).collect();
     assert!(widths.iter().all(|&w| w == widths[0]), "{s}");
+}
+
+#[test]
+fn summary_names_groups_without_a_feasible_design() {
+    let mut input = synthetic();
+    let cm = input.iter_mut().find(|r| r.candidate.id == 3).unwrap();
+    cm.per_cycle[1].completed = false;
+    let t = build_table(input, &cycles(), &SimParams::default());
+    assert_eq!(t.best[&(Topology::CentralMotor, 1)], None);
+    let s = summary(&t, 100.0);
+    assert!(s.contains("6 candidates: 4 feasible, 2 infeasible"), "{s}");
+    assert!(
+        s.contains("1 × tillage: did not complete within the time limit"),
+        "{s}"
+    );
+    let cm = s.lines().find(|l| l.contains("central_motor")).unwrap();
+    assert!(cm.contains("no feasible design"), "{s}");
+    // and best.csv leaves the group out
+    let dir = out_dir("nofeasible");
+    write_outputs(&t, &dir).unwrap();
+    let (_, best) = read(&dir.join("best.csv"));
+    assert_eq!(best.len(), 2);
+    std::fs::remove_dir_all(&dir).unwrap();
 }

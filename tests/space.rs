@@ -136,8 +136,10 @@ fn finer_grid_needs_only_config() {
 
 #[test]
 fn mixed_axle_machines_doubles_ai() {
-    let mut s = SpaceConfig::default();
-    s.mixed_axle_machines = true;
+    let s = SpaceConfig {
+        mixed_axle_machines: true,
+        ..Default::default()
+    };
     let c = enumerate(&s);
     let n = counts(&c);
     assert_eq!(n[&(AI, 1)] + n[&(AI, 2)], 2 * 13_860);
