@@ -1,11 +1,128 @@
+use anyhow::Context;
 use clap::Subcommand;
+use std::io::Write as _;
+use std::path::PathBuf;
+use tractor_sweep::maps::{self, generate, plot, validate, EffMap, Library};
 
 #[derive(Subcommand)]
 pub enum MapsCmd {
+    /// Generate the project's maps from the loss models (writes maps/).
+    Generate {
+        /// Output folder.
+        #[arg(long, default_value = "maps")]
+        out: PathBuf,
+    },
     /// Print each map's figures and its validation against the published maps.
-    Info,
+    Info {
+        /// Read the maps from this folder instead of the compiled-in ones.
+        #[arg(long)]
+        dir: Option<PathBuf>,
+        /// Folder with the published reference maps.
+        #[arg(long)]
+        reference: Option<PathBuf>,
+    },
+    /// Draw one map as an SVG heat image with contours, envelope and legend.
+    Plot {
+        /// Map name (e.g. psm_motor) or path to a map's .csv.
+        map: String,
+        /// Output file (default: <name>.svg).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
-pub fn run(_cmd: MapsCmd) -> anyhow::Result<()> {
-    anyhow::bail!("maps: not built yet")
+pub fn run(cmd: MapsCmd) -> anyhow::Result<()> {
+    match cmd {
+        MapsCmd::Generate { out } => {
+            for m in generate::all_maps() {
+                maps::write_map(&m, &out)?;
+                println!(
+                    "wrote {}",
+                    out.join(format!("{}.csv", m.meta.name)).display()
+                );
+            }
+            Library::load_dir(&out).context("re-reading the generated maps")?;
+        }
+        MapsCmd::Info { dir, reference } => {
+            let lib = match &dir {
+                Some(d) => Library::load_dir(d)?,
+                None => Library::embedded()?,
+            };
+            let refdir =
+                reference.unwrap_or_else(|| validate::default_reference_dir().to_path_buf());
+            let mut out = std::io::stdout().lock();
+            for m in lib.iter() {
+                info(&mut out, m)?;
+                if m.meta.component == "motor" {
+                    let name = validate::reference_name(m.meta.machine);
+                    match validate::Reference::load(&refdir, name) {
+                        Ok(r) => print_validation(&mut out, &validate::validate(m, &r))?,
+                        Err(e) => writeln!(out, "  validation skipped: {e}")?,
+                    }
+                }
+            }
+        }
+        MapsCmd::Plot { map, out } => {
+            let m = if map.ends_with(".csv") {
+                maps::load_map(std::path::Path::new(&map))?
+            } else {
+                Library::embedded()?.get(&map).cloned().with_context(|| {
+                    format!("no map named '{map}' (try psm_motor, im_gearbox_2, … or a .csv path)")
+                })?
+            };
+            let out = out.unwrap_or_else(|| PathBuf::from(format!("{}.svg", m.meta.name)));
+            let text = plot::svg(&m);
+            tractor_sweep::io::write_atomic(&out, |w| w.write_all(text.as_bytes()))?;
+            println!("wrote {}", out.display());
+        }
+    }
+    Ok(())
+}
+
+fn info(out: &mut impl std::io::Write, m: &EffMap) -> std::io::Result<()> {
+    let (e, n, t) = validate::peak(m);
+    let md = &m.meta;
+    writeln!(
+        out,
+        "{}: {} {}{}, P_ref {:.1} kW, base {:.0} rpm, n_max {:.0} rpm, T_max {:.1} N·m, grid {}×{} (Δn {} rpm, ΔT {} N·m); peak η {:.4} at {:.0} rpm, {:.1} N·m",
+        md.name,
+        md.machine,
+        md.component,
+        if md.gears > 0 { format!(" ({} gear{})", md.gears, if md.gears > 1 { "s" } else { "" }) } else { String::new() },
+        md.reference_power_kw,
+        md.base_speed_rpm,
+        md.max_speed_rpm,
+        md.max_torque_nm,
+        m.grid.n_speed,
+        m.grid.n_torque,
+        m.grid.speed_step_rpm,
+        m.grid.torque_step_nm,
+        e,
+        n,
+        t
+    )
+}
+
+fn print_validation(
+    out: &mut impl std::io::Write,
+    v: &validate::Validation,
+) -> std::io::Result<()> {
+    writeln!(
+        out,
+        "  vs {} (torque scaled by k = {:.4}): peak {:.4} at ({:.0} rpm, {:.1} N·m) vs ours {:.4} ({:+.2} points); \
+         mean |Δη| {:.2} points (max {:.2}) over {} common points; near-peak (≥ peak − 1 point) regions {} ref / {} ours, IoU {:.3}",
+        v.reference,
+        v.k,
+        v.peak_ref.0,
+        v.peak_ref.1,
+        v.peak_ref.2,
+        v.peak_ours.0,
+        (v.peak_ours.0 - v.peak_ref.0) * 100.0,
+        v.mean_abs_diff * 100.0,
+        v.max_abs_diff * 100.0,
+        v.n_common,
+        v.n_near_ref,
+        v.n_near_ours,
+        v.iou
+    )
 }

@@ -1,8 +1,17 @@
 //! Efficiency maps (MODEL.md §4): format, loader, generators, validation, plots.
 
+pub mod format;
+pub mod generate;
 pub mod grid;
+pub mod loss;
+pub mod plot;
+pub mod validate;
 
+pub use format::{load_map, load_map_from_str, map_texts, write_map};
 pub use grid::{EffMap, Grid, Lookup, MachineType, MapMeta, Scaled};
+
+use crate::error::{Error, Result};
+use std::path::{Path, PathBuf};
 
 /// The maps of one machine type, all on one grid so a lookup computes its cell once:
 /// motor, inverter, and the gearbox with one and with two gears (over motor-side speed and torque).
@@ -27,5 +36,196 @@ impl Library {
             MachineType::Psm => &self.psm,
             MachineType::Im => &self.im,
         }
+    }
+}
+
+/// File stems of a machine type's maps in `MachineMaps` order.
+pub fn map_names(t: MachineType) -> [String; 4] {
+    [
+        format!("{t}_motor"),
+        format!("{t}_inverter"),
+        format!("{t}_gearbox_1"),
+        format!("{t}_gearbox_2"),
+    ]
+}
+
+impl MachineMaps {
+    /// Checks the four maps form one machine set: the right machine, component and
+    /// gear count each, one grid, one reference power and one envelope.
+    /// `paths` name the four CSV files in errors.
+    pub fn new(t: MachineType, maps: [EffMap; 4], paths: [PathBuf; 4]) -> Result<MachineMaps> {
+        let roles = [
+            ("motor", 0),
+            ("inverter", 0),
+            ("gearbox", 1),
+            ("gearbox", 2),
+        ];
+        let first = &maps[0];
+        for ((m, p), (component, gears)) in maps.iter().zip(&paths).zip(roles) {
+            let (_, toml) = format::companion_paths(p);
+            if m.meta.machine != t {
+                return Err(Error::input(
+                    toml,
+                    0,
+                    "machine",
+                    m.meta.machine,
+                    format!("expected {t}"),
+                ));
+            }
+            if m.meta.component != component {
+                return Err(Error::input(
+                    toml,
+                    0,
+                    "component",
+                    &m.meta.component,
+                    format!("expected {component}"),
+                ));
+            }
+            if component == "gearbox" && m.meta.gears != gears {
+                return Err(Error::input(
+                    toml,
+                    0,
+                    "gears",
+                    m.meta.gears,
+                    format!("expected {gears}"),
+                ));
+            }
+            let (a, b) = (&m.grid, &first.grid);
+            let same = |x: f64, y: f64| (x - y).abs() <= 1e-9 * x.abs().max(y.abs());
+            let against = format!(
+                "differs from {} (the maps of one machine share one grid)",
+                paths[0].display()
+            );
+            if a.n_speed != b.n_speed || !same(a.speed_step_rpm, b.speed_step_rpm) {
+                return Err(Error::input(
+                    p,
+                    0,
+                    "speed_rpm",
+                    format!("{} points, step {}", a.n_speed, a.speed_step_rpm),
+                    format!(
+                        "speed grid {against}: {} points, step {}",
+                        b.n_speed, b.speed_step_rpm
+                    ),
+                ));
+            }
+            if a.n_torque != b.n_torque || !same(a.torque_step_nm, b.torque_step_nm) {
+                return Err(Error::input(
+                    p,
+                    0,
+                    "torque_nm",
+                    format!("{} points, step {}", a.n_torque, a.torque_step_nm),
+                    format!(
+                        "torque grid {against}: {} points, step {}",
+                        b.n_torque, b.torque_step_nm
+                    ),
+                ));
+            }
+            if !same(m.meta.reference_power_kw, first.meta.reference_power_kw) {
+                return Err(Error::input(
+                    toml,
+                    0,
+                    "reference_power_kw",
+                    m.meta.reference_power_kw,
+                    format!(
+                        "reference power {against}: {}",
+                        first.meta.reference_power_kw
+                    ),
+                ));
+            }
+            let (fl, _) = format::companion_paths(p);
+            for (i, (x, y)) in m.torque_max_nm.iter().zip(&first.torque_max_nm).enumerate() {
+                if (x - y).abs() > 1e-6 * y.abs().max(1.0) {
+                    return Err(Error::input(
+                        fl,
+                        i + 1,
+                        "torque_max_nm",
+                        x,
+                        format!("envelope {against}: {y}"),
+                    ));
+                }
+            }
+        }
+        let [motor, inverter, g1, g2] = maps;
+        Ok(MachineMaps {
+            motor,
+            inverter,
+            gearbox: [g1, g2],
+        })
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = &EffMap> {
+        [
+            &self.motor,
+            &self.inverter,
+            &self.gearbox[0],
+            &self.gearbox[1],
+        ]
+        .into_iter()
+    }
+}
+
+macro_rules! embedded_map {
+    ($name:literal) => {
+        (
+            $name,
+            include_str!(concat!("../../maps/", $name, ".csv")),
+            include_str!(concat!("../../maps/", $name, "_fullload.csv")),
+            include_str!(concat!("../../maps/", $name, ".toml")),
+        )
+    };
+}
+
+/// The committed maps, compiled in: (stem, csv, fullload, toml).
+const EMBEDDED: [(&str, &str, &str, &str); 8] = [
+    embedded_map!("psm_motor"),
+    embedded_map!("psm_inverter"),
+    embedded_map!("psm_gearbox_1"),
+    embedded_map!("psm_gearbox_2"),
+    embedded_map!("im_motor"),
+    embedded_map!("im_inverter"),
+    embedded_map!("im_gearbox_1"),
+    embedded_map!("im_gearbox_2"),
+];
+
+impl Library {
+    /// Loads the eight maps `<psm|im>_<motor|inverter|gearbox_1|gearbox_2>.csv` from `dir`.
+    pub fn load_dir(dir: &Path) -> Result<Library> {
+        Self::build(|stem| {
+            let p = dir.join(format!("{stem}.csv"));
+            Ok((format::load_map(&p)?, p))
+        })
+    }
+
+    /// The maps committed in maps/, compiled into the binary.
+    pub fn embedded() -> Result<Library> {
+        Self::build(|stem| {
+            let (_, csv, fl, toml) = EMBEDDED
+                .iter()
+                .find(|e| e.0 == stem)
+                .expect("every map name is embedded");
+            let p = PathBuf::from(format!("maps/{stem}.csv"));
+            Ok((format::load_map_from_str(csv, fl, toml, &p)?, p))
+        })
+    }
+
+    fn build(mut load: impl FnMut(&str) -> Result<(EffMap, PathBuf)>) -> Result<Library> {
+        let mut machine = |t: MachineType| -> Result<MachineMaps> {
+            let [a, b, c, d] = map_names(t).map(|s| load(&s));
+            let (a, b, c, d) = (a?, b?, c?, d?);
+            MachineMaps::new(t, [a.0, b.0, c.0, d.0], [a.1, b.1, c.1, d.1])
+        };
+        Ok(Library {
+            psm: machine(MachineType::Psm)?,
+            im: machine(MachineType::Im)?,
+        })
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = &EffMap> {
+        self.psm.iter().chain(self.im.iter())
+    }
+
+    /// A map by file stem, e.g. "psm_gearbox_2".
+    pub fn get(&self, name: &str) -> Option<&EffMap> {
+        self.iter().find(|m| m.meta.name == name)
     }
 }

@@ -1,0 +1,392 @@
+//! The map file format (maps/README.md): `<name>.csv` (speed_rpm, torque_nm,
+//! efficiency on a regular grid from (0, 0)), `<name>_fullload.csv` (speed_rpm,
+//! torque_max_nm on the same speed points) and `<name>.toml` (MapMeta).
+//! The loader refuses what the simulation cannot use and names file, row,
+//! column and value; the writer prints fixed precision so outputs are byte-stable.
+
+use super::grid::{EffMap, Grid, MapMeta};
+use crate::error::{Error, Result};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Relative tolerance (of a grid step) for a value to sit on a grid point.
+const GRID_TOL: f64 = 1e-3;
+
+/// The full-load and metadata file names that go with a map's CSV.
+pub fn companion_paths(csv: &Path) -> (PathBuf, PathBuf) {
+    let stem = csv
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    (
+        csv.with_file_name(format!("{stem}_fullload.csv")),
+        csv.with_file_name(format!("{stem}.toml")),
+    )
+}
+
+fn read(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
+}
+
+/// Loads `<name>.csv` with `<name>_fullload.csv` and `<name>.toml` beside it.
+pub fn load_map(csv: &Path) -> Result<EffMap> {
+    let (fl, meta) = companion_paths(csv);
+    load_map_from_str(&read(csv)?, &read(&fl)?, &read(&meta)?, csv)
+}
+
+/// Parses a map from its three texts; `csv_path` names the files in errors
+/// (the full-load and metadata names are derived from it).
+pub fn load_map_from_str(csv: &str, fullload: &str, meta: &str, csv_path: &Path) -> Result<EffMap> {
+    let (fl_path, meta_path) = companion_paths(csv_path);
+    let meta = parse_meta(meta, &meta_path)?;
+    let points = parse_table(csv, csv_path, &["speed_rpm", "torque_nm", "efficiency"])?;
+    let (speed_step, n_speed) = regular_axis(&points, 0, "speed_rpm", csv_path)?;
+    let (torque_step, n_torque) = regular_axis(&points, 1, "torque_nm", csv_path)?;
+    let grid = Grid {
+        speed_step_rpm: speed_step,
+        torque_step_nm: torque_step,
+        n_speed,
+        n_torque,
+    };
+    let torque_max_nm = parse_fullload(fullload, &fl_path, &grid)?;
+    check_meta(&meta, &grid, &meta_path)?;
+
+    // Place the points; remember each one's row for messages.
+    let mut cells: Vec<Option<(f64, usize)>> = vec![None; n_speed * n_torque];
+    for (row, v) in &points {
+        let i = (v[0] / speed_step).round() as usize;
+        let j = (v[1] / torque_step).round() as usize;
+        let c = &mut cells[j * n_speed + i];
+        if c.is_some() {
+            return Err(Error::input(
+                csv_path,
+                *row,
+                "speed_rpm,torque_nm",
+                format!("{},{}", v[0], v[1]),
+                "duplicate grid point",
+            ));
+        }
+        *c = Some((v[2], *row));
+    }
+
+    let mut eta = vec![0.0; n_speed * n_torque];
+    for i in 0..n_speed {
+        let tmax = torque_max_nm[i] + GRID_TOL * torque_step;
+        let mut last_row = 0;
+        for j in 0..n_torque {
+            let n = grid.speed_rpm(i);
+            let t = grid.torque_nm(j);
+            let inside = t <= tmax;
+            match cells[j * n_speed + i] {
+                Some((e, row)) => {
+                    let zero_power = i == 0 || j == 0;
+                    let ok = if inside && !zero_power {
+                        e > 0.0 && e <= 1.0
+                    } else {
+                        (0.0..=1.0).contains(&e)
+                    };
+                    if !ok {
+                        let range = if inside && !zero_power {
+                            "(0, 1]"
+                        } else {
+                            "[0, 1]"
+                        };
+                        return Err(Error::input(
+                            csv_path,
+                            row,
+                            "efficiency",
+                            e,
+                            format!("efficiency at ({n} rpm, {t} N·m) must be in {range}"),
+                        ));
+                    }
+                    eta[j * n_speed + i] = e;
+                    last_row = row;
+                }
+                None if inside => {
+                    return Err(Error::input(
+                        csv_path,
+                        last_row,
+                        "torque_nm",
+                        t,
+                        format!(
+                            "hole inside the envelope: grid point ({n} rpm, {t} N·m) is missing \
+                             (after row {last_row}; T_max = {} N·m)",
+                            torque_max_nm[i]
+                        ),
+                    ));
+                }
+                // Above the envelope and not given: the value at the envelope.
+                None => eta[j * n_speed + i] = eta[(j - 1) * n_speed + i],
+            }
+        }
+    }
+    Ok(EffMap {
+        meta,
+        grid,
+        eta,
+        torque_max_nm,
+    })
+}
+
+fn parse_meta(text: &str, path: &Path) -> Result<MapMeta> {
+    toml::from_str::<MapMeta>(text).map_err(|e| {
+        let line = e
+            .span()
+            .map(|s| text[..s.start.min(text.len())].lines().count())
+            .unwrap_or(0);
+        let snippet = e
+            .span()
+            .map(|s| text[s.start.min(text.len())..s.end.min(text.len())].to_string())
+            .unwrap_or_default();
+        Error::input(path, line, "toml", snippet, e.message().to_string())
+    })
+}
+
+fn check_meta(m: &MapMeta, grid: &Grid, path: &Path) -> Result<()> {
+    let bad = |field: &str, v: f64, why: &str| Err(Error::input(path, 0, field, v, why));
+    if !(m.reference_power_kw.is_finite() && m.reference_power_kw > 0.0) {
+        return bad("reference_power_kw", m.reference_power_kw, "must be > 0");
+    }
+    let n_top = grid.max_speed_rpm() * (1.0 + 1e-9);
+    if !(m.max_speed_rpm > 0.0 && m.max_speed_rpm <= n_top) {
+        return bad(
+            "max_speed_rpm",
+            m.max_speed_rpm,
+            "must be in (0, grid max speed]",
+        );
+    }
+    if !(m.base_speed_rpm >= 0.0 && m.base_speed_rpm <= m.max_speed_rpm) {
+        return bad(
+            "base_speed_rpm",
+            m.base_speed_rpm,
+            "must be in [0, max_speed_rpm]",
+        );
+    }
+    if !(m.max_torque_nm > 0.0 && m.max_torque_nm <= grid.max_torque_nm() * (1.0 + 1e-9)) {
+        return bad(
+            "max_torque_nm",
+            m.max_torque_nm,
+            "must be in (0, grid max torque]",
+        );
+    }
+    if !matches!(m.component.as_str(), "motor" | "inverter" | "gearbox") {
+        return Err(Error::input(
+            path,
+            0,
+            "component",
+            &m.component,
+            "must be motor, inverter or gearbox",
+        ));
+    }
+    Ok(())
+}
+
+/// Rows of a CSV with the named columns as numbers: (1-based row, values).
+fn parse_table(text: &str, path: &Path, columns: &[&str]) -> Result<Vec<(usize, Vec<f64>)>> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let headers = rdr
+        .headers()
+        .map_err(|e| Error::input(path, 0, "header", "", e.to_string()))?
+        .clone();
+    let header_line = headers.iter().collect::<Vec<_>>().join(",");
+    let idx: Vec<usize> = columns
+        .iter()
+        .map(|c| {
+            headers.iter().position(|h| h == *c).ok_or_else(|| {
+                Error::input(path, 0, *c, &header_line, format!("missing column '{c}'"))
+            })
+        })
+        .collect::<Result<_>>()?;
+    let mut out = Vec::new();
+    for (k, rec) in rdr.records().enumerate() {
+        let row = k + 1;
+        let rec = rec.map_err(|e| Error::input(path, row, "", "", e.to_string()))?;
+        let mut v = Vec::with_capacity(columns.len());
+        for (c, &ix) in columns.iter().zip(&idx) {
+            let s = rec.get(ix).unwrap_or("");
+            let x: f64 = s
+                .parse()
+                .map_err(|_| Error::input(path, row, *c, s, "not a number"))?;
+            if !x.is_finite() {
+                return Err(Error::input(path, row, *c, s, "not a finite number"));
+            }
+            v.push(x);
+        }
+        out.push((row, v));
+    }
+    if out.is_empty() {
+        return Err(Error::input(path, 0, columns[0], "", "no data rows"));
+    }
+    Ok(out)
+}
+
+/// Step and point count of a regular axis from 0; errors name the first value off it.
+fn regular_axis(
+    points: &[(usize, Vec<f64>)],
+    col: usize,
+    name: &str,
+    path: &Path,
+) -> Result<(f64, usize)> {
+    let mut vals: Vec<f64> = points.iter().map(|(_, v)| v[col]).collect();
+    vals.sort_by(f64::total_cmp);
+    let top = *vals.last().unwrap();
+    let first = vals[0];
+    let eps = 1e-9 * top.abs().max(1.0);
+    let find_row = |x: f64| {
+        points
+            .iter()
+            .find(|(_, v)| v[col] == x)
+            .map(|p| p.0)
+            .unwrap_or(0)
+    };
+    if first.abs() > eps {
+        return Err(Error::input(
+            path,
+            find_row(first),
+            name,
+            first,
+            "the grid must start at 0",
+        ));
+    }
+    // distinct values, which must be 0, Δ, 2Δ, … with Δ the first difference
+    let mut distinct: Vec<f64> = Vec::new();
+    for &x in &vals {
+        if distinct.last().is_none_or(|&l| x - l > eps) {
+            distinct.push(x);
+        }
+    }
+    if distinct.len() < 2 {
+        return Err(Error::input(
+            path,
+            0,
+            name,
+            top,
+            "the grid needs at least two points on this axis",
+        ));
+    }
+    let first_step = distinct[1] - distinct[0];
+    for (k, &x) in distinct.iter().enumerate() {
+        if (x - k as f64 * first_step).abs() > GRID_TOL * first_step {
+            return Err(Error::input(
+                path,
+                find_row(x),
+                name,
+                x,
+                format!(
+                    "not on the regular grid (step {first_step}, starting at 0): expected {}",
+                    k as f64 * first_step
+                ),
+            ));
+        }
+    }
+    let count = distinct.len() - 1;
+    let step = top / count as f64;
+    Ok((step, count + 1))
+}
+
+fn parse_fullload(text: &str, path: &Path, grid: &Grid) -> Result<Vec<f64>> {
+    let rows = parse_table(text, path, &["speed_rpm", "torque_max_nm"])?;
+    if rows.len() != grid.n_speed {
+        return Err(Error::input(
+            path,
+            rows.len(),
+            "speed_rpm",
+            rows.len(),
+            format!(
+                "full-load curve must list the map's {} speed points",
+                grid.n_speed
+            ),
+        ));
+    }
+    let mut out = Vec::with_capacity(rows.len());
+    for (i, (row, v)) in rows.iter().enumerate() {
+        let n = grid.speed_rpm(i);
+        if (v[0] - n).abs() > GRID_TOL * grid.speed_step_rpm {
+            return Err(Error::input(
+                path,
+                *row,
+                "speed_rpm",
+                v[0],
+                format!("expected the map's speed point {n} rpm (same speeds, ascending)"),
+            ));
+        }
+        let t = v[1];
+        let top = grid.max_torque_nm() * (1.0 + 1e-9);
+        if !(t > 0.0 && t <= top) {
+            return Err(Error::input(
+                path,
+                *row,
+                "torque_max_nm",
+                t,
+                format!(
+                    "must be in (0, {}] (the grid's torque range)",
+                    grid.max_torque_nm()
+                ),
+            ));
+        }
+        if let Some(&prev) = out.last() {
+            if t > prev * (1.0 + 1e-9) {
+                return Err(Error::input(
+                    path,
+                    *row,
+                    "torque_max_nm",
+                    t,
+                    format!("envelope must not rise with speed (previous {prev} N·m)"),
+                ));
+            }
+        }
+        out.push(t);
+    }
+    Ok(out)
+}
+
+/// The three file texts of a map, fixed precision: (csv, fullload, toml).
+pub fn map_texts(m: &EffMap) -> (String, String, String) {
+    let g = &m.grid;
+    let mut csv = String::with_capacity(g.n_speed * g.n_torque * 28);
+    csv.push_str("speed_rpm,torque_nm,efficiency\n");
+    for i in 0..g.n_speed {
+        for j in 0..g.n_torque {
+            let _ = writeln!(
+                csv,
+                "{:.3},{:.4},{:.6}",
+                g.speed_rpm(i),
+                g.torque_nm(j),
+                m.at(i, j)
+            );
+        }
+    }
+    let mut fl = String::from("speed_rpm,torque_max_nm\n");
+    for i in 0..g.n_speed {
+        let _ = writeln!(fl, "{:.3},{:.4}", g.speed_rpm(i), m.torque_max_nm[i]);
+    }
+    let md = &m.meta;
+    let toml = format!(
+        "name = \"{}\"\ncomponent = \"{}\"\nmachine = \"{}\"\nreference_power_kw = {:.3}\n\
+         base_speed_rpm = {:.3}\nmax_speed_rpm = {:.3}\nmax_torque_nm = {:.4}\ngears = {}\n\
+         generator = \"{}\"\n",
+        md.name,
+        md.component,
+        md.machine,
+        md.reference_power_kw,
+        md.base_speed_rpm,
+        md.max_speed_rpm,
+        md.max_torque_nm,
+        md.gears,
+        md.generator
+    );
+    (csv, fl, toml)
+}
+
+/// Writes `<dir>/<name>.csv`, `_fullload.csv` and `.toml`, each atomically.
+pub fn write_map(m: &EffMap, dir: &Path) -> Result<()> {
+    let (csv, fl, toml) = map_texts(m);
+    let base = dir.join(format!("{}.csv", m.meta.name));
+    let (fl_path, toml_path) = companion_paths(&base);
+    for (p, text) in [(&base, csv), (&fl_path, fl), (&toml_path, toml)] {
+        crate::io::write_atomic(p, |w| w.write_all(text.as_bytes()))?;
+    }
+    Ok(())
+}

@@ -1,0 +1,291 @@
+//! Efficiency maps (MODEL.md §4): the file format and its refusals, the committed
+//! maps reproduced by the generator, lookups and scaling on a real map, and the
+//! validation against the published reference maps.
+
+use std::path::{Path, PathBuf};
+use tractor_sweep::maps::{
+    generate, load_map, load_map_from_str, loss, map_texts, validate, write_map, Library,
+    MachineType,
+};
+
+const META: &str = "name = \"t\"\ncomponent = \"motor\"\nmachine = \"psm\"\nreference_power_kw = 10.0\n\
+base_speed_rpm = 100.0\nmax_speed_rpm = 200.0\nmax_torque_nm = 20.0\ngears = 0\ngenerator = \"test\"\n";
+const FULLLOAD: &str = "speed_rpm,torque_max_nm\n0,20\n100,20\n200,10\n";
+
+/// A 3 × 3 map (speeds 0, 100, 200 rpm; torques 0, 10, 20 N·m), rows speed-major.
+fn rows() -> Vec<String> {
+    let mut v = Vec::new();
+    for n in [0, 100, 200] {
+        for t in [0, 10, 20] {
+            let e = if n == 0 || t == 0 { 0.0 } else { 0.9 };
+            v.push(format!("{n},{t},{e}"));
+        }
+    }
+    v
+}
+
+fn text(rows: &[String]) -> String {
+    format!("speed_rpm,torque_nm,efficiency\n{}\n", rows.join("\n"))
+}
+
+fn refuse(csv: &str, fullload: &str, want: &[&str]) {
+    let err = load_map_from_str(csv, fullload, META, Path::new("bench/x.csv"))
+        .expect_err("the loader must refuse this map")
+        .to_string();
+    for w in want {
+        assert!(err.contains(w), "message '{err}' lacks '{w}'");
+    }
+}
+
+#[test]
+fn a_valid_small_map_loads() {
+    let m = load_map_from_str(&text(&rows()), FULLLOAD, META, Path::new("x.csv")).unwrap();
+    assert_eq!((m.grid.n_speed, m.grid.n_torque), (3, 3));
+    assert_eq!(m.grid.speed_step_rpm, 100.0);
+    assert_eq!(m.at(2, 1), 0.9);
+}
+
+#[test]
+fn refuses_a_non_regular_grid() {
+    let mut r = rows();
+    r[6] = "250,0,0".into(); // data row 7
+    refuse(
+        &text(&r),
+        FULLLOAD,
+        &["bench/x.csv", "row 7", "speed_rpm", "'250'", "regular grid"],
+    );
+}
+
+#[test]
+fn refuses_efficiency_out_of_range() {
+    let mut r = rows();
+    r[4] = "100,10,1.2".into();
+    refuse(
+        &text(&r),
+        FULLLOAD,
+        &["bench/x.csv", "row 5", "efficiency", "'1.2'", "(0, 1]"],
+    );
+    // 0 is refused where the output power is not 0
+    r[4] = "100,10,0".into();
+    refuse(&text(&r), FULLLOAD, &["row 5", "efficiency", "'0'"]);
+}
+
+#[test]
+fn refuses_nan() {
+    let mut r = rows();
+    r[5] = "100,20,NaN".into();
+    refuse(
+        &text(&r),
+        FULLLOAD,
+        &["bench/x.csv", "row 6", "efficiency", "'NaN'", "finite"],
+    );
+}
+
+#[test]
+fn refuses_a_hole_inside_the_envelope() {
+    let mut r = rows();
+    r.remove(4); // (100 rpm, 10 N·m); the point below it is data row 4
+    refuse(
+        &text(&r),
+        FULLLOAD,
+        &["bench/x.csv", "row 4", "torque_nm", "'10'", "hole"],
+    );
+}
+
+#[test]
+fn refuses_a_rising_envelope() {
+    let fl = "speed_rpm,torque_max_nm\n0,10\n100,20\n200,10\n";
+    refuse(
+        &text(&rows()),
+        fl,
+        &[
+            "bench/x_fullload.csv",
+            "row 2",
+            "torque_max_nm",
+            "'20'",
+            "must not rise",
+        ],
+    );
+}
+
+#[test]
+fn refuses_a_full_load_curve_on_other_speeds() {
+    let fl = "speed_rpm,torque_max_nm\n0,20\n150,20\n200,10\n";
+    refuse(
+        &text(&rows()),
+        fl,
+        &["bench/x_fullload.csv", "row 2", "speed_rpm", "'150'"],
+    );
+}
+
+#[test]
+fn refuses_a_missing_column() {
+    let csv = text(&rows()).replace("torque_nm", "torque");
+    refuse(
+        &csv,
+        FULLLOAD,
+        &[
+            "bench/x.csv",
+            "row 0",
+            "torque_nm",
+            "speed_rpm,torque,efficiency",
+            "missing column",
+        ],
+    );
+}
+
+#[test]
+fn fills_points_above_the_envelope_of_a_published_style_map() {
+    // (200 rpm, 20 N·m) is above T_max(200) = 10 and not listed: it takes the
+    // value at the envelope of its column, η(200, 10) = 0.8.
+    let mut r = rows();
+    r[7] = "200,10,0.8".into();
+    r.remove(8);
+    let m = load_map_from_str(&text(&r), FULLLOAD, META, Path::new("x.csv")).unwrap();
+    assert_eq!(m.at(2, 2), 0.8);
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ts-maps-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn refuses_a_machine_set_on_two_grids() {
+    let dir = temp_dir("grids");
+    for m in generate::all_maps() {
+        write_map(&m, &dir).unwrap();
+    }
+    // psm_gearbox_2 on every other speed point: 51 points of 320 rpm
+    let mut g = generate::gearbox_map(MachineType::Psm, 2);
+    let keep: Vec<usize> = (0..g.grid.n_speed).step_by(2).collect();
+    let mut eta = Vec::new();
+    for j in 0..g.grid.n_torque {
+        for &i in &keep {
+            eta.push(g.at(i, j));
+        }
+    }
+    g.torque_max_nm = keep.iter().map(|&i| g.torque_max_nm[i]).collect();
+    g.grid.n_speed = keep.len();
+    g.grid.speed_step_rpm *= 2.0;
+    g.eta = eta;
+    write_map(&g, &dir).unwrap();
+    let err = Library::load_dir(&dir).unwrap_err().to_string();
+    std::fs::remove_dir_all(&dir).unwrap();
+    for w in [
+        "psm_gearbox_2.csv",
+        "row 0",
+        "speed_rpm",
+        "'51 points, step 320'",
+        "psm_motor.csv",
+    ] {
+        assert!(err.contains(w), "message '{err}' lacks '{w}'");
+    }
+}
+
+fn committed() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("maps")
+}
+
+#[test]
+fn generator_reproduces_the_committed_maps_byte_for_byte() {
+    for m in generate::all_maps() {
+        let (csv, fl, toml) = map_texts(&m);
+        let name = &m.meta.name;
+        for (suffix, want) in [(".csv", csv), ("_fullload.csv", fl), (".toml", toml)] {
+            let p = committed().join(format!("{name}{suffix}"));
+            let have = std::fs::read_to_string(&p).unwrap();
+            assert!(have == want, "{} differs from `maps generate`", p.display());
+        }
+    }
+}
+
+#[test]
+fn embedded_library_equals_the_folder_and_shares_one_grid_per_machine() {
+    let lib = Library::embedded().unwrap();
+    assert_eq!(lib, Library::load_dir(&committed()).unwrap());
+    for t in MachineType::ALL {
+        let mm = lib.machine(t);
+        for m in mm.iter() {
+            assert_eq!(m.grid, mm.motor.grid, "{}", m.meta.name);
+            assert_eq!(m.torque_max_nm, mm.motor.torque_max_nm, "{}", m.meta.name);
+            assert!(m.grid.n_speed >= 90 && m.grid.n_speed <= 130);
+        }
+    }
+}
+
+#[test]
+fn generated_envelope_is_constant_torque_then_constant_power() {
+    let m = load_map(&committed().join("psm_motor.csv")).unwrap();
+    // T_max = 310 N·m up to 150 kW/310 N·m = 483.87 rad/s = 4620.6 rpm
+    assert_eq!(m.torque_max(4480.0), 310.0);
+    // at 16000 rpm: 150000/1675.516 = 89.5247 N·m (written with 4 decimals)
+    assert!((m.torque_max(16000.0) - 89.5247).abs() < 1e-4);
+    assert!((m.meta.base_speed_rpm - 4620.6).abs() < 0.05);
+}
+
+#[test]
+fn lookup_on_the_psm_map_at_and_between_grid_points() {
+    let m = load_map(&committed().join("psm_motor.csv")).unwrap();
+    let p = loss::PsmParams::default();
+    // grid point (i = 20, j = 50): 3200 rpm, 155 N·m; stored with 6 decimals
+    let at = m.lookup(3200.0, 155.0).eta;
+    assert_eq!(at, m.at(20, 50));
+    assert!((at - loss::psm_point(&p, 3200.0, 155.0).efficiency()).abs() <= 5e-7);
+    // between: 3240 rpm (a = 0.25), 156.55 N·m (b = 0.5)
+    let want = 0.75 * 0.5 * m.at(20, 50)
+        + 0.25 * 0.5 * m.at(21, 50)
+        + 0.75 * 0.5 * m.at(20, 51)
+        + 0.25 * 0.5 * m.at(21, 51);
+    assert!((m.lookup(3240.0, 156.55).eta - want).abs() < 1e-12);
+    // and it stays close to the model itself (the map is smooth there)
+    assert!((want - loss::psm_point(&p, 3240.0, 156.55).efficiency()).abs() < 2e-4);
+}
+
+#[test]
+fn scaling_a_generated_map() {
+    let lib = Library::embedded().unwrap();
+    let m = &lib.im.motor; // 150 kW reference
+    let s = m.scaled(75.0); // k = 0.5
+    assert_eq!(s.k, 0.5);
+    // envelope halves: 150 N·m below base, 0.5·150000/ω above (at 12000 rpm 59.68 N·m)
+    assert!((s.torque_max(2000.0) - 150.0).abs() < 1e-9);
+    assert!((s.torque_max(12000.0) - 0.5 * 119.3662).abs() < 1e-4);
+    // η_P(n, T) = η_ref(n, T/k)
+    assert_eq!(s.lookup(5000.0, 60.0).eta, m.lookup(5000.0, 120.0).eta);
+    // outside the scaled envelope the lookup clamps and says so
+    let l = s.lookup(12000.0, 100.0);
+    assert!(l.clamped);
+    assert_eq!(l.eta, m.lookup(12000.0, m.torque_max(12000.0)).eta);
+}
+
+#[test]
+fn motor_maps_match_the_published_maps() {
+    let lib = Library::embedded().unwrap();
+    let dir = validate::default_reference_dir();
+    for t in MachineType::ALL {
+        let m = &lib.machine(t).motor;
+        let r = validate::Reference::load(dir, validate::reference_name(t)).unwrap();
+        let v = validate::validate(m, &r);
+        let dpeak = (v.peak_ours.0 - v.peak_ref.0) * 100.0;
+        eprintln!(
+            "{t}: peak Δ {dpeak:+.2} points, mean |Δη| {:.2} points over {}, IoU {:.3}",
+            v.mean_abs_diff * 100.0,
+            v.n_common,
+            v.iou
+        );
+        assert!(dpeak.abs() <= 1.5, "{t}: peak differs by {dpeak} points");
+        assert!(
+            v.mean_abs_diff <= 0.03,
+            "{t}: mean |Δη| = {}",
+            v.mean_abs_diff
+        );
+        assert!(
+            v.n_common > 10_000,
+            "{t}: only {} common points",
+            v.n_common
+        );
+        assert!(v.iou >= 0.5, "{t}: near-peak IoU {}", v.iou);
+    }
+}
