@@ -164,7 +164,7 @@ pub fn svg(m: &EffMap) -> String {
     }
     let _ = writeln!(s, "</g>");
     // contours with one label each
-    for l in levels(lo, hi) {
+    for (k, l) in levels(lo, hi).into_iter().enumerate() {
         let segs = contour_segments(m, l);
         if segs.is_empty() {
             continue;
@@ -194,7 +194,9 @@ pub fn svg(m: &EffMap) -> String {
                     && n < 0.95 * g.max_speed_rpm()
             })
             .collect();
-        if let Some([a, _]) = inside.get(inside.len() / 2) {
+        // stagger the labels of neighbouring levels so they do not stack
+        let frac = [0.5, 0.25, 0.75][k % 3];
+        if let Some([a, _]) = inside.get((inside.len() as f64 * frac) as usize) {
             let (x, y) = (px(a.0 * g.speed_step_rpm), py(a.1 * g.torque_step_nm));
             let _ = writeln!(
                 s,
