@@ -1,0 +1,898 @@
+//! Cycle synthesizer: raw 10 Hz recordings that stand in for the method
+//! paper's unpublished ones (MODEL.md §5, both tables).
+//!
+//! A field operation is a row of passes (implement in work) joined by
+//! headland turns (lifted, ≈ 5 km/h); the first turn has a stop, the cycle
+//! starts at rest in work and ends at rest, lifted for the final stop. Transport is a hilly road (grades up to ±2 %)
+//! with a 10.6 t trailer. The kinematics come from a smooth speed follower
+//! (critically damped, 50 Hz internal step) with a power cap: where 100 kW
+//! would not hold the speed (peaks of draft, uphill, accelerating the trailer)
+//! the tractor slows down. The engine signals are physically consistent with
+//! the loads: the slip is the one the tire model (§6) needs for the traction,
+//! P_trac = F_gross·v_wheel and P_eng = (P_trac/η_T + P_pto/η_pto)/(1 − 0.137),
+//! so that preprocessing inverts them. The in-work speed (the cruise speed
+//! for transport), the load scales and the stop's length are solved for so
+//! that distance, mean speed, in-work share and in-work loads match the tables.
+//! All randomness is a seeded splitmix64; numbers are written with fixed
+//! precision, so one seed always gives the same bytes.
+
+use super::preprocess::{
+    axle_tire_states, gross_traction_n, rolling_resistance_n, trailer_draft_n, PreprocessParams,
+};
+use super::recording::{load_from_str, meta_to_toml, samples_to_csv, CycleMeta, Recording, Sample};
+use crate::model::tire::{traction_amplitude, wheel_speed_for_slip};
+use crate::model::vehicle::{drag_force, slope_force};
+use crate::params::{SimParams, SoilCoefficients, Tractor};
+use std::f64::consts::PI;
+
+/// Seed of the committed reference cycles in `cycles/`.
+pub const REFERENCE_SEED: u64 = 2025;
+/// Rated power of the recorded diesel tractor; no synthesized engine signal exceeds it.
+pub const ENGINE_RATED_W: f64 = 104e3;
+/// The synthesized driver keeps the engine at or below this.
+const ENGINE_CAP_W: f64 = 100e3;
+/// Engine reference torque written to the recordings (SPN 544).
+pub const ENGINE_REF_TORQUE_NM: f64 = 600.0;
+/// Headland-turn speed.
+pub const TURN_SPEED_KMH: f64 = 5.0;
+
+const DT: f64 = 0.02;
+const SUBSTEPS: usize = 5; // 10 Hz samples
+const RAMP_SPEED_M: f64 = 8.0;
+const RAMP_DRAFT_IN_M: f64 = 1.5;
+const RAMP_DRAFT_OUT_M: f64 = 1.0;
+const RAMP_PTO_M: f64 = 0.5;
+
+/// The five reference operations, in the reference order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Operation {
+    Tillage,
+    Fertilizing,
+    SeedDrill,
+    Mowing,
+    Transport,
+}
+
+impl Operation {
+    pub const ALL: [Operation; 5] = [
+        Operation::Tillage,
+        Operation::Fertilizing,
+        Operation::SeedDrill,
+        Operation::Mowing,
+        Operation::Transport,
+    ];
+
+    /// Operation key (file stem, column names).
+    pub fn key(self) -> &'static str {
+        self.spec().key
+    }
+
+    pub fn from_key(key: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|o| o.key() == key)
+    }
+
+    /// Targets and load estimates of MODEL.md §5 (both tables).
+    pub fn spec(self) -> OpSpec {
+        let field = |passes, turn_m, in_work_share, draft_kn, draft_fluct, pto| {
+            OpKind::Field(FieldSpec {
+                passes,
+                turn_m,
+                in_work_share,
+                draft_kn,
+                draft_fluct,
+                pto,
+            })
+        };
+        match self {
+            Operation::Tillage => OpSpec {
+                key: "tillage",
+                description: "tillage with a disc harrow",
+                distance_m: 638.0,
+                mean_speed_kmh: 9.9,
+                width_m: Some(3.0),
+                cone_index_kpa: 900.0,
+                time_share: 0.45,
+                kind: field(3, 10.0, 0.90, 17.0, 0.15, None),
+            },
+            Operation::Fertilizing => OpSpec {
+                key: "fertilizing",
+                description: "fertilizing with a mounted spreader",
+                distance_m: 319.0,
+                mean_speed_kmh: 9.5,
+                width_m: Some(15.0),
+                cone_index_kpa: 700.0,
+                time_share: 0.12,
+                kind: field(2, 8.0, 0.90, 0.3, 0.10, Some((2.5, 540.0))),
+            },
+            Operation::SeedDrill => OpSpec {
+                key: "seed_drill",
+                description: "seed drill combination (power harrow and drill)",
+                distance_m: 97.0,
+                mean_speed_kmh: 6.8,
+                width_m: Some(3.0),
+                cone_index_kpa: 450.0,
+                time_share: 0.10,
+                kind: field(2, 10.0, 0.70, 9.0, 0.10, Some((15.0, 1000.0))),
+            },
+            Operation::Mowing => OpSpec {
+                key: "mowing",
+                description: "mowing with front and rear mowers",
+                distance_m: 272.0,
+                mean_speed_kmh: 10.1,
+                width_m: Some(8.3),
+                cone_index_kpa: 1200.0,
+                time_share: 0.15,
+                kind: field(3, 12.0, 0.75, 1.5, 0.10, Some((14.0, 1000.0))),
+            },
+            Operation::Transport => OpSpec {
+                key: "transport",
+                description: "transport with a 10.6 t trailer on a hilly farm road",
+                distance_m: 711.0,
+                mean_speed_kmh: 28.7,
+                width_m: None,
+                cone_index_kpa: 1800.0,
+                time_share: 0.18,
+                kind: OpKind::Road {
+                    trailer_mass_kg: 10_600.0,
+                    stop_s: 2.0,
+                },
+            },
+        }
+    }
+}
+
+/// Targets of one reference operation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OpSpec {
+    pub key: &'static str,
+    pub description: &'static str,
+    pub distance_m: f64,
+    pub mean_speed_kmh: f64,
+    pub width_m: Option<f64>,
+    pub cone_index_kpa: f64,
+    pub time_share: f64,
+    pub kind: OpKind,
+}
+
+impl OpSpec {
+    pub fn duration_s(&self) -> f64 {
+        self.distance_m / (self.mean_speed_kmh / 3.6)
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum OpKind {
+    Field(FieldSpec),
+    /// Transport: trailer, and the stop before moving off (its length is solved).
+    Road {
+        trailer_mass_kg: f64,
+        stop_s: f64,
+    },
+}
+
+/// A field operation: passes, turns and in-work loads.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldSpec {
+    pub passes: usize,
+    pub turn_m: f64,
+    pub in_work_share: f64,
+    /// Mean draft in work and its fluctuation (± fraction).
+    pub draft_kn: f64,
+    pub draft_fluct: f64,
+    /// Mean PTO power in work (kW) at a PTO speed (rpm).
+    pub pto: Option<(f64, f64)>,
+}
+
+/// A synthesized recording and the loads it was made from, sample by sample.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Synthesized {
+    pub recording: Recording,
+    /// Draft behind the tractor (implement, or trailer for transport), N.
+    pub truth_draft_n: Vec<f64>,
+    pub truth_pto_power_w: Vec<f64>,
+}
+
+/// The CSV and sidecar text of a recording (byte-stable).
+pub fn recording_files(rec: &Recording) -> (String, String) {
+    (samples_to_csv(&rec.samples), meta_to_toml(&rec.meta))
+}
+
+/// splitmix64: tiny, seeded, the same numbers forever.
+pub struct SplitMix64(u64);
+
+impl SplitMix64 {
+    pub fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    pub fn next_f64(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next_f64()
+    }
+}
+
+/// Sum of sines over distance, normalised to [−1, 1].
+struct Wiggle {
+    parts: Vec<(f64, f64, f64)>, // (amplitude, wavenumber, phase)
+}
+
+impl Wiggle {
+    fn new(rng: &mut SplitMix64, wavelengths_m: &[f64]) -> Self {
+        let mut parts: Vec<(f64, f64, f64)> = wavelengths_m
+            .iter()
+            .map(|&l| {
+                let amp = rng.range(0.5, 1.0);
+                let lambda = l * rng.range(0.8, 1.25);
+                (amp, 2.0 * PI / lambda, rng.range(0.0, 2.0 * PI))
+            })
+            .collect();
+        let sum: f64 = parts.iter().map(|p| p.0).sum();
+        parts.iter_mut().for_each(|p| p.0 /= sum);
+        Self { parts }
+    }
+    fn at(&self, x: f64) -> f64 {
+        self.parts
+            .iter()
+            .map(|&(a, k, p)| a * (k * x + p).sin())
+            .sum()
+    }
+}
+
+/// Altitude as a sum of sinusoids with given peak grades: h(x) and θ(x).
+struct Terrain {
+    base_m: f64,
+    parts: Vec<(f64, f64, f64)>, // (grade amplitude, wavenumber, phase)
+}
+
+impl Terrain {
+    fn altitude(&self, x: f64) -> f64 {
+        self.base_m
+            + self
+                .parts
+                .iter()
+                .map(|&(g, k, p)| g / k * (k * x + p).sin())
+                .sum::<f64>()
+    }
+    fn slope_rad(&self, x: f64) -> f64 {
+        self.parts
+            .iter()
+            .map(|&(g, k, p)| g * (k * x + p).cos())
+            .sum::<f64>()
+            .atan()
+    }
+}
+
+/// The recorded tractor: solves the slip for the traction and gives the engine power.
+struct Rig {
+    tractor: Tractor,
+    soil: SoilCoefficients,
+    ci_kpa: f64,
+    v_min: f64,
+    trailer_kg: Option<f64>,
+    pp: PreprocessParams,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Load {
+    v_wheel: f64,
+    /// Implement or trailer draft.
+    draft_n: f64,
+    engine_w: f64,
+}
+
+impl Rig {
+    fn load(&self, v: f64, a: f64, slope: f64, implement_n: f64, pto_w: f64) -> Load {
+        let t = &self.tractor;
+        let draft = implement_n
+            + self
+                .trailer_kg
+                .map_or(0.0, |m| trailer_draft_n(m, self.pp.trailer_c_rr, slope, a));
+        let pto_engine = pto_w / self.pp.eta_pto_f314;
+        let standing = v == 0.0 && a == 0.0;
+        let (v_wheel, p_trac) = if standing {
+            (0.0, 0.0)
+        } else {
+            let air = drag_force(t, v);
+            let states = axle_tire_states(t, &self.soil, self.ci_kpa, slope, draft, air, a);
+            let f_req = draft + slope_force(t, slope) + air + t.mass_kg * a;
+            let s = solve_slip(&states, f_req, &self.soil);
+            let v_wheel = wheel_speed_for_slip(s, v, self.v_min);
+            (v_wheel, gross_traction_n(&states, s, &self.soil) * v_wheel)
+        };
+        let engine_w =
+            (p_trac.max(0.0) / self.pp.eta_t_f314 + pto_engine) / (1.0 - self.pp.aux_share);
+        Load {
+            v_wheel,
+            draft_n: draft,
+            engine_w,
+        }
+    }
+
+    /// Largest acceleration ≤ `a_hi` that keeps the engine at the cap.
+    fn accel_cap(&self, v: f64, slope: f64, implement_n: f64, pto_w: f64, a_hi: f64) -> f64 {
+        let g = |a: f64| self.load(v, a, slope, implement_n, pto_w).engine_w - ENGINE_CAP_W;
+        let (mut lo, mut hi) = (-3.0, a_hi);
+        let (mut g_lo, mut g_hi) = (g(lo), g(hi));
+        if g_lo >= 0.0 {
+            return lo;
+        }
+        // Illinois regula falsi: the power is nearly linear in a.
+        let mut side = 0;
+        for _ in 0..60 {
+            let a = (lo * g_hi - hi * g_lo) / (g_hi - g_lo);
+            let ga = g(a);
+            if ga.abs() < 1.0 || hi - lo < 1e-9 {
+                return if ga <= 0.0 { a } else { lo };
+            }
+            if ga > 0.0 {
+                hi = a;
+                g_hi = ga;
+                if side == 1 {
+                    g_lo *= 0.5;
+                }
+                side = 1;
+            } else {
+                lo = a;
+                g_lo = ga;
+                if side == -1 {
+                    g_hi *= 0.5;
+                }
+                side = -1;
+            }
+        }
+        lo
+    }
+}
+
+/// Slip at which Σ 2·F_w·(GT(s) − ρ(s)) = F_req, both axles at the same slip;
+/// safeguarded Newton on [−0.5, 0.5], where the net traction rises with s.
+fn solve_slip(states: &[(f64, f64); 2], f_req: f64, c: &SoilCoefficients) -> f64 {
+    let f = |s: f64| gross_traction_n(states, s, c) - rolling_resistance_n(states, s, c) - f_req;
+    let df = |s: f64| -> f64 {
+        states
+            .iter()
+            .map(|&(fw, bn)| {
+                2.0 * fw
+                    * (traction_amplitude(bn, c) * c.gt_c * (-c.gt_c * s.abs()).exp()
+                        - c.rr_b * s.signum() / bn.sqrt())
+            })
+            .sum()
+    };
+    let (mut lo, mut hi) = (-0.5, 0.5);
+    if f(hi) <= 0.0 {
+        return hi;
+    }
+    if f(lo) >= 0.0 {
+        return lo;
+    }
+    let mut s = 0.0;
+    for _ in 0..100 {
+        let fs = f(s);
+        if fs.abs() < 1e-7 {
+            break;
+        }
+        if fs > 0.0 {
+            hi = s;
+        } else {
+            lo = s;
+        }
+        let next = s - fs / df(s);
+        s = if next > lo && next < hi {
+            next
+        } else {
+            0.5 * (lo + hi)
+        };
+        if hi - lo < 1e-14 {
+            break;
+        }
+    }
+    s
+}
+
+/// Where the route is at distance x.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Leg {
+    /// In work: pass start and end.
+    Pass {
+        start: f64,
+        end: f64,
+    },
+    Turn,
+    Road,
+}
+
+/// Everything one run of the kinematics needs.
+struct Plan {
+    rig: Rig,
+    terrain: Terrain,
+    legs: Vec<(f64, f64, Leg)>,
+    /// Stop positions with their dwell (s); the last one is the end of the cycle.
+    stops: Vec<(f64, f64)>,
+    dwell_at_start_s: f64,
+    v_low: f64,
+    v_high: f64,
+    follow_omega: f64,
+    brake_decel: f64,
+    draft_wiggle: Option<Wiggle>,
+    pto_wiggle: Option<Wiggle>,
+    draft_scale_n: f64,
+    draft_fluct: f64,
+    pto_scale_w: f64,
+    pto_rpm: f64,
+    /// Engine speed while the PTO runs: PTO speed × this.
+    pto_engine_ratio: f64,
+}
+
+/// One 10 Hz sample of the run, before it is written.
+struct RawSample {
+    t: f64,
+    x: f64,
+    v: f64,
+    a: f64,
+    in_work: bool,
+}
+
+struct Run {
+    samples: Vec<RawSample>,
+    in_work_s: f64,
+    /// Time-weighted in-work means of the draft and PTO shapes (scale 1).
+    draft_shape_mean: f64,
+    pto_shape_mean: f64,
+    duration_s: f64,
+}
+
+fn ramp(u: f64) -> f64 {
+    u.clamp(0.0, 1.0)
+}
+
+impl Plan {
+    fn leg(&self, x: f64) -> Leg {
+        self.legs
+            .iter()
+            .find(|l| x < l.1)
+            .map_or(self.legs.last().unwrap().2, |l| l.2)
+    }
+
+    fn v_des(&self, x: f64) -> f64 {
+        match self.leg(x) {
+            Leg::Pass { start, end } => {
+                let r = ramp(((x - start).min(end - x)) / RAMP_SPEED_M);
+                self.v_low + (self.v_high - self.v_low) * r
+            }
+            Leg::Turn => self.v_low,
+            Leg::Road => self.v_high,
+        }
+    }
+
+    /// Draft and PTO shapes (scale 1) and the PTO speed at x.
+    fn work(&self, x: f64) -> (f64, f64, f64) {
+        let Leg::Pass { start, end } = self.leg(x) else {
+            return (0.0, 0.0, 0.0);
+        };
+        let d = self.draft_wiggle.as_ref().map_or(0.0, |w| {
+            ramp((x - start) / RAMP_DRAFT_IN_M).min(ramp((end - x) / RAMP_DRAFT_OUT_M))
+                * (1.0 + self.draft_fluct * w.at(x))
+        });
+        let (p, n) = self.pto_wiggle.as_ref().map_or((0.0, 0.0), |w| {
+            let r = ramp((x - start).min(end - x) / RAMP_PTO_M);
+            (r * (1.0 + 0.05 * w.at(x)), r * self.pto_rpm)
+        });
+        (d, p, n)
+    }
+
+    fn loads_at(&self, x: f64) -> (f64, f64, f64, f64) {
+        let (d, p, n) = self.work(x);
+        (
+            self.terrain.slope_rad(x),
+            d * self.draft_scale_n,
+            p * self.pto_scale_w,
+            n,
+        )
+    }
+
+    fn run(&self) -> Run {
+        let mut samples = Vec::new();
+        let (mut t, mut x, mut v, mut a) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        let mut step = 0usize;
+        let mut next_stop = 0usize;
+        let mut dwell_until = self.dwell_at_start_s;
+        // Braking: start time, start speed, duration of the cosine profile.
+        let mut braking: Option<(f64, f64, f64)> = None;
+        let (mut in_work_s, mut d_sum, mut p_sum) = (0.0, 0.0, 0.0);
+        let w = self.follow_omega;
+        loop {
+            // the implement is lifted for the final stop
+            let final_stop = braking.is_some() && next_stop + 1 == self.stops.len();
+            let in_work = matches!(self.leg(x), Leg::Pass { .. }) && !final_stop;
+            if step.is_multiple_of(SUBSTEPS) {
+                samples.push(RawSample {
+                    t,
+                    x,
+                    v,
+                    a,
+                    in_work,
+                });
+            }
+            if next_stop == self.stops.len() {
+                break;
+            }
+            if in_work {
+                let (d, p, _) = self.work(x);
+                in_work_s += DT;
+                d_sum += d * DT;
+                p_sum += p * DT;
+            }
+            let (v_new, a_new) = if t < dwell_until {
+                (0.0, 0.0)
+            } else if let Some((t0, v0, tb)) = braking {
+                let u = (t + DT - t0) / tb;
+                if u >= 1.0 {
+                    braking = None;
+                    dwell_until = t + DT + self.stops[next_stop].1;
+                    next_stop += 1;
+                    (0.0, 0.0)
+                } else {
+                    (
+                        0.5 * v0 * (1.0 + (PI * u).cos()),
+                        -0.5 * v0 * PI / tb * (PI * u).sin(),
+                    )
+                }
+            } else if x + PI * v * v / (4.0 * self.brake_decel) >= self.stops[next_stop].0 {
+                // cosine stop: v(τ) = v0·(1 + cos πτ/T)/2 covers v0·T/2 with peak decel a_b
+                let tb = (PI * v / (2.0 * self.brake_decel)).max(DT);
+                braking = Some((t, v, tb));
+                let u = DT / tb;
+                (
+                    0.5 * v * (1.0 + (PI * u).cos()),
+                    -0.5 * v * PI / tb * (PI * u).sin(),
+                )
+            } else {
+                let a_f = a + DT * (w * w * (self.v_des(x) - v) - 2.0 * w * a);
+                let (slope, draft, pto, _) = self.loads_at(x);
+                let a_new = if self.rig.load(v, a_f, slope, draft, pto).engine_w > ENGINE_CAP_W {
+                    self.rig.accel_cap(v, slope, draft, pto, a_f)
+                } else {
+                    a_f
+                };
+                ((v + 0.5 * (a + a_new) * DT).max(0.0), a_new)
+            };
+            x += 0.5 * (v + v_new) * DT;
+            v = v_new;
+            a = a_new;
+            step += 1;
+            t = step as f64 * DT;
+        }
+        // end on a sample boundary, standing
+        while !step.is_multiple_of(SUBSTEPS) {
+            step += 1;
+        }
+        let t_end = step as f64 * DT;
+        if samples.last().is_some_and(|s| s.t < t_end) {
+            samples.push(RawSample {
+                t: t_end,
+                x,
+                v: 0.0,
+                a: 0.0,
+                in_work: false,
+            });
+        }
+        Run {
+            samples,
+            in_work_s,
+            draft_shape_mean: d_sum / in_work_s.max(DT),
+            pto_shape_mean: p_sum / in_work_s.max(DT),
+            duration_s: t_end,
+        }
+    }
+
+    fn engine_speed_rpm(&self, v: f64, in_work: bool, engine_w: f64) -> f64 {
+        let base = if self.rig.trailer_kg.is_some() {
+            1300.0 + 600.0 * (v / 10.0).min(1.0)
+        } else if in_work && self.pto_rpm > 0.0 {
+            // hand throttle at the PTO's rated speed
+            self.pto_engine_ratio * self.pto_rpm
+        } else if in_work {
+            1950.0
+        } else {
+            850.0 + 1050.0 * (v / (TURN_SPEED_KMH / 3.6)).min(1.0)
+        };
+        // governor droop, and never above 90 % of the reference torque
+        let droop = 80.0 * engine_w / ENGINE_RATED_W;
+        let floor = 60.0 * engine_w / (2.0 * PI * 0.9 * ENGINE_REF_TORQUE_NM);
+        (base - droop).max(floor).clamp(800.0, 2200.0)
+    }
+
+    /// Writes the run as a recording (through the CSV text, so the recording
+    /// holds exactly the written numbers) with its truth.
+    fn finish(&self, run: &Run, meta: CycleMeta) -> Synthesized {
+        let mut rows = Vec::with_capacity(run.samples.len());
+        let mut truth_draft = Vec::with_capacity(run.samples.len());
+        let mut truth_pto = Vec::with_capacity(run.samples.len());
+        for s in &run.samples {
+            let (slope, draft, pto_w, pto_rpm) = self.loads_at(s.x);
+            let (draft, pto_w, pto_rpm) = if s.in_work {
+                (draft, pto_w, pto_rpm)
+            } else {
+                (0.0, 0.0, 0.0)
+            };
+            let load = self.rig.load(s.v, s.a, slope, draft, pto_w);
+            let n_eng =
+                (self.engine_speed_rpm(s.v, s.in_work, load.engine_w) * 10.0).round() / 10.0;
+            let pct = 100.0 * load.engine_w * 60.0 / (2.0 * PI * n_eng * ENGINE_REF_TORQUE_NM);
+            rows.push(Sample {
+                time_s: s.t,
+                engine_speed_rpm: n_eng,
+                engine_ref_torque_nm: ENGINE_REF_TORQUE_NM,
+                engine_torque_pct: pct,
+                ground_speed_kmh: s.v * 3.6,
+                wheel_speed_kmh: load.v_wheel * 3.6,
+                distance_m: s.x,
+                // the hitch sensor does not see a trailer on the drawbar
+                rear_draft_kn: if self.rig.trailer_kg.is_some() {
+                    0.0
+                } else {
+                    draft / 1e3
+                },
+                pto_speed_rpm: pto_rpm,
+                hitch_in_work: s.in_work,
+                altitude_m: self.terrain.altitude(s.x),
+            });
+            truth_draft.push(load.draft_n);
+            truth_pto.push(pto_w);
+        }
+        let name = format!("{}.csv", meta.operation);
+        let csv = samples_to_csv(&rows);
+        let toml = meta_to_toml(&meta);
+        let recording = load_from_str(&name, &csv, &toml)
+            .unwrap_or_else(|e| panic!("synthesized {name} does not read back: {e}"));
+        Synthesized {
+            recording,
+            truth_draft_n: truth_draft,
+            truth_pto_power_w: truth_pto,
+        }
+    }
+}
+
+/// Secant iteration on a scalar with a positive, monotone response.
+fn solve_speed(mut f: impl FnMut(f64) -> f64, v0: f64) -> f64 {
+    let (mut x0, mut f0) = (v0, f(v0));
+    let mut x1 = v0 * 1.05;
+    let mut f1 = f(x1);
+    for _ in 0..20 {
+        if f1.abs() < 0.02 || (f1 - f0).abs() < 1e-12 {
+            break;
+        }
+        let x2 = (x1 - f1 * (x1 - x0) / (f1 - f0)).clamp(0.5 * x1, 2.0 * x1);
+        x0 = x1;
+        f0 = f1;
+        x1 = x2;
+        f1 = f(x1);
+    }
+    x1
+}
+
+/// A raw 10 Hz recording of a reference operation (see the module docs).
+pub fn synthesize(op: Operation, seed: u64) -> Synthesized {
+    let spec = op.spec();
+    let mut rng = SplitMix64::new(seed ^ (0xA076_1D64_78BD_642F_u64.wrapping_mul(op as u64 + 1)));
+    let pp = PreprocessParams::default();
+    let sim = SimParams::default();
+    let duration = spec.duration_s();
+    let source = format!(
+        "synthesized by `tractor-sweep cycles synth --seed {seed}`: a stand-in for the \
+         unpublished recordings of the method paper (MODEL.md section 5), not a measurement"
+    );
+    let meta = |trailer| CycleMeta {
+        operation: spec.key.to_string(),
+        description: spec.description.to_string(),
+        width_m: spec.width_m,
+        cone_index_kpa: spec.cone_index_kpa,
+        time_share: spec.time_share,
+        trailer_mass_kg: trailer,
+        source: source.clone(),
+    };
+    let v_turn = TURN_SPEED_KMH / 3.6;
+    match &spec.kind {
+        OpKind::Field(f) => {
+            let terrain = Terrain {
+                base_m: rng.range(280.0, 340.0),
+                parts: vec![
+                    (
+                        0.008,
+                        2.0 * PI / rng.range(80.0, 140.0),
+                        rng.range(0.0, 2.0 * PI),
+                    ),
+                    (
+                        0.003,
+                        2.0 * PI / rng.range(30.0, 50.0),
+                        rng.range(0.0, 2.0 * PI),
+                    ),
+                ],
+            };
+            let draft_wiggle = Some(Wiggle::new(&mut rng, &[5.0, 11.0, 23.0]));
+            let pto_wiggle = f.pto.map(|_| Wiggle::new(&mut rng, &[4.0, 9.0, 17.0]));
+            let turns = f.passes - 1;
+            let pass_m = (spec.distance_m - turns as f64 * f.turn_m) / f.passes as f64;
+            let mut legs = Vec::new();
+            let mut x = 0.0;
+            for i in 0..f.passes {
+                legs.push((
+                    x,
+                    x + pass_m,
+                    Leg::Pass {
+                        start: x,
+                        end: x + pass_m,
+                    },
+                ));
+                x += pass_m;
+                if i < turns {
+                    legs.push((x, x + f.turn_m, Leg::Turn));
+                    x += f.turn_m;
+                }
+            }
+            let first_turn_mid = pass_m + 0.5 * f.turn_m;
+            let (pto_w, pto_rpm) = f.pto.map_or((0.0, 0.0), |(kw, rpm)| (kw * 1e3, rpm));
+            let mut plan = Plan {
+                rig: Rig {
+                    tractor: Tractor::default(),
+                    soil: sim.soil,
+                    ci_kpa: spec.cone_index_kpa,
+                    v_min: sim.v_min_mps,
+                    trailer_kg: None,
+                    pp: pp.clone(),
+                },
+                terrain,
+                legs,
+                stops: vec![(first_turn_mid, 0.0), (spec.distance_m, 0.0)],
+                dwell_at_start_s: 0.0,
+                v_low: v_turn,
+                v_high: 0.0,
+                follow_omega: 1.5,
+                brake_decel: 1.2,
+                draft_wiggle,
+                pto_wiggle,
+                draft_scale_n: f.draft_kn * 1e3,
+                draft_fluct: f.draft_fluct,
+                pto_scale_w: pto_w,
+                pto_rpm,
+                pto_engine_ratio: if pto_rpm < 800.0 { 3.5 } else { 1.95 },
+            };
+            let in_work_target = f.in_work_share * duration;
+            let in_work_m = f.passes as f64 * pass_m;
+            let v_work = solve_speed(
+                |v| {
+                    plan.v_high = v;
+                    let r = plan.run();
+                    // keep the in-work means at the table's values
+                    plan.draft_scale_n = f.draft_kn * 1e3 / r.draft_shape_mean;
+                    if f.pto.is_some() {
+                        plan.pto_scale_w = pto_w / r.pto_shape_mean;
+                    }
+                    r.in_work_s - in_work_target
+                },
+                in_work_m / in_work_target,
+            );
+            plan.v_high = v_work;
+            let r = plan.run();
+            let dwell = duration - r.duration_s;
+            assert!(
+                dwell >= 0.0,
+                "{}: the plan is too slow for {} km/h",
+                spec.key,
+                spec.mean_speed_kmh
+            );
+            plan.stops[0].1 = dwell;
+            let r = plan.run();
+            plan.finish(&r, meta(None))
+        }
+        OpKind::Road {
+            trailer_mass_kg,
+            stop_s,
+        } => {
+            // grade ≤ 1.5 % + 0.5 % = 2 %: an uphill at 200 m and 600 m, a downhill at 400 m
+            let k1 = 2.0 * PI / 400.0;
+            let terrain = Terrain {
+                base_m: rng.range(280.0, 340.0),
+                parts: vec![
+                    (0.015, k1, -k1 * 100.0),
+                    (
+                        0.005,
+                        2.0 * PI / rng.range(120.0, 180.0),
+                        rng.range(0.0, 2.0 * PI),
+                    ),
+                ],
+            };
+            let mut plan = Plan {
+                rig: Rig {
+                    tractor: Tractor::default(),
+                    soil: sim.soil,
+                    ci_kpa: spec.cone_index_kpa,
+                    v_min: sim.v_min_mps,
+                    trailer_kg: Some(*trailer_mass_kg),
+                    pp: pp.clone(),
+                },
+                terrain,
+                legs: vec![(0.0, spec.distance_m, Leg::Road)],
+                stops: vec![(spec.distance_m, 0.0)],
+                dwell_at_start_s: 0.0,
+                v_low: 0.0,
+                v_high: 0.0,
+                follow_omega: 0.4,
+                brake_decel: 1.5,
+                draft_wiggle: None,
+                pto_wiggle: None,
+                draft_scale_n: 0.0,
+                draft_fluct: 0.0,
+                pto_scale_w: 0.0,
+                pto_rpm: 0.0,
+                pto_engine_ratio: 1.0,
+            };
+            let moving_target = duration - stop_s;
+            let v_cruise = solve_speed(
+                |v| {
+                    plan.v_high = v;
+                    plan.run().duration_s - moving_target
+                },
+                spec.distance_m / moving_target,
+            );
+            plan.v_high = v_cruise;
+            let r = plan.run();
+            plan.dwell_at_start_s = duration - r.duration_s;
+            assert!(plan.dwell_at_start_s >= 0.0, "transport plan too slow");
+            let r = plan.run();
+            plan.finish(&r, meta(Some(*trailer_mass_kg)))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn splitmix64_reference_values() {
+        // first outputs of splitmix64 seeded with 0 (Vigna's reference implementation)
+        let mut r = SplitMix64::new(0);
+        assert_eq!(r.next_u64(), 0xE220_A839_7B1D_CDAF);
+        assert_eq!(r.next_u64(), 0x6E78_9E6A_A1B9_65F4);
+    }
+
+    #[test]
+    fn slip_solve_balances_the_forces() {
+        let t = Tractor::default();
+        let c = SoilCoefficients::MODEL;
+        let st = axle_tire_states(&t, &c, 900.0, 0.0, 17e3, 0.0, 0.0);
+        let s = solve_slip(&st, 17e3, &c);
+        let net = gross_traction_n(&st, s, &c) - rolling_resistance_n(&st, s, &c);
+        assert!((net - 17e3).abs() < 1e-3, "{net}");
+        assert!(s > 0.0 && s < 0.2, "{s}");
+        // a braking force needs negative slip
+        let s = solve_slip(&st, -5e3, &c);
+        assert!(s < 0.0);
+    }
+
+    #[test]
+    fn terrain_slope_is_the_altitude_derivative() {
+        let tr = Terrain {
+            base_m: 300.0,
+            parts: vec![
+                (0.015, 2.0 * PI / 400.0, 0.3),
+                (0.005, 2.0 * PI / 150.0, 1.0),
+            ],
+        };
+        for x in [0.0, 50.0, 123.0, 400.0] {
+            let num = (tr.altitude(x + 1e-3) - tr.altitude(x - 1e-3)) / 2e-3;
+            assert!((tr.slope_rad(x).tan() - num).abs() < 1e-8);
+            assert!(tr.slope_rad(x).tan().abs() <= 0.02 + 1e-12);
+        }
+    }
+}
