@@ -3,9 +3,11 @@
 //!
 //! Data flow: cycle → demand → lane → step → metrics → Pareto → CSV.
 
+pub mod check;
 pub mod config;
 pub mod cycle;
 pub mod error;
+pub mod gpu;
 pub mod io;
 pub mod maps;
 pub mod model;

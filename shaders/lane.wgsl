@@ -1,0 +1,768 @@
+// The lane kernel: one invocation steps one (candidate, cycle) lane, mirroring
+// src/model/lane.rs::simulate step for step, in f32. Every physics function
+// below has a Rust twin of the same name (src/model/{tire,vehicle,driver,
+// drivetrain,lane}.rs, src/maps/grid.rs); tests/gpu.rs runs them side by side.
+//
+// A dispatch advances every lane of a batch by at most `batch.steps` steps; the
+// lane state lives in `state_f`/`state_u` (SoA: field · stride + lane) between
+// dispatches. Sums use Kahan compensation so 10⁶ steps of f32 do not drift.
+// Maps are read with textureLoad and interpolated by hand (same formula as the
+// CPU's EffMap::bilinear), never with hardware filtering.
+
+// Constants mirrored from Rust (tests/shaders.rs compares them).
+const ETA_FLOOR: f32 = 1e-3;
+const ETA_INITIAL: f32 = 0.85;
+const COUPLED_SLIP_ITERATIONS: u32 = 3u;
+const PI: f32 = 3.14159265358979;
+// The CPU flags an envelope clamp at t_ref > t_env·(1 + 1e-9) in f64; in f32 the
+// command p·T_max and T_max differ by rounding alone at p = 1, hence 1e-5.
+const ENVELOPE_TOLERANCE: f32 = 1e-5;
+const TOPOLOGY_CENTRAL: u32 = 1u;
+const LAYERS_PER_MACHINE: u32 = 5u;
+const LAYER_MOTOR: u32 = 0u;
+const LAYER_INVERTER: u32 = 1u;
+const LAYER_GEARBOX: u32 = 2u;
+const LAYER_ENVELOPE: u32 = 4u;
+
+override WORKGROUP_SIZE: u32 = 64u;
+
+struct Soil {            // GpuSoil, 48 bytes
+    gt_a: f32,           // 0
+    gt_b: f32,           // 4
+    gt_c: f32,           // 8
+    gt_d: f32,           // 12
+    rr_a: f32,           // 16
+    rr_b: f32,           // 20
+    rr_c: f32,           // 24
+    mp_a: f32,           // 28
+    mp_b: f32,           // 32
+    _pad0: f32,
+    _pad1: f32,
+    _pad2: f32,
+}
+
+struct Tire {            // GpuTire, 16 bytes
+    width_m: f32,        // 0
+    diameter_m: f32,     // 4
+    deflection_m: f32,   // 8
+    section_height_m: f32, // 12
+}
+
+struct Tractor {         // GpuTractor, 96 bytes
+    mass_kg: f32,        // 0
+    mass_eff_kg: f32,    // 4
+    wheelbase_m: f32,    // 8
+    l_r_m: f32,          // 12
+    l_f_m: f32,          // 16
+    h_cog_m: f32,        // 20
+    h_hitch_m: f32,      // 24
+    c_w: f32,            // 28
+    rho_air_kg_m3: f32,  // 32
+    frontal_area_m2: f32, // 36
+    r_front_m: f32,      // 40
+    r_rear_m: f32,       // 44
+    v_shift_mps: f32,    // 48
+    _pad0: f32,
+    _pad1: f32,
+    _pad2: f32,
+    front_tire: Tire,    // 64
+    rear_tire: Tire,     // 80
+}
+
+struct Sim {             // GpuSim, 32 bytes
+    dt_s: f32,           // 0
+    v_min_mps: f32,      // 4
+    preview_s: f32,      // 8
+    driver_ki: f32,      // 12
+    driver_integral_max: f32, // 16
+    full_throttle: f32,  // 20
+    slip_limit: f32,     // 24
+    _pad0: f32,
+}
+
+struct Grid {            // GpuGrid, 16 bytes
+    n_speed: u32,        // 0
+    n_torque: u32,       // 4
+    speed_step_rpm: f32, // 8
+    torque_step_nm: f32, // 12
+}
+
+struct Globals {         // GpuGlobals, 224 bytes
+    soil: Soil,          // 0
+    tractor: Tractor,    // 48
+    sim: Sim,            // 144
+    grids: array<Grid, 2>, // 176
+    g: f32,              // 208
+    // 1.0, unknown to the compiler: keeps Kahan's (t − s) − y from being
+    // simplified to 0 (Mesa's NIR does that to inexact float ops).
+    one: f32,            // 212
+    _pad0: f32,
+    _pad1: f32,
+}
+
+struct Batch {           // GpuBatch, 16 bytes
+    n_lanes: u32,        // 0
+    steps: u32,          // 4
+    stride: u32,         // 8
+    _pad0: u32,
+}
+
+struct Drive {           // GpuDrive (MotorDrive), 32 bytes
+    machine: u32,        // 0
+    gearbox: u32,        // 4
+    k: f32,              // 8
+    eta_fixed: f32,      // 12
+    ratio: vec2<f32>,    // 16
+    _pad0: f32,
+    _pad1: f32,
+}
+
+struct Candidate {       // GpuCandidate (Lane), 80 bytes
+    topology: u32,       // 0
+    gears: u32,          // 4
+    _pad0: u32,
+    _pad1: u32,
+    front: Drive,        // 16
+    rear: Drive,         // 48
+}
+
+struct Cycle {           // GpuCycle (PreparedCycle), 32 bytes
+    offset: u32,         // 0
+    n_points: u32,       // 4
+    max_steps: u32,      // 8
+    _pad0: u32,
+    dx_m: f32,           // 16
+    distance_m: f32,     // 20
+    cone_index_pa: f32,  // 24
+    _pad1: f32,
+}
+
+@group(0) @binding(0) var<uniform> globals: Globals;
+@group(0) @binding(1) var<uniform> batch: Batch;
+@group(0) @binding(2) var<storage, read> candidates: array<Candidate>;
+@group(0) @binding(3) var<storage, read> cycles: array<Cycle>;
+// (candidate, cycle) of each lane of the batch.
+@group(0) @binding(4) var<storage, read> lanes: array<vec2<u32>>;
+// [v_target m/s, draft N, slope rad, PTO electric W] of every cycle, concatenated.
+@group(0) @binding(5) var<storage, read> points: array<vec4<f32>>;
+// Layer machine·5 + {motor, inverter, gearbox 1, gearbox 2, envelope (row 0)}.
+@group(0) @binding(6) var maps: texture_2d_array<f32>;
+@group(0) @binding(7) var<storage, read_write> state_f: array<f32>;
+@group(0) @binding(8) var<storage, read_write> state_u: array<u32>;
+@group(0) @binding(9) var<storage, read_write> done_count: atomic<u32>;
+
+// ---- helpers with Rust semantics ------------------------------------------
+
+// f64::signum: +1 for x ≥ 0 (WGSL's sign gives 0 at 0).
+fn signum(x: f32) -> f32 {
+    return select(1.0, -1.0, x < 0.0);
+}
+
+// Kahan summation: acc = (sum, compensation). `globals.one` hides from the
+// compiler that (t − s·1) − y is algebraically 0.
+fn kahan_add(acc: vec2<f32>, x: f32) -> vec2<f32> {
+    let y = x - acc.y;
+    let t = acc.x + y;
+    return vec2<f32>(t, (t - acc.x * globals.one) - y);
+}
+
+// ---- src/maps/grid.rs ------------------------------------------------------
+
+struct Cell1 {
+    i: u32,
+    w: f32,
+}
+
+// Continuous index clamped to the grid, its cell and the weight inside it.
+fn grid_cell(x: f32, step: f32, n: u32) -> Cell1 {
+    let u = clamp(x / step, 0.0, f32(n - 1u));
+    let i = min(u32(floor(u)), n - 2u);
+    return Cell1(i, u - f32(i));
+}
+
+struct Cell {
+    i: u32,
+    j: u32,
+    a: f32,
+    b: f32,
+}
+
+// Grid::cell of machine m's grid.
+fn cell(m: u32, speed_rpm: f32, torque_nm: f32) -> Cell {
+    let g = globals.grids[m];
+    let s = grid_cell(speed_rpm, g.speed_step_rpm, g.n_speed);
+    let t = grid_cell(torque_nm, g.torque_step_nm, g.n_torque);
+    return Cell(s.i, t.i, s.w, t.w);
+}
+
+fn texel(layer: u32, i: u32, j: u32) -> f32 {
+    return textureLoad(maps, vec2<i32>(i32(i), i32(j)), i32(layer), 0).x;
+}
+
+// EffMap::bilinear of one texture layer.
+fn bilinear(layer: u32, c: Cell) -> f32 {
+    let e00 = texel(layer, c.i, c.j);
+    let e10 = texel(layer, c.i + 1u, c.j);
+    let e01 = texel(layer, c.i, c.j + 1u);
+    let e11 = texel(layer, c.i + 1u, c.j + 1u);
+    return (1.0 - c.a) * (1.0 - c.b) * e00
+        + c.a * (1.0 - c.b) * e10
+        + (1.0 - c.a) * c.b * e01
+        + c.a * c.b * e11;
+}
+
+// EffMap::torque_max of machine m's motor: linear between grid speeds.
+fn envelope_torque_max(m: u32, speed_rpm: f32) -> f32 {
+    let g = globals.grids[m];
+    let c = grid_cell(speed_rpm, g.speed_step_rpm, g.n_speed);
+    let layer = m * LAYERS_PER_MACHINE + LAYER_ENVELOPE;
+    return (1.0 - c.w) * texel(layer, c.i, 0u) + c.w * texel(layer, c.i + 1u, 0u);
+}
+
+// ---- src/model/tire.rs -----------------------------------------------------
+
+fn mobility_number(ci_pa: f32, tire: Tire, load_n: f32) -> f32 {
+    let b = tire.width_m;
+    let d = tire.diameter_m;
+    return (ci_pa * b * d / load_n) * (1.0 + 5.0 * tire.deflection_m / tire.section_height_m)
+        / (1.0 + 3.0 * b / d);
+}
+
+fn multipass_cone_index(ci_pa: f32, bn_front: f32, c: Soil) -> f32 {
+    return ci_pa * (1.0 + c.mp_a * exp(-c.mp_b * bn_front));
+}
+
+fn traction_amplitude(bn: f32, c: Soil) -> f32 {
+    return c.gt_a * (1.0 - exp(-c.gt_b * bn));
+}
+
+fn gross_traction_ratio(bn: f32, slip: f32, c: Soil) -> f32 {
+    let a = traction_amplitude(bn, c);
+    return a * signum(slip) * (1.0 - exp(-c.gt_c * abs(slip))) + c.gt_d;
+}
+
+fn slip_for_traction(bn: f32, gt: f32, c: Soil) -> f32 {
+    let a = traction_amplitude(bn, c);
+    let y = gt - c.gt_d;
+    return -signum(y) * log(1.0 - abs(y) / a) / c.gt_c;
+}
+
+fn motion_resistance_ratio(bn: f32, slip: f32, c: Soil) -> f32 {
+    return c.rr_a / bn + c.rr_b * abs(slip) / sqrt(bn) + c.rr_c;
+}
+
+fn wheel_speed_for_slip(slip: f32, v: f32, v_min: f32) -> f32 {
+    if slip >= 0.0 {
+        let vw = v / (1.0 - slip);
+        if vw >= v_min {
+            return vw;
+        }
+        return v + slip * v_min;
+    }
+    return v + slip * max(v, v_min);
+}
+
+// ---- src/model/vehicle.rs --------------------------------------------------
+
+// (front, rear) vertical load per tire.
+fn tire_loads(t: Tractor, slope_rad: f32, draft_n: f32, air_n: f32, accel_mps2: f32) -> vec2<f32> {
+    let m = t.mass_kg;
+    let s = sin(slope_rad);
+    let c = cos(slope_rad);
+    let transfer = draft_n * t.h_hitch_m + (air_n + m * accel_mps2 + m * globals.g * s) * t.h_cog_m;
+    let two_l = 2.0 * t.wheelbase_m;
+    return vec2<f32>(
+        (m * globals.g * t.l_r_m * c - transfer) / two_l,
+        (m * globals.g * t.l_f_m * c + transfer) / two_l,
+    );
+}
+
+fn drag_force(t: Tractor, v_mps: f32) -> f32 {
+    return 0.5 * t.c_w * t.rho_air_kg_m3 * t.frontal_area_m2 * v_mps * v_mps;
+}
+
+// ---- src/model/driver.rs ---------------------------------------------------
+
+fn preview_acceleration(v_target_preview_mps: f32, v_mps: f32, preview_s: f32) -> f32 {
+    return (v_target_preview_mps - v_mps) / preview_s;
+}
+
+fn integrate_error(integral: f32, error_mps: f32, ki: f32, dt_s: f32, bound: f32) -> f32 {
+    return clamp(integral + ki * error_mps * dt_s, -bound, bound);
+}
+
+// (throttle p, friction-brake force ≤ 0).
+fn throttle(force_needed_n: f32, force_motoring_n: f32, force_regen_n: f32) -> vec2<f32> {
+    if force_needed_n >= 0.0 {
+        return vec2<f32>(min(force_needed_n / max(force_motoring_n, 1e-9), 1.0), 0.0);
+    }
+    let p = force_needed_n / max(force_regen_n, 1e-9);
+    if p < -1.0 {
+        return vec2<f32>(-1.0, force_needed_n + force_regen_n);
+    }
+    return vec2<f32>(p, 0.0);
+}
+
+// ---- src/model/drivetrain.rs -----------------------------------------------
+
+// MotorDrive::torque_max: k·T_max,ref(n).
+fn torque_max(d: Drive, speed_rpm: f32) -> f32 {
+    return d.k * envelope_torque_max(d.machine, speed_rpm);
+}
+
+// MotorDrive::eta_at: inverter·motor·gearbox·fixed.
+fn eta_at(d: Drive, c: Cell) -> f32 {
+    let base = d.machine * LAYERS_PER_MACHINE;
+    return bilinear(base + LAYER_INVERTER, c)
+        * bilinear(base + LAYER_MOTOR, c)
+        * bilinear(base + LAYER_GEARBOX + d.gearbox, c)
+        * d.eta_fixed;
+}
+
+struct EtaClamp {
+    eta: f32,
+    clamped: bool,
+}
+
+// MotorDrive::chain_efficiency: η_chain(T, n) with |T| clamped to the envelope.
+fn chain_efficiency(d: Drive, speed_rpm: f32, torque_nm: f32) -> EtaClamp {
+    let n = abs(speed_rpm);
+    let t_ref = abs(torque_nm) / d.k;
+    let t_env = envelope_torque_max(d.machine, n);
+    let clamped = t_ref > t_env * (1.0 + ENVELOPE_TOLERANCE);
+    let c = cell(d.machine, n, min(t_ref, t_env));
+    return EtaClamp(eta_at(d, c), clamped);
+}
+
+fn wheel_torque(torque_cmd_nm: f32, ratio: f32, eta: f32) -> f32 {
+    let e = max(eta, ETA_FLOOR);
+    if torque_cmd_nm >= 0.0 {
+        return torque_cmd_nm * ratio * e;
+    }
+    return torque_cmd_nm * ratio / e;
+}
+
+// 0-based gear index.
+fn gear_for_speed(v_mps: f32, v_shift_mps: f32, gears: u32) -> u32 {
+    return select(0u, 1u, gears >= 2u && v_mps >= v_shift_mps);
+}
+
+fn motor_speed_rpm(wheel_speed_mps: f32, radius_m: f32, ratio: f32) -> f32 {
+    return wheel_speed_mps / radius_m * ratio * 30.0 / PI;
+}
+
+// ---- src/model/lane.rs -----------------------------------------------------
+
+// PreparedCycle::at: the demand at x, linearly interpolated.
+fn cycle_at(cy: Cycle, x_m: f32) -> vec4<f32> {
+    let c = grid_cell(x_m, cy.dx_m, cy.n_points);
+    let a = points[cy.offset + c.i];
+    let b = points[cy.offset + c.i + 1u];
+    return a + c.w * (b - a);
+}
+
+// PreparedCycle::v_target_at.
+fn v_target_at(cy: Cycle, x_m: f32) -> f32 {
+    let c = grid_cell(x_m, cy.dx_m, cy.n_points);
+    let a = points[cy.offset + c.i].x;
+    let b = points[cy.offset + c.i + 1u].x;
+    return a + c.w * (b - a);
+}
+
+// (slip, transmitted force) of one axle with traction control.
+fn axle_slip(force_n: f32, tire_load_n: f32, bn: f32, slip_limit: f32, c: Soil) -> vec2<f32> {
+    let cap = 2.0 * tire_load_n;
+    let gt_max = gross_traction_ratio(bn, slip_limit, c);
+    let gt_min = gross_traction_ratio(bn, -slip_limit, c);
+    let gt = clamp(force_n / cap, gt_min, gt_max);
+    return vec2<f32>(slip_for_traction(bn, gt, c), gt * cap);
+}
+
+// (slip, front force, rear force) of the coupled axles: Newton from slip_guess.
+fn coupled_slip(
+    force_n: f32,
+    load_front_n: f32,
+    bn_front: f32,
+    load_rear_n: f32,
+    bn_rear: f32,
+    slip_guess: f32,
+    slip_limit: f32,
+    c: Soil,
+) -> vec3<f32> {
+    let wf = 2.0 * load_front_n * traction_amplitude(bn_front, c);
+    let wr = 2.0 * load_rear_n * traction_amplitude(bn_rear, c);
+    let offset = 2.0 * (load_front_n + load_rear_n) * c.gt_d;
+    let w = wf + wr;
+    let f_hi = w * (1.0 - exp(-c.gt_c * slip_limit)) + offset;
+    let f_lo = -w * (1.0 - exp(-c.gt_c * slip_limit)) + offset;
+    let f = clamp(force_n, f_lo, f_hi);
+    var s = clamp(slip_guess, -slip_limit, slip_limit);
+    for (var k = 0u; k < COUPLED_SLIP_ITERATIONS; k++) {
+        let e = exp(-c.gt_c * abs(s));
+        let g = w * signum(s) * (1.0 - e) + offset - f;
+        let dg = w * c.gt_c * e;
+        s = clamp(s - g / dg, -slip_limit, slip_limit);
+    }
+    let e = exp(-c.gt_c * abs(s));
+    let shape = signum(s) * (1.0 - e);
+    return vec3<f32>(
+        s,
+        wf * shape + 2.0 * load_front_n * c.gt_d,
+        wr * shape + 2.0 * load_rear_n * c.gt_d,
+    );
+}
+
+// The loop state of `simulate` (gear is a function of v and is not stored).
+struct LaneState {
+    v: f32,
+    x: vec2<f32>,
+    accel: f32,
+    vw_f: f32,
+    vw_r: f32,
+    s_f: f32,
+    s_r: f32,
+    eta_f: f32,
+    eta_r: f32,
+    integral: f32,
+    e_trac: vec2<f32>,
+    e_regen: vec2<f32>,
+    e_pto: vec2<f32>,
+    e_fric: vec2<f32>,
+    e_wheel: vec2<f32>,
+    e_prod: vec2<f32>,
+    throttle_sum: vec2<f32>,
+    err2: vec2<f32>,
+    slip_f_sum: vec2<f32>,
+    slip_r_sum: vec2<f32>,
+    steps: u32,
+    full_steps: u32,
+    stall_steps: u32,
+    clamps: u32,
+}
+
+fn running(st: LaneState, cy: Cycle) -> bool {
+    return st.x.x < cy.distance_m && st.steps < cy.max_steps;
+}
+
+// One step of the `while` loop of `simulate`, in the same order.
+fn lane_step(st: ptr<function, LaneState>, lane: Candidate, cy: Cycle) {
+    let t = globals.tractor;
+    let c = globals.soil;
+    let sim = globals.sim;
+    let dt = sim.dt_s;
+    let v_min = sim.v_min_mps;
+    let r_f = t.r_front_m;
+    let r_r = t.r_rear_m;
+    let m = t.mass_kg;
+    let coupled = lane.topology == TOPOLOGY_CENTRAL;
+    let v = (*st).v;
+    let x = (*st).x.x;
+    let gear = gear_for_speed(v, t.v_shift_mps, lane.gears);
+
+    let dem = cycle_at(cy, x);
+    let v_target = dem.x;
+    let draft = dem.y;
+    let slope = dem.z;
+    let pto_w = dem.w;
+    let v_preview = v_target_at(cy, x + v * sim.preview_s);
+    let sin_th = sin(slope);
+    let f_air = drag_force(t, v);
+    let f_slope = m * globals.g * sin_th;
+    let fw = tire_loads(t, slope, draft, f_air, (*st).accel);
+    let fw_f = fw.x;
+    let fw_r = fw.y;
+    let bn_f = mobility_number(cy.cone_index_pa, t.front_tire, fw_f);
+    let ci_r = multipass_cone_index(cy.cone_index_pa, bn_f, c);
+    let bn_r = mobility_number(ci_r, t.rear_tire, fw_r);
+
+    // Motor speeds and limits from the last step's wheel speeds and gear.
+    let i_f = lane.front.ratio[0];
+    let i_r = lane.rear.ratio[gear];
+    let n_f = motor_speed_rpm((*st).vw_f, r_f, i_f);
+    let n_r = motor_speed_rpm((*st).vw_r, r_r, i_r);
+    var tmax_f = 0.0;
+    if !coupled {
+        tmax_f = torque_max(lane.front, n_f);
+    }
+    let tmax_r = torque_max(lane.rear, n_r);
+
+    // Driver.
+    let f_roll_est = 2.0 * fw_f * motion_resistance_ratio(bn_f, (*st).s_f, c)
+        + 2.0 * fw_r * motion_resistance_ratio(bn_r, (*st).s_r, c);
+    (*st).integral = integrate_error(
+        (*st).integral,
+        v_target - v,
+        sim.driver_ki,
+        dt,
+        sim.driver_integral_max,
+    );
+    let a_cmd = preview_acceleration(v_preview, v, sim.preview_s) + (*st).integral;
+    let f_need = t.mass_eff_kg * a_cmd + draft + f_air + f_slope + f_roll_est;
+    let ef = max((*st).eta_f, ETA_FLOOR);
+    let er = max((*st).eta_r, ETA_FLOOR);
+    let f_mot = tmax_f * i_f * ef / r_f + tmax_r * i_r * er / r_r;
+    let f_gen = tmax_f * i_f / ef / r_f + tmax_r * i_r / er / r_r;
+    let pf = throttle(f_need, f_mot, f_gen);
+    let p = pf.x;
+    let f_fric = pf.y;
+
+    // Torque commands, chain efficiencies, wheel torques.
+    var tc_f = p * tmax_f;
+    var tc_r = p * tmax_r;
+    var ef_now = EtaClamp(0.0, false);
+    if !coupled {
+        ef_now = chain_efficiency(lane.front, n_f, tc_f);
+    }
+    let er_now = chain_efficiency(lane.rear, n_r, tc_r);
+    (*st).eta_f = select(ef_now.eta, er_now.eta, coupled);
+    (*st).eta_r = er_now.eta;
+    (*st).clamps += select(0u, 1u, ef_now.clamped || er_now.clamped);
+    let eta_f = (*st).eta_f;
+    let eta_r = (*st).eta_r;
+    let tw_f = wheel_torque(tc_f, i_f, eta_f);
+    let tw_r = wheel_torque(tc_r, i_r, eta_r);
+    let load_share_f = fw_f / (fw_f + fw_r);
+
+    // Tires.
+    var f_gross_f: f32;
+    var f_gross_r: f32;
+    var fric_applied: f32;
+    if coupled {
+        let f_drive = tw_r / r_r;
+        let sff = coupled_slip(
+            f_drive + f_fric,
+            fw_f,
+            bn_f,
+            fw_r,
+            bn_r,
+            (*st).s_r,
+            sim.slip_limit,
+            c,
+        );
+        let want = f_drive + f_fric;
+        var scale = 1.0;
+        if abs(want) > 1e-9 {
+            scale = (sff.y + sff.z) / want;
+        }
+        tc_r *= scale;
+        fric_applied = f_fric * scale;
+        (*st).s_f = sff.x;
+        (*st).s_r = sff.x;
+        f_gross_f = sff.y;
+        f_gross_r = sff.z;
+    } else {
+        let want_f = tw_f / r_f + f_fric * load_share_f;
+        let want_r = tw_r / r_r + f_fric * (1.0 - load_share_f);
+        let sf = axle_slip(want_f, fw_f, bn_f, sim.slip_limit, c);
+        let sr = axle_slip(want_r, fw_r, bn_r, sim.slip_limit, c);
+        var scale_f = 1.0;
+        if abs(want_f) > 1e-9 {
+            scale_f = sf.y / want_f;
+        }
+        var scale_r = 1.0;
+        if abs(want_r) > 1e-9 {
+            scale_r = sr.y / want_r;
+        }
+        tc_f *= scale_f;
+        tc_r *= scale_r;
+        fric_applied = f_fric * (load_share_f * scale_f + (1.0 - load_share_f) * scale_r);
+        (*st).s_f = sf.x;
+        (*st).s_r = sr.x;
+        f_gross_f = sf.y;
+        f_gross_r = sr.y;
+    }
+    let s_f = (*st).s_f;
+    let s_r = (*st).s_r;
+
+    // Vehicle.
+    let f_roll = 2.0 * fw_f * motion_resistance_ratio(bn_f, s_f, c)
+        + 2.0 * fw_r * motion_resistance_ratio(bn_r, s_r, c);
+    let a = (f_gross_f + f_gross_r - f_roll - f_air - f_slope - draft) / t.mass_eff_kg;
+    let v_new = max(v + a * dt, 0.0);
+    (*st).accel = (v_new - v) / dt;
+    var vw_f = wheel_speed_for_slip(s_f, v_new, v_min);
+    let vw_r = wheel_speed_for_slip(s_r, v_new, v_min);
+    if coupled {
+        vw_f = vw_r;
+    }
+    (*st).vw_f = vw_f;
+    (*st).vw_r = vw_r;
+
+    // Powers with the new wheel speeds: the battery pays T·ω_motor.
+    let om_f = vw_f / r_f;
+    let om_r = vw_r / r_r;
+    var p_bat_trac: f32;
+    var p_wheel: f32;
+    if coupled {
+        p_bat_trac = tc_r * i_r * om_r;
+        p_wheel = wheel_torque(tc_r, i_r, eta_r) * om_r;
+    } else {
+        p_bat_trac = tc_f * i_f * om_f + tc_r * i_r * om_r;
+        p_wheel = wheel_torque(tc_f, i_f, eta_f) * om_f + wheel_torque(tc_r, i_r, eta_r) * om_r;
+    }
+    (*st).e_trac = kahan_add((*st).e_trac, p_bat_trac * dt);
+    (*st).e_regen = kahan_add((*st).e_regen, max(-p_bat_trac, 0.0) * dt);
+    (*st).e_pto = kahan_add((*st).e_pto, pto_w * dt);
+    (*st).e_fric = kahan_add((*st).e_fric, -fric_applied * v_new * dt);
+    (*st).e_wheel = kahan_add((*st).e_wheel, p_wheel * dt);
+    (*st).e_prod = kahan_add((*st).e_prod, (draft + f_slope + m * (*st).accel + f_air) * v_new * dt);
+    (*st).throttle_sum = kahan_add((*st).throttle_sum, max(p, 0.0));
+    (*st).full_steps += select(0u, 1u, p >= sim.full_throttle);
+    (*st).stall_steps += select(0u, 1u, v_new < v_min && v_target > v_min);
+    (*st).err2 = kahan_add((*st).err2, (v_target - v_new) * (v_target - v_new));
+    (*st).slip_f_sum = kahan_add((*st).slip_f_sum, s_f);
+    (*st).slip_r_sum = kahan_add((*st).slip_r_sum, s_r);
+
+    (*st).v = v_new;
+    (*st).x = kahan_add((*st).x, v_new * dt);
+    (*st).steps += 1u;
+}
+
+// ---- lane state in the SoA buffers (field order: src/gpu/layout.rs::field) --
+
+fn sf(field: u32, l: u32) -> f32 {
+    return state_f[field * batch.stride + l];
+}
+
+fn sf2(field: u32, l: u32) -> vec2<f32> {
+    return vec2<f32>(sf(field, l), sf(field + 1u, l));
+}
+
+fn su(field: u32, l: u32) -> u32 {
+    return state_u[field * batch.stride + l];
+}
+
+fn load_state(l: u32) -> LaneState {
+    var st: LaneState;
+    st.v = sf(0u, l);
+    st.x = sf2(1u, l);
+    st.accel = sf(3u, l);
+    st.vw_f = sf(4u, l);
+    st.vw_r = sf(5u, l);
+    st.s_f = sf(6u, l);
+    st.s_r = sf(7u, l);
+    st.eta_f = sf(8u, l);
+    st.eta_r = sf(9u, l);
+    st.integral = sf(10u, l);
+    st.e_trac = sf2(11u, l);
+    st.e_regen = sf2(13u, l);
+    st.e_pto = sf2(15u, l);
+    st.e_fric = sf2(17u, l);
+    st.e_wheel = sf2(19u, l);
+    st.e_prod = sf2(21u, l);
+    st.throttle_sum = sf2(23u, l);
+    st.err2 = sf2(25u, l);
+    st.slip_f_sum = sf2(27u, l);
+    st.slip_r_sum = sf2(29u, l);
+    st.steps = su(0u, l);
+    st.full_steps = su(1u, l);
+    st.stall_steps = su(2u, l);
+    st.clamps = su(3u, l);
+    return st;
+}
+
+fn put_f(field: u32, l: u32, value: f32) {
+    state_f[field * batch.stride + l] = value;
+}
+
+fn put_f2(field: u32, l: u32, value: vec2<f32>) {
+    put_f(field, l, value.x);
+    put_f(field + 1u, l, value.y);
+}
+
+fn put_u(field: u32, l: u32, value: u32) {
+    state_u[field * batch.stride + l] = value;
+}
+
+fn store_state(l: u32, st: LaneState) {
+    put_f(0u, l, st.v);
+    put_f2(1u, l, st.x);
+    put_f(3u, l, st.accel);
+    put_f(4u, l, st.vw_f);
+    put_f(5u, l, st.vw_r);
+    put_f(6u, l, st.s_f);
+    put_f(7u, l, st.s_r);
+    put_f(8u, l, st.eta_f);
+    put_f(9u, l, st.eta_r);
+    put_f(10u, l, st.integral);
+    put_f2(11u, l, st.e_trac);
+    put_f2(13u, l, st.e_regen);
+    put_f2(15u, l, st.e_pto);
+    put_f2(17u, l, st.e_fric);
+    put_f2(19u, l, st.e_wheel);
+    put_f2(21u, l, st.e_prod);
+    put_f2(23u, l, st.throttle_sum);
+    put_f2(25u, l, st.err2);
+    put_f2(27u, l, st.slip_f_sum);
+    put_f2(29u, l, st.slip_r_sum);
+    put_u(0u, l, st.steps);
+    put_u(1u, l, st.full_steps);
+    put_u(2u, l, st.stall_steps);
+    put_u(3u, l, st.clamps);
+}
+
+// The state before the first step of `simulate`.
+fn initial_state(cy: Cycle) -> LaneState {
+    var st: LaneState;
+    let v = v_target_at(cy, 0.0);
+    st.v = v;
+    st.x = vec2<f32>(0.0, 0.0);
+    st.accel = 0.0;
+    st.vw_f = v;
+    st.vw_r = v;
+    st.s_f = 0.0;
+    st.s_r = 0.0;
+    st.eta_f = ETA_INITIAL;
+    st.eta_r = ETA_INITIAL;
+    st.integral = 0.0;
+    st.e_trac = vec2<f32>(0.0);
+    st.e_regen = vec2<f32>(0.0);
+    st.e_pto = vec2<f32>(0.0);
+    st.e_fric = vec2<f32>(0.0);
+    st.e_wheel = vec2<f32>(0.0);
+    st.e_prod = vec2<f32>(0.0);
+    st.throttle_sum = vec2<f32>(0.0);
+    st.err2 = vec2<f32>(0.0);
+    st.slip_f_sum = vec2<f32>(0.0);
+    st.slip_r_sum = vec2<f32>(0.0);
+    st.steps = 0u;
+    st.full_steps = 0u;
+    st.stall_steps = 0u;
+    st.clamps = 0u;
+    return st;
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn lane_init(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let l = gid.x;
+    if l >= batch.n_lanes {
+        return;
+    }
+    store_state(l, initial_state(cycles[lanes[l].y]));
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn lane_main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let l = gid.x;
+    if l >= batch.n_lanes {
+        return;
+    }
+    let ids = lanes[l];
+    let lane = candidates[ids.x];
+    let cy = cycles[ids.y];
+    var st = load_state(l);
+    if !running(st, cy) {
+        atomicAdd(&done_count, 1u);
+        return;
+    }
+    for (var k = 0u; k < batch.steps; k++) {
+        if !running(st, cy) {
+            break;
+        }
+        lane_step(&st, lane, cy);
+    }
+    store_state(l, st);
+    if !running(st, cy) {
+        atomicAdd(&done_count, 1u);
+    }
+}

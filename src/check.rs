@@ -1,0 +1,687 @@
+//! GPU versus CPU on the same lanes (`tractor-sweep check`): a stratified
+//! sample of candidates, every metric's median and largest difference, lane
+//! feasibility and the sample's Pareto front, judged by documented tolerances.
+//!
+//! Tolerances (`Tolerances::default()`), |gpu − cpu| ≤ abs + rel·|cpu|:
+//! - battery energy: median relative difference ≤ 1e-3, every lane within
+//!   rel 5e-3 (abs 1e-6 kWh);
+//! - η_DE and η_TE: every lane within abs 2e-3;
+//! - feasibility identical, except lanes whose full-throttle or stalled time is
+//!   within 0.2 s of its threshold on either backend (listed);
+//! - Pareto front on (mix kWh/h, installed kW) identical, except near-ties: a
+//!   candidate on one front only that no candidate of the other beats by more
+//!   than 0.1 % in mix kWh/h (listed), or whose feasibility differed near a
+//!   threshold.
+//!
+//! The f32 kernel cannot match the f64 loop bit for bit (WGSL has no f64 and
+//! may reassociate), so no comparison here is exact.
+
+use crate::maps::MachineType;
+use crate::model::metrics::LaneMetrics;
+use crate::report::{CycleInfo, Feasibility};
+use crate::space::{Candidate, Topology};
+use crate::sweep::SweepJob;
+use std::collections::{BTreeMap, BTreeSet};
+use std::fmt::{self, Write as _};
+
+/// |gpu − cpu| ≤ abs + rel·|cpu|.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerance {
+    pub rel: f64,
+    pub abs: f64,
+}
+
+/// A value outside its tolerance: the lane, both values and the difference.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mismatch {
+    pub what: String,
+    pub lane: usize,
+    pub gpu: f64,
+    pub cpu: f64,
+    pub tolerance: Tolerance,
+}
+
+impl fmt::Display for Mismatch {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "lane {} {}: GPU {} vs CPU {}, difference {:.3e} (relative {:.3e}) beyond abs {:e} + rel {:e}",
+            self.lane,
+            self.what,
+            self.gpu,
+            self.cpu,
+            self.gpu - self.cpu,
+            relative(self.gpu, self.cpu),
+            self.tolerance.abs,
+            self.tolerance.rel
+        )
+    }
+}
+
+impl Tolerance {
+    /// Both NaN counts as equal (a ratio of two zero energies on both backends).
+    pub fn allows(&self, gpu: f64, cpu: f64) -> bool {
+        (gpu.is_nan() && cpu.is_nan()) || (gpu - cpu).abs() <= self.abs + self.rel * cpu.abs()
+    }
+
+    pub fn check(&self, what: &str, lane: usize, gpu: f64, cpu: f64) -> Result<(), Mismatch> {
+        if self.allows(gpu, cpu) {
+            Ok(())
+        } else {
+            Err(Mismatch {
+                what: what.to_string(),
+                lane,
+                gpu,
+                cpu,
+                tolerance: *self,
+            })
+        }
+    }
+}
+
+/// |gpu − cpu|/|cpu|; 0 when both are 0 or both NaN, ∞ when only cpu is 0.
+pub fn relative(gpu: f64, cpu: f64) -> f64 {
+    let d = (gpu - cpu).abs();
+    if (gpu.is_nan() && cpu.is_nan()) || d == 0.0 {
+        0.0
+    } else if cpu == 0.0 || d.is_nan() {
+        f64::INFINITY
+    } else {
+        d / cpu.abs()
+    }
+}
+
+/// What `check` accepts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerances {
+    pub energy_median_rel: f64,
+    pub energy: Tolerance,
+    pub efficiency: Tolerance,
+    /// Feasibility may differ where a time is this close to its threshold (s).
+    pub threshold_margin_s: f64,
+    /// Pareto fronts may differ by candidates beaten by less than this (relative kWh/h).
+    pub pareto_tie_rel: f64,
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Self {
+            energy_median_rel: 1e-3,
+            energy: Tolerance {
+                rel: 5e-3,
+                abs: 1e-6,
+            },
+            efficiency: Tolerance {
+                rel: 0.0,
+                abs: 2e-3,
+            },
+            threshold_margin_s: 0.2,
+            pareto_tie_rel: 1e-3,
+        }
+    }
+}
+
+impl fmt::Display for Tolerances {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "energy median rel ≤ {:e}, max rel ≤ {:e} (abs {:e} kWh); η_DE, η_TE abs ≤ {:e}; \
+             feasibility identical except within {} s of a threshold; Pareto identical except \
+             near-ties within {} %",
+            self.energy_median_rel,
+            self.energy.rel,
+            self.energy.abs,
+            self.efficiency.abs,
+            self.threshold_margin_s,
+            100.0 * self.pareto_tie_rel
+        )
+    }
+}
+
+/// Median and largest difference of one metric over the lanes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MetricStats {
+    pub name: &'static str,
+    pub median_rel: f64,
+    pub max_rel: f64,
+    pub median_abs: f64,
+    pub max_abs: f64,
+    /// Lane of the largest absolute difference.
+    pub worst_lane: usize,
+}
+
+/// Reads one metric off a lane.
+pub type MetricOf = fn(&LaneMetrics) -> f64;
+
+/// The metrics compared, with how to read them off a lane.
+pub const METRICS: [(&str, MetricOf); 11] = [
+    ("energy kWh", |m| m.energy_kwh),
+    ("traction kWh", |m| m.traction_kwh),
+    ("regen kWh", |m| m.regen_kwh),
+    ("pto kWh", |m| m.pto_kwh),
+    ("wheel kWh", |m| m.wheel_kwh),
+    ("productive kWh", |m| m.productive_kwh),
+    ("η_DE", |m| m.eta_drivetrain()),
+    ("η_TE", |m| m.eta_tractive()),
+    ("full throttle s", |m| m.full_throttle_s),
+    ("stall s", |m| m.stall_s),
+    ("rms error km/h", |m| m.rms_speed_error_kmh),
+];
+
+/// The outcome of a comparison; `passed()` is what the exit code says.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckReport {
+    pub lanes: usize,
+    pub tolerances: Tolerances,
+    pub stats: Vec<MetricStats>,
+    /// Lanes whose feasibility agrees, of all lanes.
+    pub feasibility_agree: usize,
+    /// Tolerated differences (near a threshold, near-ties), one line each.
+    pub tolerated: Vec<String>,
+    /// Differences beyond the tolerances, one line each.
+    pub failures: Vec<String>,
+    /// Whether the Pareto fronts were compared, and their sizes (cpu, gpu).
+    pub pareto: Option<(usize, usize, bool)>,
+}
+
+impl CheckReport {
+    pub fn passed(&self) -> bool {
+        self.failures.is_empty()
+    }
+}
+
+impl fmt::Display for CheckReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "{} lanes compared, GPU vs CPU", self.lanes)?;
+        writeln!(
+            f,
+            "{:<18} {:>11} {:>11} {:>11} {:>11} {:>7}",
+            "metric", "median rel", "max rel", "median abs", "max abs", "lane"
+        )?;
+        for s in &self.stats {
+            writeln!(
+                f,
+                "{:<18} {:>11.3e} {:>11.3e} {:>11.3e} {:>11.3e} {:>7}",
+                s.name, s.median_rel, s.max_rel, s.median_abs, s.max_abs, s.worst_lane
+            )?;
+        }
+        writeln!(
+            f,
+            "feasibility agrees on {} of {} lanes",
+            self.feasibility_agree, self.lanes
+        )?;
+        match self.pareto {
+            Some((c, g, same)) => writeln!(
+                f,
+                "Pareto front: {c} candidates (CPU), {g} (GPU), {}",
+                if same { "identical" } else { "different" }
+            )?,
+            None => writeln!(
+                f,
+                "Pareto front: not compared (no candidate has every cycle)"
+            )?,
+        }
+        writeln!(f, "tolerances: {}", self.tolerances)?;
+        for t in &self.tolerated {
+            writeln!(f, "tolerated: {t}")?;
+        }
+        for e in &self.failures {
+            writeln!(f, "FAIL: {e}")?;
+        }
+        write!(
+            f,
+            "{}",
+            if self.passed() {
+                "check passed"
+            } else {
+                "check FAILED"
+            }
+        )
+    }
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn lane_feasible(m: &LaneMetrics, f: &Feasibility) -> bool {
+    m.completed && m.full_throttle_s <= f.max_full_throttle_s && m.stall_s <= f.max_stall_s
+}
+
+fn near_threshold(a: &LaneMetrics, b: &LaneMetrics, f: &Feasibility, margin: f64) -> bool {
+    [a, b].iter().any(|m| {
+        (m.full_throttle_s - f.max_full_throttle_s).abs() <= margin
+            || (m.stall_s - f.max_stall_s).abs() <= margin
+    })
+}
+
+/// Compares GPU and CPU metrics of `lanes` (same order). With `cycles` (one
+/// per job cycle, for the mix), candidates whose every cycle is among the
+/// lanes also get their Pareto fronts compared.
+pub fn compare(
+    job: &SweepJob,
+    lanes: &[usize],
+    cpu: &[LaneMetrics],
+    gpu: &[LaneMetrics],
+    cycles: &[CycleInfo],
+    tol: &Tolerances,
+) -> CheckReport {
+    assert_eq!(lanes.len(), cpu.len(), "one CPU result per lane");
+    assert_eq!(lanes.len(), gpu.len(), "one GPU result per lane");
+    let mut failures = Vec::new();
+    let mut tolerated = Vec::new();
+    let stats = METRICS
+        .iter()
+        .map(|(name, get)| {
+            let mut rel: Vec<f64> = Vec::with_capacity(lanes.len());
+            let mut abs: Vec<f64> = Vec::with_capacity(lanes.len());
+            let (mut worst, mut worst_lane) = (-1.0, lanes.first().copied().unwrap_or(0));
+            for ((&l, c), g) in lanes.iter().zip(cpu).zip(gpu) {
+                let (c, g) = (get(c), get(g));
+                let d = if c.is_nan() && g.is_nan() {
+                    0.0
+                } else {
+                    (g - c).abs()
+                };
+                let d = if d.is_nan() { f64::INFINITY } else { d };
+                if d > worst {
+                    worst = d;
+                    worst_lane = l;
+                }
+                rel.push(relative(g, c));
+                abs.push(d);
+            }
+            let max_rel = rel.iter().copied().fold(0.0, f64::max);
+            let max_abs = abs.iter().copied().fold(0.0, f64::max);
+            MetricStats {
+                name,
+                median_rel: median(&mut rel),
+                max_rel,
+                median_abs: median(&mut abs),
+                max_abs,
+                worst_lane,
+            }
+        })
+        .collect::<Vec<_>>();
+    if let Some(e) = stats.first() {
+        if e.median_rel > tol.energy_median_rel {
+            failures.push(format!(
+                "energy median relative difference {:.3e} > {:e}",
+                e.median_rel, tol.energy_median_rel
+            ));
+        }
+    }
+    let feas = Feasibility::from_sim(&job.sim);
+    let mut agree = 0;
+    let mut excused_candidates = BTreeSet::new();
+    for ((&l, c), g) in lanes.iter().zip(cpu).zip(gpu) {
+        let checks = [
+            tol.energy
+                .check("energy kWh", l, g.energy_kwh, c.energy_kwh),
+            tol.efficiency
+                .check("η_DE", l, g.eta_drivetrain(), c.eta_drivetrain()),
+            tol.efficiency
+                .check("η_TE", l, g.eta_tractive(), c.eta_tractive()),
+        ];
+        failures.extend(
+            checks
+                .into_iter()
+                .filter_map(|r| r.err())
+                .map(|m| m.to_string()),
+        );
+        let (fc, fg) = (lane_feasible(c, &feas), lane_feasible(g, &feas));
+        if fc == fg {
+            agree += 1;
+            continue;
+        }
+        let line = format!(
+            "lane {l} feasible CPU {fc} GPU {fg}: full throttle {:.3} / {:.3} s, stalled {:.3} / {:.3} s, completed {} / {}",
+            c.full_throttle_s, g.full_throttle_s, c.stall_s, g.stall_s, c.completed, g.completed
+        );
+        if c.completed == g.completed && near_threshold(c, g, &feas, tol.threshold_margin_s) {
+            tolerated.push(format!(
+                "{line} (within {} s of a threshold)",
+                tol.threshold_margin_s
+            ));
+            excused_candidates.insert(job.lane(l).0);
+        } else {
+            failures.push(line);
+        }
+    }
+    let pareto = compare_fronts(job, lanes, cpu, gpu, cycles, tol, &excused_candidates).map(
+        |(c, g, same, tol_lines, fail_lines)| {
+            tolerated.extend(tol_lines);
+            failures.extend(fail_lines);
+            (c, g, same)
+        },
+    );
+    CheckReport {
+        lanes: lanes.len(),
+        tolerances: *tol,
+        stats,
+        feasibility_agree: agree,
+        tolerated,
+        failures,
+        pareto,
+    }
+}
+
+type FrontComparison = (usize, usize, bool, Vec<String>, Vec<String>);
+
+/// Fronts of the fully covered candidates on (mix kWh/h, installed kW).
+fn compare_fronts(
+    job: &SweepJob,
+    lanes: &[usize],
+    cpu: &[LaneMetrics],
+    gpu: &[LaneMetrics],
+    cycles: &[CycleInfo],
+    tol: &Tolerances,
+    excused: &BTreeSet<usize>,
+) -> Option<FrontComparison> {
+    let n_cycles = job.cycles.len();
+    if cycles.len() != n_cycles || n_cycles == 0 {
+        return None;
+    }
+    let mut per: BTreeMap<usize, Vec<Option<(LaneMetrics, LaneMetrics)>>> = BTreeMap::new();
+    for ((&l, c), g) in lanes.iter().zip(cpu).zip(gpu) {
+        let (ci, yi) = job.lane(l);
+        per.entry(ci).or_insert_with(|| vec![None; n_cycles])[yi] = Some((*c, *g));
+    }
+    let full: Vec<(usize, Vec<(LaneMetrics, LaneMetrics)>)> = per
+        .into_iter()
+        .filter_map(|(ci, v)| v.into_iter().collect::<Option<Vec<_>>>().map(|v| (ci, v)))
+        .collect();
+    if full.is_empty() {
+        return None;
+    }
+    let feas = Feasibility::from_sim(&job.sim);
+    // (candidate, feasible, [kWh/h, kW]) per backend
+    let points =
+        |pick: fn(&(LaneMetrics, LaneMetrics)) -> LaneMetrics| -> Vec<(usize, bool, [f64; 2])> {
+            full.iter()
+                .map(|(ci, v)| {
+                    let m: Vec<LaneMetrics> = v.iter().map(pick).collect();
+                    let (ok, _) = crate::report::feasibility(&m, cycles, &feas);
+                    let mix = crate::report::mix(&m, cycles, job.sim.battery_kwh);
+                    (
+                        *ci,
+                        ok,
+                        [
+                            mix.energy_kwh_per_h,
+                            job.candidates[*ci].installed_power_kw(),
+                        ],
+                    )
+                })
+                .collect()
+        };
+    let pc = points(|p| p.0);
+    let pg = points(|p| p.1);
+    let front = |pts: &[(usize, bool, [f64; 2])]| -> BTreeSet<usize> {
+        let feasible: Vec<&(usize, bool, [f64; 2])> = pts.iter().filter(|p| p.1).collect();
+        let obj: Vec<Vec<f64>> = feasible.iter().map(|p| p.2.to_vec()).collect();
+        let (rank, _) = crate::pareto::rank_and_crowding(&obj);
+        feasible
+            .iter()
+            .zip(rank)
+            .filter(|(_, r)| *r == 0)
+            .map(|(p, _)| p.0)
+            .collect()
+    };
+    let (fc, fg) = (front(&pc), front(&pg));
+    let mut tol_lines = Vec::new();
+    let mut fail_lines = Vec::new();
+    // c on `on` only: tolerated when no feasible candidate of `other` beats it by a margin.
+    let mut judge = |c: usize, on: &str, other: &[(usize, bool, [f64; 2])]| {
+        let me = other
+            .iter()
+            .find(|p| p.0 == c)
+            .expect("candidate in both sets");
+        let beaten_by = other.iter().find(|p| {
+            p.0 != c && p.1 && p.2[0] < me.2[0] * (1.0 - tol.pareto_tie_rel) && p.2[1] <= me.2[1]
+        });
+        let line = format!(
+            "candidate {c} on the {on} Pareto front only (mix {:.6} kWh/h, {} kW)",
+            me.2[0], me.2[1]
+        );
+        if excused.contains(&c) {
+            tol_lines.push(format!("{line}: its feasibility differed near a threshold"));
+        } else if !me.1 {
+            fail_lines.push(format!("{line}: infeasible on the other backend"));
+        } else if let Some(b) = beaten_by {
+            fail_lines.push(format!(
+                "{line}: candidate {} beats it by more than {} % ({:.6} kWh/h)",
+                b.0,
+                100.0 * tol.pareto_tie_rel,
+                b.2[0]
+            ));
+        } else {
+            tol_lines.push(format!(
+                "{line}: a near-tie within {} %",
+                100.0 * tol.pareto_tie_rel
+            ));
+        }
+    };
+    for &c in fc.difference(&fg) {
+        judge(c, "CPU", &pg);
+    }
+    for &c in fg.difference(&fc) {
+        judge(c, "GPU", &pc);
+    }
+    Some((fc.len(), fg.len(), fc == fg, tol_lines, fail_lines))
+}
+
+/// splitmix64: a tiny seeded generator whose sequence never changes.
+#[derive(Debug, Clone)]
+pub struct SplitMix64(pub u64);
+
+impl SplitMix64 {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in 0..n (n > 0), by rejection so it has no modulo bias.
+    pub fn below(&mut self, n: u64) -> u64 {
+        let zone = u64::MAX - u64::MAX % n;
+        loop {
+            let x = self.next_u64();
+            if x < zone {
+                return x % n;
+            }
+        }
+    }
+}
+
+type Stratum = (Topology, MachineType, MachineType, u32);
+
+fn stratum(c: &Candidate) -> Stratum {
+    (c.topology, c.machine_front, c.machine_rear, c.gears)
+}
+
+/// Candidate indices for a check of about `max_lanes` lanes (every cycle of each
+/// candidate): one of every topology × machine × gear count first, then the
+/// corners of each stratum's power and gear-step ranges, then a seeded random
+/// fill. `None` takes them all. Sorted ascending.
+pub fn sample_candidates(
+    candidates: &[Candidate],
+    n_cycles: usize,
+    max_lanes: Option<usize>,
+    seed: u64,
+) -> Vec<usize> {
+    let Some(max_lanes) = max_lanes else {
+        return (0..candidates.len()).collect();
+    };
+    let want = max_lanes
+        .div_ceil(n_cycles.max(1))
+        .max(1)
+        .min(candidates.len());
+    let mut strata: BTreeMap<Stratum, Vec<usize>> = BTreeMap::new();
+    for (i, c) in candidates.iter().enumerate() {
+        strata.entry(stratum(c)).or_default().push(i);
+    }
+    // corners of each stratum: every varied dimension at its min or max
+    let dims = |c: &Candidate| -> [f64; 4] {
+        [
+            c.power_front_kw,
+            c.power_rear_kw,
+            c.power_central_kw,
+            c.gear_step,
+        ]
+    };
+    let mut corners: Vec<Vec<usize>> = Vec::new();
+    for members in strata.values() {
+        let mut lo = [f64::INFINITY; 4];
+        let mut hi = [f64::NEG_INFINITY; 4];
+        for &i in members {
+            for (k, v) in dims(&candidates[i]).into_iter().enumerate() {
+                lo[k] = lo[k].min(v);
+                hi[k] = hi[k].max(v);
+            }
+        }
+        corners.push(
+            members
+                .iter()
+                .copied()
+                .filter(|&i| {
+                    dims(&candidates[i])
+                        .into_iter()
+                        .enumerate()
+                        .all(|(k, v)| v == lo[k] || v == hi[k])
+                })
+                .collect(),
+        );
+    }
+    let mut chosen: Vec<usize> = Vec::new();
+    let mut seen = BTreeSet::new();
+    let mut take = |i: usize, chosen: &mut Vec<usize>| {
+        if chosen.len() < want && seen.insert(i) {
+            chosen.push(i);
+        }
+    };
+    // round-robin over the strata's corners so every stratum is in before any repeats
+    let longest = corners.iter().map(Vec::len).max().unwrap_or(0);
+    for k in 0..longest {
+        for c in &corners {
+            if let Some(&i) = c.get(k) {
+                take(i, &mut chosen);
+            }
+        }
+    }
+    let mut rng = SplitMix64(seed);
+    while chosen.len() < want {
+        let i = rng.below(candidates.len() as u64) as usize;
+        take(i, &mut chosen);
+    }
+    chosen.sort_unstable();
+    chosen
+}
+
+/// Lanes of the given candidates: every cycle of each (l = candidate·n_cycles + cycle).
+pub fn lanes_of(candidates: &[usize], n_cycles: usize) -> Vec<usize> {
+    candidates
+        .iter()
+        .flat_map(|&c| (0..n_cycles).map(move |y| c * n_cycles + y))
+        .collect()
+}
+
+/// One line: lanes, energy differences, verdict.
+pub fn summary_line(r: &CheckReport) -> String {
+    let mut s = String::new();
+    let e = &r.stats[0];
+    let _ = write!(
+        s,
+        "{} lanes: energy median rel {:.2e}, max rel {:.2e}; {}",
+        r.lanes,
+        e.median_rel,
+        e.max_rel,
+        if r.passed() { "passed" } else { "FAILED" }
+    );
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::space::{enumerate, SpaceConfig};
+
+    #[test]
+    fn tolerance_has_relative_and_absolute_parts_and_names_the_lane() {
+        let t = Tolerance {
+            rel: 1e-3,
+            abs: 0.01,
+        };
+        // 0.01 + 1e-3·100 = 0.11
+        assert!(t.allows(100.11, 100.0));
+        assert!(!t.allows(100.12, 100.0));
+        assert!(t.allows(f64::NAN, f64::NAN));
+        assert!(!t.allows(f64::NAN, 1.0));
+        let e = t
+            .check("energy kWh", 42, 100.5, 100.0)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("lane 42")
+                && e.contains("100.5")
+                && e.contains("100")
+                && e.contains("5.000e-1"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn relative_difference_by_hand() {
+        assert_eq!(relative(1.01, 1.0), 0.010000000000000009);
+        assert_eq!(relative(0.0, 0.0), 0.0);
+        assert_eq!(relative(1.0, 0.0), f64::INFINITY);
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&mut [4.0, 1.0, 2.0, 3.0]), 2.5);
+    }
+
+    #[test]
+    fn splitmix64_sequence_is_fixed() {
+        // reference values of splitmix64 from seed 0 (Vigna's splitmix64.c)
+        let mut r = SplitMix64(0);
+        assert_eq!(r.next_u64(), 0xE220_A839_7B1D_CDAF);
+        assert_eq!(r.next_u64(), 0x6E78_9E6A_A1B9_65F4);
+        let mut r = SplitMix64(7);
+        assert!((0..1000).all(|_| r.below(10) < 10));
+    }
+
+    #[test]
+    fn sample_covers_every_stratum_and_its_corners() {
+        let cands = enumerate(&SpaceConfig::default());
+        let s = sample_candidates(&cands, 5, Some(200), 1);
+        assert_eq!(s.len(), 40); // 200 lanes / 5 cycles
+        let strata: BTreeSet<Stratum> = s.iter().map(|&i| stratum(&cands[i])).collect();
+        // AI and CM × psm, im × 1, 2 gears
+        assert_eq!(strata.len(), 8);
+        // both ends of the central power range and of the gear step are in
+        let cm2: Vec<&Candidate> = s
+            .iter()
+            .map(|&i| &cands[i])
+            .filter(|c| c.topology == Topology::CentralMotor && c.gears == 2)
+            .collect();
+        for (p, g) in [(70.0, 1.0), (220.0, 3.0), (70.0, 3.0), (220.0, 1.0)] {
+            assert!(
+                cm2.iter()
+                    .any(|c| c.power_central_kw == p && c.gear_step == g),
+                "corner {p} kW, step {g}"
+            );
+        }
+        // the same seed gives the same sample; --all gives all
+        assert_eq!(s, sample_candidates(&cands, 5, Some(200), 1));
+        assert_eq!(sample_candidates(&cands, 5, None, 1).len(), cands.len());
+        assert_eq!(lanes_of(&[2, 5], 3), vec![6, 7, 8, 15, 16, 17]);
+    }
+}

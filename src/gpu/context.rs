@@ -1,0 +1,353 @@
+//! Adapter choice and the GPU context (device, queue, pipelines, layouts),
+//! built once and reused for every batch of every call.
+//!
+//! `auto` takes a hardware adapter (Vulkan, Metal, DX12; discrete before
+//! integrated) when there is one, else a software one (lavapipe through Vulkan,
+//! llvmpipe through GL), else the CPU with a one-line notice. `WGPU_BACKEND`
+//! (e.g. `gl`, `vulkan`) narrows the backends searched.
+
+use super::GpuParams;
+use crate::error::{Error, Result};
+use std::sync::{Arc, Mutex};
+use wgpu::{Backend, DeviceType};
+
+/// `--backend`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum BackendChoice {
+    /// A GPU when there is one, else the CPU.
+    #[default]
+    Auto,
+    /// A GPU adapter (hardware or software) or an error.
+    Gpu,
+    /// The CPU reference.
+    Cpu,
+}
+
+/// What the adapter says about itself.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AdapterSummary {
+    pub name: String,
+    pub backend: Backend,
+    pub device_type: DeviceType,
+    pub driver: String,
+}
+
+impl AdapterSummary {
+    fn new(a: &wgpu::Adapter) -> Self {
+        let i = a.get_info();
+        Self {
+            name: i.name,
+            backend: i.backend,
+            device_type: i.device_type,
+            driver: format!("{} {}", i.driver, i.driver_info).trim().to_string(),
+        }
+    }
+
+    /// A software rasterizer (llvmpipe, lavapipe, SwiftShader, WARP).
+    pub fn is_software(&self) -> bool {
+        self.device_type == DeviceType::Cpu
+    }
+}
+
+impl std::fmt::Display for AdapterSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} ({:?}, {:?}{})",
+            self.name,
+            self.backend,
+            self.device_type,
+            if self.driver.is_empty() {
+                String::new()
+            } else {
+                format!(", {}", self.driver)
+            }
+        )
+    }
+}
+
+/// Errors the device reported since the last look (uncaptured errors and device loss).
+#[derive(Default)]
+pub(crate) struct ErrorSink {
+    pub messages: Mutex<Vec<String>>,
+}
+
+impl ErrorSink {
+    pub fn take(&self) -> Option<String> {
+        let mut m = self.messages.lock().unwrap_or_else(|p| p.into_inner());
+        if m.is_empty() {
+            None
+        } else {
+            Some(std::mem::take(&mut *m).join("; "))
+        }
+    }
+}
+
+/// The GPU backend, ready to run lanes.
+pub struct GpuContext {
+    pub adapter: AdapterSummary,
+    pub params: GpuParams,
+    pub(crate) device: wgpu::Device,
+    pub(crate) queue: wgpu::Queue,
+    pub(crate) limits: wgpu::Limits,
+    pub(crate) layout: wgpu::BindGroupLayout,
+    pub(crate) init_pipeline: wgpu::ComputePipeline,
+    pub(crate) main_pipeline: wgpu::ComputePipeline,
+    pub(crate) errors: Arc<ErrorSink>,
+    /// Lane-state and staging buffers of the last batch capacity, reused.
+    pub(crate) state: Mutex<Option<super::dispatch::StateBuffers>>,
+}
+
+/// The backend `select` settled on.
+pub enum Selected {
+    Gpu(Box<GpuContext>),
+    /// The CPU; `notice` says why when a GPU was wanted (`auto` without adapter).
+    Cpu {
+        notice: Option<String>,
+    },
+}
+
+/// Every adapter the enabled backends offer (respecting `WGPU_BACKEND`).
+pub fn adapters() -> Vec<wgpu::Adapter> {
+    let instance = instance();
+    pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all().with_env()))
+}
+
+fn instance() -> wgpu::Instance {
+    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+    if std::env::var_os("WGPU_BACKEND").is_none() {
+        desc.backends = wgpu::Backends::all();
+    }
+    // Debug layers slow llvmpipe down and are not needed for results.
+    desc.flags = wgpu::InstanceFlags::empty().with_env();
+    wgpu::Instance::new(desc)
+}
+
+/// Preference: hardware before software; among hardware discrete, integrated,
+/// virtual; among software Vulkan (lavapipe) before GL (llvmpipe); native
+/// backends before GL.
+fn rank(a: &AdapterSummary) -> (u8, u8) {
+    let kind = match a.device_type {
+        DeviceType::DiscreteGpu => 0,
+        DeviceType::IntegratedGpu => 1,
+        DeviceType::VirtualGpu => 2,
+        DeviceType::Other => 3,
+        DeviceType::Cpu => 4,
+    };
+    let backend = match a.backend {
+        Backend::Vulkan | Backend::Metal | Backend::Dx12 => 0,
+        Backend::Gl => 1,
+        _ => 2,
+    };
+    (kind, backend)
+}
+
+/// Picks the backend: `Cpu` always gives the CPU; `Gpu` an adapter or an error;
+/// `Auto` an adapter or the CPU with a notice. `adapter` keeps only adapters
+/// whose name contains it (case-insensitive).
+pub fn select(
+    choice: BackendChoice,
+    adapter: Option<&str>,
+    params: &GpuParams,
+) -> Result<Selected> {
+    params.validate()?;
+    if choice == BackendChoice::Cpu {
+        return Ok(Selected::Cpu { notice: None });
+    }
+    match GpuContext::new(adapter, params) {
+        Ok(ctx) => Ok(Selected::Gpu(Box::new(ctx))),
+        Err(e) if choice == BackendChoice::Auto => Ok(Selected::Cpu {
+            notice: Some(format!("no usable GPU adapter ({e}); running on the CPU")),
+        }),
+        Err(e) => Err(e),
+    }
+}
+
+impl GpuContext {
+    /// The best adapter (see `select`) whose name contains `name_filter`, with
+    /// its device and pipelines.
+    pub fn new(name_filter: Option<&str>, params: &GpuParams) -> Result<Self> {
+        params.validate()?;
+        let mut found: Vec<(wgpu::Adapter, AdapterSummary)> = adapters()
+            .into_iter()
+            .map(|a| {
+                let s = AdapterSummary::new(&a);
+                (a, s)
+            })
+            .collect();
+        let all: Vec<String> = found.iter().map(|(_, s)| s.to_string()).collect();
+        if let Some(f) = name_filter {
+            let f = f.to_lowercase();
+            found.retain(|(_, s)| s.name.to_lowercase().contains(&f));
+        }
+        found.sort_by_key(|(_, s)| rank(s));
+        let listed = if all.is_empty() {
+            "none found".to_string()
+        } else {
+            all.join(" | ")
+        };
+        let mut reasons = Vec::new();
+        for (a, s) in found {
+            match Self::with_adapter(a, s.clone(), params) {
+                Ok(ctx) => return Ok(ctx),
+                Err(e) => reasons.push(format!("{s}: {e}")),
+            }
+        }
+        Err(Error::Gpu(match (name_filter, reasons.is_empty()) {
+            (Some(f), true) => format!("no adapter name contains '{f}' (adapters: {listed})"),
+            (None, true) => format!("no adapter (adapters: {listed})"),
+            _ => format!("no adapter can run the kernel: {}", reasons.join("; ")),
+        }))
+    }
+
+    fn with_adapter(
+        adapter: wgpu::Adapter,
+        summary: AdapterSummary,
+        params: &GpuParams,
+    ) -> Result<Self> {
+        let caps = adapter.get_downlevel_capabilities();
+        if !caps.flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS) {
+            return Err(Error::Gpu("no compute shader support".into()));
+        }
+        let limits = adapter.limits();
+        let need = |what: &str, have: u64, want: u64| -> Result<()> {
+            if have < want {
+                Err(Error::Gpu(format!(
+                    "{what} is {have}, the kernel needs {want}"
+                )))
+            } else {
+                Ok(())
+            }
+        };
+        need(
+            "max_storage_buffers_per_shader_stage",
+            limits.max_storage_buffers_per_shader_stage.into(),
+            7,
+        )?;
+        need(
+            "max_compute_workgroup_size_x",
+            limits.max_compute_workgroup_size_x.into(),
+            params.workgroup_size.into(),
+        )?;
+        need(
+            "max_compute_invocations_per_workgroup",
+            limits.max_compute_invocations_per_workgroup.into(),
+            params.workgroup_size.into(),
+        )?;
+        need(
+            "max_texture_array_layers",
+            limits.max_texture_array_layers.into(),
+            (2 * super::layout::LAYERS_PER_MACHINE).into(),
+        )?;
+        need(
+            "max_uniform_buffer_binding_size",
+            limits.max_uniform_buffer_binding_size,
+            256,
+        )?;
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("tractor-sweep"),
+            required_features: wgpu::Features::empty(),
+            required_limits: limits.clone(),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        }))
+        .map_err(|e| Error::Gpu(format!("request_device: {e}")))?;
+
+        let errors = Arc::new(ErrorSink::default());
+        {
+            let sink = errors.clone();
+            device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+                let kind = match &e {
+                    wgpu::Error::OutOfMemory { .. } => "out of memory",
+                    wgpu::Error::Validation { .. } => "validation error",
+                    wgpu::Error::Internal { .. } => "internal error",
+                };
+                sink.messages
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .push(format!("{kind}: {e}"));
+            }));
+            let sink = errors.clone();
+            device.set_device_lost_callback(move |reason, msg| {
+                if reason != wgpu::DeviceLostReason::Destroyed {
+                    sink.messages
+                        .lock()
+                        .unwrap_or_else(|p| p.into_inner())
+                        .push(format!("device lost ({reason:?}): {msg}"));
+                }
+            });
+        }
+
+        let layout = super::dispatch::bind_group_layout(&device);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("lane.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(super::LANE_WGSL.into()),
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("lane"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let constants = [("WORKGROUP_SIZE", f64::from(params.workgroup_size))];
+        let pipeline = |entry: &str| {
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(entry),
+                layout: Some(&pipeline_layout),
+                module: &module,
+                entry_point: Some(entry),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants: &constants,
+                    zero_initialize_workgroup_memory: false,
+                },
+                cache: None,
+            })
+        };
+        let init_pipeline = pipeline("lane_init");
+        let main_pipeline = pipeline("lane_main");
+        device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| Error::Gpu(format!("poll: {e}")))?;
+        if let Some(e) = errors.take() {
+            return Err(Error::Gpu(format!("building the kernel: {e}")));
+        }
+        Ok(Self {
+            adapter: summary,
+            params: params.clone(),
+            device,
+            queue,
+            limits,
+            layout,
+            init_pipeline,
+            main_pipeline,
+            errors,
+            state: Mutex::new(None),
+        })
+    }
+
+    /// Most lanes one batch may hold: workgroups per dimension, storage binding
+    /// size of the lane state, and `max_batch_lanes`.
+    pub fn batch_capacity(&self) -> usize {
+        let wg = u64::from(self.params.workgroup_size);
+        let by_groups = u64::from(self.limits.max_compute_workgroups_per_dimension) * wg;
+        let bytes_per_lane = 4 * u64::from(super::layout::field::COUNT);
+        let by_binding = self
+            .limits
+            .max_storage_buffer_binding_size
+            .min(self.limits.max_buffer_size)
+            / bytes_per_lane;
+        let mut cap = by_groups.min(by_binding).min(1 << 20);
+        if self.params.max_batch_lanes > 0 {
+            cap = cap.min(u64::from(self.params.max_batch_lanes));
+        }
+        cap.max(1) as usize
+    }
+
+    /// The error the device reported, if any, as `Error::Gpu`.
+    pub(crate) fn check_errors(&self) -> Result<()> {
+        match self.errors.take() {
+            Some(e) => Err(Error::Gpu(e)),
+            None => Ok(()),
+        }
+    }
+}

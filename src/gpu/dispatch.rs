@@ -1,0 +1,782 @@
+//! Running lanes on the GPU: the job's constant data (candidates, cycles, maps)
+//! uploaded once per call, lanes cut into batches that fit the device, each
+//! batch stepped in dispatches of `steps_per_dispatch` steps until the
+//! done-counter says every lane finished, then the lane state read back and
+//! turned into `LaneMetrics` in f64 exactly as `simulate` finishes a lane.
+//!
+//! Lanes run sorted by (cycle, candidate) so the invocations of a workgroup
+//! read the same cycle and finish at about the same time.
+
+use super::context::GpuContext;
+use super::layout::{self, field, GpuBatch, GpuCandidate, GpuCycle, GpuGlobals, GpuGrid};
+use crate::error::{Error, Result};
+use crate::maps::{Library, MachineMaps, MachineType};
+use crate::model::lane::{Lane, Vehicle};
+use crate::model::metrics::LaneMetrics;
+use crate::params::SimParams;
+use crate::sweep::SweepJob;
+use std::sync::{Arc, Mutex};
+
+/// A GPU run that stopped: the lanes finished before the error, and the error.
+#[derive(Debug)]
+pub struct GpuFailure {
+    /// (lane index, metrics) of every lane finished before the failure.
+    pub done: Vec<(usize, LaneMetrics)>,
+    pub error: Error,
+}
+
+impl std::fmt::Display for GpuFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} ({} lanes had finished)", self.error, self.done.len())
+    }
+}
+
+impl std::error::Error for GpuFailure {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&self.error)
+    }
+}
+
+fn storage(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+fn uniform(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+fn maps_texture(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable: false },
+            view_dimension: wgpu::TextureViewDimension::D2Array,
+            multisampled: false,
+        },
+        count: None,
+    }
+}
+
+/// The explicit layout of `@group(0)` of `lane.wgsl`.
+pub(crate) fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("lane"),
+        entries: &[
+            uniform(0),
+            uniform(1),
+            storage(2, true),
+            storage(3, true),
+            storage(4, true),
+            storage(5, true),
+            maps_texture(6),
+            storage(7, false),
+            storage(8, false),
+            storage(9, false),
+        ],
+    })
+}
+
+/// Lane-state buffers for up to `capacity` lanes, with their staging copies.
+pub(crate) struct StateBuffers {
+    capacity: usize,
+    batch: wgpu::Buffer,
+    lanes: wgpu::Buffer,
+    state_f: wgpu::Buffer,
+    state_u: wgpu::Buffer,
+    done: wgpu::Buffer,
+    done_staging: wgpu::Buffer,
+    state_f_staging: wgpu::Buffer,
+    state_u_staging: wgpu::Buffer,
+}
+
+fn buffer(
+    device: &wgpu::Device,
+    label: &str,
+    size: u64,
+    usage: wgpu::BufferUsages,
+) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: size.max(16).next_multiple_of(16),
+        usage,
+        mapped_at_creation: false,
+    })
+}
+
+impl StateBuffers {
+    fn new(device: &wgpu::Device, capacity: usize) -> Self {
+        use wgpu::BufferUsages as U;
+        let n = capacity as u64;
+        let f_bytes = n * 4 * u64::from(field::COUNT);
+        let u_bytes = n * 4 * u64::from(field::COUNT_U);
+        Self {
+            capacity,
+            batch: buffer(device, "batch", 16, U::UNIFORM | U::COPY_DST),
+            lanes: buffer(device, "lanes", n * 8, U::STORAGE | U::COPY_DST),
+            state_f: buffer(device, "state_f", f_bytes, U::STORAGE | U::COPY_SRC),
+            state_u: buffer(device, "state_u", u_bytes, U::STORAGE | U::COPY_SRC),
+            done: buffer(device, "done", 4, U::STORAGE | U::COPY_SRC | U::COPY_DST),
+            done_staging: buffer(device, "done_staging", 4, U::MAP_READ | U::COPY_DST),
+            state_f_staging: buffer(
+                device,
+                "state_f_staging",
+                f_bytes,
+                U::MAP_READ | U::COPY_DST,
+            ),
+            state_u_staging: buffer(
+                device,
+                "state_u_staging",
+                u_bytes,
+                U::MAP_READ | U::COPY_DST,
+            ),
+        }
+    }
+}
+
+/// The job's constant data on the device.
+struct JobBuffers {
+    globals: wgpu::Buffer,
+    candidates: wgpu::Buffer,
+    cycles: wgpu::Buffer,
+    points: wgpu::Buffer,
+    maps_view: wgpu::TextureView,
+    cycle_params: Vec<GpuCycle>,
+    /// Each cycle's distance in f64 (the CPU's `distance_m.min(x)`).
+    distance_m: Vec<f64>,
+    dt_s: f64,
+    aux_electric_kw: f64,
+}
+
+/// All maps of one machine on one grid (the CPU computes one cell for all of them).
+fn machine_grid(m: &MachineMaps, t: MachineType) -> Result<GpuGrid> {
+    let g = m.motor.grid;
+    for (name, map) in [
+        ("inverter", &m.inverter),
+        ("gearbox 1", &m.gearbox[0]),
+        ("gearbox 2", &m.gearbox[1]),
+    ] {
+        if map.grid != g {
+            return Err(Error::Gpu(format!(
+                "{t} {name} map grid {:?} differs from the motor map grid {g:?}",
+                map.grid
+            )));
+        }
+    }
+    if g.n_speed < 2 || g.n_torque < 2 {
+        return Err(Error::Gpu(format!(
+            "{t} map grid {g:?} has fewer than 2 points"
+        )));
+    }
+    Ok(GpuGrid {
+        n_speed: g.n_speed as u32,
+        n_torque: g.n_torque as u32,
+        speed_step_rpm: g.speed_step_rpm as f32,
+        torque_step_nm: g.torque_step_nm as f32,
+    })
+}
+
+/// The maps as one R32Float 2-D array texture (see `layout::LAYER_*`).
+fn maps_texture_view(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    lib: &Library,
+    limits: &wgpu::Limits,
+) -> Result<(wgpu::TextureView, [GpuGrid; 2])> {
+    let grids = [
+        machine_grid(&lib.psm, MachineType::Psm)?,
+        machine_grid(&lib.im, MachineType::Im)?,
+    ];
+    let width = grids.iter().map(|g| g.n_speed).max().unwrap_or(2);
+    let height = grids.iter().map(|g| g.n_torque).max().unwrap_or(2);
+    if width.max(height) > limits.max_texture_dimension_2d {
+        return Err(Error::Gpu(format!(
+            "map grid {width}×{height} exceeds max_texture_dimension_2d {}",
+            limits.max_texture_dimension_2d
+        )));
+    }
+    let layers = 2 * layout::LAYERS_PER_MACHINE;
+    let size = wgpu::Extent3d {
+        width,
+        height,
+        depth_or_array_layers: layers,
+    };
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("maps"),
+        size,
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::R32Float,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    let (w, h) = (width as usize, height as usize);
+    let mut texels = vec![0.0f32; w * h * layers as usize];
+    for t in MachineType::ALL {
+        let m = lib.machine(t);
+        let base = t.index() * layout::LAYERS_PER_MACHINE as usize;
+        let maps = [
+            (layout::LAYER_MOTOR, &m.motor),
+            (layout::LAYER_INVERTER, &m.inverter),
+            (layout::LAYER_GEARBOX, &m.gearbox[0]),
+            (layout::LAYER_GEARBOX + 1, &m.gearbox[1]),
+        ];
+        for (layer, map) in maps {
+            let n = map.grid.n_speed;
+            let plane = &mut texels[(base + layer as usize) * w * h..][..w * h];
+            for j in 0..map.grid.n_torque {
+                for i in 0..n {
+                    plane[j * w + i] = map.eta[j * n + i] as f32;
+                }
+            }
+        }
+        let plane = &mut texels[(base + layout::LAYER_ENVELOPE as usize) * w * h..][..w * h];
+        for (i, &t) in m.motor.torque_max_nm.iter().enumerate() {
+            plane[i] = t as f32;
+        }
+    }
+    queue.write_texture(
+        wgpu::TexelCopyTextureInfo {
+            texture: &texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        bytemuck::cast_slice(&texels),
+        wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(width * 4),
+            rows_per_image: Some(height),
+        },
+        size,
+    );
+    let view = texture.create_view(&wgpu::TextureViewDescriptor {
+        label: Some("maps"),
+        dimension: Some(wgpu::TextureViewDimension::D2Array),
+        ..Default::default()
+    });
+    Ok((view, grids))
+}
+
+/// Globals and the maps texture (shared by the lane kernel and the test kernel).
+pub(crate) fn constants(
+    ctx: &GpuContext,
+    lib: &Library,
+    vehicle: &Vehicle,
+    sim: &SimParams,
+) -> Result<(wgpu::Buffer, wgpu::TextureView)> {
+    let (view, grids) = maps_texture_view(&ctx.device, &ctx.queue, lib, &ctx.limits)?;
+    let g = GpuGlobals::new(vehicle, sim, grids);
+    let globals = ctx.upload(
+        "globals",
+        bytemuck::bytes_of(&g),
+        wgpu::BufferUsages::UNIFORM,
+    );
+    Ok((globals, view))
+}
+
+impl GpuContext {
+    pub(crate) fn upload(
+        &self,
+        label: &str,
+        data: &[u8],
+        usage: wgpu::BufferUsages,
+    ) -> wgpu::Buffer {
+        let b = buffer(
+            &self.device,
+            label,
+            data.len() as u64,
+            usage | wgpu::BufferUsages::COPY_DST,
+        );
+        if !data.is_empty() {
+            let mut padded = data.to_vec();
+            padded.resize(data.len().next_multiple_of(4), 0);
+            self.queue.write_buffer(&b, 0, &padded);
+        }
+        b
+    }
+
+    fn job_buffers(&self, job: &SweepJob) -> Result<JobBuffers> {
+        let (globals, maps_view) = constants(self, job.lib, &job.vehicle, &job.sim)?;
+        let cands: Vec<GpuCandidate> = job
+            .candidates
+            .iter()
+            .map(|c| {
+                GpuCandidate::new(
+                    &Lane::new(c, job.lib, &job.vehicle),
+                    c.machine_front,
+                    c.machine_rear,
+                )
+            })
+            .collect();
+        let mut offset = 0u32;
+        let mut cycle_params = Vec::with_capacity(job.cycles.len());
+        let mut points: Vec<[f32; 4]> = Vec::new();
+        for c in job.cycles {
+            if c.points.len() < 2 {
+                return Err(Error::Gpu(format!(
+                    "cycle '{}' has {} demand points, the kernel needs 2",
+                    c.name,
+                    c.points.len()
+                )));
+            }
+            cycle_params.push(GpuCycle::new(c, offset, &job.sim));
+            offset += c.points.len() as u32;
+            points.extend(c.points.iter().map(|p| p.map(|v| v as f32)));
+        }
+        let max_binding = self.limits.max_storage_buffer_binding_size;
+        for (what, bytes) in [
+            ("candidates", std::mem::size_of_val(cands.as_slice())),
+            ("cycle points", std::mem::size_of_val(points.as_slice())),
+        ] {
+            if bytes as u64 > max_binding {
+                return Err(Error::Gpu(format!(
+                    "{what} take {bytes} bytes, over max_storage_buffer_binding_size {max_binding}"
+                )));
+            }
+        }
+        use wgpu::BufferUsages as U;
+        Ok(JobBuffers {
+            globals,
+            candidates: self.upload("candidates", bytemuck::cast_slice(&cands), U::STORAGE),
+            cycles: self.upload("cycles", bytemuck::cast_slice(&cycle_params), U::STORAGE),
+            points: self.upload("points", bytemuck::cast_slice(&points), U::STORAGE),
+            maps_view,
+            cycle_params,
+            distance_m: job.cycles.iter().map(|c| c.distance_m).collect(),
+            dt_s: job.sim.dt_s,
+            aux_electric_kw: job.sim.aux_electric_kw,
+        })
+    }
+
+    /// Maps `size` bytes of a MAP_READ buffer, copies them out, unmaps.
+    pub(crate) fn read_back(&self, staging: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
+        let slice = staging.slice(..size);
+        let status: Arc<Mutex<Option<std::result::Result<(), wgpu::BufferAsyncError>>>> =
+            Arc::default();
+        let s = status.clone();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            *s.lock().unwrap_or_else(|p| p.into_inner()) = Some(r);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| Error::Gpu(format!("waiting for the device: {e}")))?;
+        self.check_errors()?;
+        match status.lock().unwrap_or_else(|p| p.into_inner()).take() {
+            Some(Ok(())) => {}
+            Some(Err(e)) => return Err(Error::Gpu(format!("mapping a result buffer: {e}"))),
+            None => {
+                return Err(Error::Gpu(
+                    "result buffer was not mapped after waiting".into(),
+                ))
+            }
+        }
+        let bytes = slice
+            .get_mapped_range()
+            .map_err(|e| Error::Gpu(format!("reading a result buffer: {e}")))?
+            .to_vec();
+        staging.unmap();
+        Ok(bytes)
+    }
+
+    /// Runs `lanes` (indices into `job`, l = candidate·n_cycles + cycle) and
+    /// returns their metrics in the order given. `progress` gets the number of
+    /// lanes just finished. On a device error the lanes of the batches finished
+    /// before it come back with the error.
+    pub fn run_lanes(
+        &self,
+        job: &SweepJob,
+        lanes: &[usize],
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> std::result::Result<Vec<LaneMetrics>, Box<GpuFailure>> {
+        let mut done: Vec<(usize, LaneMetrics)> = Vec::with_capacity(lanes.len());
+        let fail =
+            |done: Vec<(usize, LaneMetrics)>, error: Error| Box::new(GpuFailure { done, error });
+        if lanes.is_empty() {
+            return Ok(Vec::new());
+        }
+        if let Some(&bad) = lanes.iter().find(|&&l| l >= job.n_lanes()) {
+            return Err(fail(
+                done,
+                Error::Gpu(format!(
+                    "lane {bad} is not in the job ({} lanes)",
+                    job.n_lanes()
+                )),
+            ));
+        }
+        let jb = match self.job_buffers(job) {
+            Ok(j) => j,
+            Err(e) => return Err(fail(done, e)),
+        };
+        let n_cycles = job.cycles.len();
+        let mut order: Vec<usize> = (0..lanes.len()).collect();
+        order.sort_by_key(|&k| (lanes[k] % n_cycles, lanes[k] / n_cycles, k));
+        let capacity = self.batch_capacity().min(lanes.len());
+
+        let mut cached = self.state.lock().unwrap_or_else(|p| p.into_inner());
+        if cached.as_ref().is_none_or(|s| s.capacity < capacity) {
+            *cached = Some(StateBuffers::new(&self.device, capacity));
+        }
+        let sb = cached.as_ref().expect("state buffers were just made");
+        let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("lane"),
+            layout: &self.layout,
+            entries: &[
+                entry(0, &jb.globals),
+                entry(1, &sb.batch),
+                entry(2, &jb.candidates),
+                entry(3, &jb.cycles),
+                entry(4, &sb.lanes),
+                entry(5, &jb.points),
+                wgpu::BindGroupEntry {
+                    binding: 6,
+                    resource: wgpu::BindingResource::TextureView(&jb.maps_view),
+                },
+                entry(7, &sb.state_f),
+                entry(8, &sb.state_u),
+                entry(9, &sb.done),
+            ],
+        });
+        if let Err(e) = self.check_errors() {
+            return Err(fail(done, e));
+        }
+        let mut results = vec![LaneMetrics::default(); lanes.len()];
+        for chunk in order.chunks(capacity) {
+            let ids: Vec<[u32; 2]> = chunk
+                .iter()
+                .map(|&k| {
+                    let (c, y) = job.lane(lanes[k]);
+                    [c as u32, y as u32]
+                })
+                .collect();
+            match self.run_batch(sb, &bind_group, &jb, &ids, progress) {
+                Ok(metrics) => {
+                    for (&k, m) in chunk.iter().zip(metrics) {
+                        results[k] = m;
+                        done.push((lanes[k], m));
+                    }
+                }
+                Err(e) => return Err(fail(done, e)),
+            }
+        }
+        Ok(results)
+    }
+
+    fn run_batch(
+        &self,
+        sb: &StateBuffers,
+        bind_group: &wgpu::BindGroup,
+        jb: &JobBuffers,
+        ids: &[[u32; 2]],
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> Result<Vec<LaneMetrics>> {
+        let n = ids.len() as u32;
+        let steps = self.params.steps_per_dispatch;
+        self.queue
+            .write_buffer(&sb.lanes, 0, bytemuck::cast_slice(ids));
+        let batch = GpuBatch {
+            n_lanes: n,
+            steps,
+            stride: n,
+            _pad: 0,
+        };
+        self.queue
+            .write_buffer(&sb.batch, 0, bytemuck::bytes_of(&batch));
+        let groups = n.div_ceil(self.params.workgroup_size);
+        let longest = ids
+            .iter()
+            .map(|id| jb.cycle_params[id[1] as usize].max_steps)
+            .max()
+            .unwrap_or(0);
+        let max_dispatches = u64::from(longest.div_ceil(steps)) + 2;
+        let mut dispatched = 0u64;
+        let mut reported = 0u32;
+        let mut first = true;
+        loop {
+            let mut enc = self
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("lanes"),
+                });
+            if first {
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("lane_init"),
+                    timestamp_writes: None,
+                });
+                pass.set_pipeline(&self.init_pipeline);
+                pass.set_bind_group(0, bind_group, &[]);
+                pass.dispatch_workgroups(groups, 1, 1);
+                first = false;
+            }
+            for _ in 0..self.params.dispatches_per_check {
+                enc.clear_buffer(&sb.done, 0, None);
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("lane_main"),
+                    timestamp_writes: None,
+                });
+                pass.set_pipeline(&self.main_pipeline);
+                pass.set_bind_group(0, bind_group, &[]);
+                pass.dispatch_workgroups(groups, 1, 1);
+                dispatched += 1;
+            }
+            enc.copy_buffer_to_buffer(&sb.done, 0, &sb.done_staging, 0, 4);
+            self.queue.submit(Some(enc.finish()));
+            let bytes = self.read_back(&sb.done_staging, 4)?;
+            let count = u32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]);
+            if count > reported {
+                progress((count - reported) as usize);
+                reported = count;
+            }
+            if count >= n {
+                break;
+            }
+            if dispatched > max_dispatches {
+                return Err(Error::Gpu(format!(
+                    "{} of {n} lanes still running after {dispatched} dispatches of {steps} steps \
+                     (the longest lane may take {longest} steps)",
+                    n - count
+                )));
+            }
+        }
+        let f_bytes = u64::from(n) * 4 * u64::from(field::COUNT);
+        let u_bytes = u64::from(n) * 4 * u64::from(field::COUNT_U);
+        let mut enc = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("read"),
+            });
+        enc.copy_buffer_to_buffer(&sb.state_f, 0, &sb.state_f_staging, 0, f_bytes);
+        enc.copy_buffer_to_buffer(&sb.state_u, 0, &sb.state_u_staging, 0, u_bytes);
+        self.queue.submit(Some(enc.finish()));
+        let fb = self.read_back(&sb.state_f_staging, f_bytes)?;
+        let ub = self.read_back(&sb.state_u_staging, u_bytes)?;
+        let sf: &[f32] = bytemuck::cast_slice(&fb);
+        let su: &[u32] = bytemuck::cast_slice(&ub);
+        Ok(ids
+            .iter()
+            .enumerate()
+            .map(|(l, id)| finish_lane(sf, su, l, n as usize, id[1] as usize, jb))
+            .collect())
+    }
+}
+
+fn entry(binding: u32, b: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
+    wgpu::BindGroupEntry {
+        binding,
+        resource: b.as_entire_binding(),
+    }
+}
+
+/// The metrics of lane `l` from its state, the way `simulate` ends a lane (in f64).
+fn finish_lane(
+    sf: &[f32],
+    su: &[u32],
+    l: usize,
+    stride: usize,
+    cycle: usize,
+    jb: &JobBuffers,
+) -> LaneMetrics {
+    let f = |k: u32| f64::from(sf[k as usize * stride + l]);
+    let sum = |k: u32| f(k) + f(k + 1);
+    let u = |k: u32| su[k as usize * stride + l];
+    let x = sf[field::X as usize * stride + l];
+    LaneMetricsParts {
+        e_trac: sum(field::E_TRAC),
+        e_regen: sum(field::E_REGEN),
+        e_pto: sum(field::E_PTO),
+        e_fric: sum(field::E_FRIC),
+        e_wheel: sum(field::E_WHEEL),
+        e_prod: sum(field::E_PROD),
+        throttle_sum: sum(field::THROTTLE_SUM),
+        err2: sum(field::ERR2),
+        slip_f_sum: sum(field::SLIP_F_SUM),
+        slip_r_sum: sum(field::SLIP_R_SUM),
+        steps: u(field::STEPS),
+        full_steps: u(field::FULL_STEPS),
+        stall_steps: u(field::STALL_STEPS),
+        clamps: u(field::CLAMPS),
+        x: f64::from(x),
+        completed: x >= jb.cycle_params[cycle].distance_m,
+    }
+    .metrics(jb.distance_m[cycle], jb.dt_s, jb.aux_electric_kw)
+}
+
+/// The raw sums of one lane, before `simulate`'s last lines turn them into metrics.
+struct LaneMetricsParts {
+    e_trac: f64,
+    e_regen: f64,
+    e_pto: f64,
+    e_fric: f64,
+    e_wheel: f64,
+    e_prod: f64,
+    throttle_sum: f64,
+    err2: f64,
+    slip_f_sum: f64,
+    slip_r_sum: f64,
+    steps: u32,
+    full_steps: u32,
+    stall_steps: u32,
+    clamps: u32,
+    x: f64,
+    completed: bool,
+}
+
+impl LaneMetricsParts {
+    fn metrics(&self, distance_m: f64, dt: f64, aux_kw: f64) -> LaneMetrics {
+        let kwh = 1.0 / 3.6e6;
+        let n = f64::from(self.steps.max(1));
+        let time = f64::from(self.steps) * dt;
+        let aux_j = aux_kw * 1e3 * time;
+        LaneMetrics {
+            energy_kwh: (self.e_trac + self.e_pto + aux_j) * kwh,
+            traction_kwh: self.e_trac * kwh,
+            regen_kwh: self.e_regen * kwh,
+            pto_kwh: self.e_pto * kwh,
+            aux_kwh: aux_j * kwh,
+            friction_brake_kwh: self.e_fric * kwh,
+            wheel_kwh: self.e_wheel * kwh,
+            productive_kwh: self.e_prod * kwh,
+            time_s: time,
+            distance_m: self.x.min(distance_m),
+            mean_throttle_pct: 100.0 * self.throttle_sum / n,
+            full_throttle_s: f64::from(self.full_steps) * dt,
+            stall_s: f64::from(self.stall_steps) * dt,
+            rms_speed_error_kmh: (self.err2 / n).sqrt() * 3.6,
+            mean_slip_front: self.slip_f_sum / n,
+            mean_slip_rear: self.slip_r_sum / n,
+            envelope_clamps: u64::from(self.clamps),
+            completed: self.completed,
+        }
+    }
+}
+
+/// The test entry point of `shaders/test_functions.wgsl` compiled with the
+/// kernel's functions (for the per-function WGSL-versus-Rust tests).
+#[doc(hidden)]
+pub struct TestKernel {
+    pipeline: wgpu::ComputePipeline,
+    globals: wgpu::Buffer,
+    maps_view: wgpu::TextureView,
+}
+
+/// Inputs and outputs per test case.
+pub const TEST_INPUTS: usize = 16;
+pub const TEST_OUTPUTS: usize = 8;
+
+impl GpuContext {
+    #[doc(hidden)]
+    pub fn test_kernel(
+        &self,
+        lib: &Library,
+        vehicle: &Vehicle,
+        sim: &SimParams,
+    ) -> Result<TestKernel> {
+        let (globals, maps_view) = constants(self, lib, vehicle, sim)?;
+        let source = format!("{}\n{}", super::LANE_WGSL, super::TEST_FUNCTIONS_WGSL);
+        let module = self
+            .device
+            .create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("test_functions"),
+                source: wgpu::ShaderSource::Wgsl(source.into()),
+            });
+        let pipeline = self
+            .device
+            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("test_main"),
+                layout: None,
+                module: &module,
+                entry_point: Some("test_main"),
+                compilation_options: Default::default(),
+                cache: None,
+            });
+        self.check_errors()?;
+        Ok(TestKernel {
+            pipeline,
+            globals,
+            maps_view,
+        })
+    }
+}
+
+impl TestKernel {
+    /// Runs test function `function` on every case; outputs in case order.
+    pub fn run(
+        &self,
+        ctx: &GpuContext,
+        function: u32,
+        cases: &[[f32; TEST_INPUTS]],
+    ) -> Result<Vec<[f32; TEST_OUTPUTS]>> {
+        use wgpu::BufferUsages as U;
+        let n = cases.len() as u32;
+        let uniform = ctx.upload(
+            "test_case",
+            bytemuck::cast_slice(&[function, n, 0, 0]),
+            U::UNIFORM,
+        );
+        let input = ctx.upload("test_in", bytemuck::cast_slice(cases), U::STORAGE);
+        let out_bytes = (cases.len() * TEST_OUTPUTS * 4) as u64;
+        let output = buffer(&ctx.device, "test_out", out_bytes, U::STORAGE | U::COPY_SRC);
+        let staging = buffer(
+            &ctx.device,
+            "test_staging",
+            out_bytes,
+            U::MAP_READ | U::COPY_DST,
+        );
+        let layout = self.pipeline.get_bind_group_layout(0);
+        let bind_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("test"),
+            layout: &layout,
+            entries: &[
+                entry(0, &self.globals),
+                wgpu::BindGroupEntry {
+                    binding: 6,
+                    resource: wgpu::BindingResource::TextureView(&self.maps_view),
+                },
+                entry(16, &uniform),
+                entry(17, &input),
+                entry(18, &output),
+            ],
+        });
+        let mut enc = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("test"),
+            });
+        {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("test_main"),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &bind_group, &[]);
+            pass.dispatch_workgroups(n.div_ceil(64), 1, 1);
+        }
+        enc.copy_buffer_to_buffer(&output, 0, &staging, 0, out_bytes);
+        ctx.queue.submit(Some(enc.finish()));
+        let bytes = ctx.read_back(&staging, out_bytes)?;
+        let out: &[f32] = bytemuck::cast_slice(&bytes);
+        Ok(out
+            .chunks_exact(TEST_OUTPUTS)
+            .map(|c| c.try_into().expect("chunks of TEST_OUTPUTS"))
+            .collect())
+    }
+}

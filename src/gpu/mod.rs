@@ -1,0 +1,111 @@
+//! The GPU backend (MODEL.md §1, §6): the lane loop of `src/model/lane.rs` as the
+//! WGSL kernel `shaders/lane.wgsl`, one invocation per lane, f32 throughout.
+//!
+//! - `context`: adapter choice (`--backend auto|gpu|cpu`, `--adapter NAME`), the
+//!   device, the pipeline and the buffers, built once and reused for every batch.
+//! - `layout`: the `#[repr(C)]` parameter blocks shared with WGSL, their offsets
+//!   asserted at compile time against the WGSL structs.
+//! - `dispatch`: lanes in batches, each batch in dispatches of a bounded number of
+//!   steps until a done-counter says every lane of the batch has finished.
+//! - `bench`: lane-steps per second of either backend on the same lanes.
+
+pub mod bench;
+pub mod context;
+pub mod dispatch;
+pub mod layout;
+
+pub use bench::{time_cpu, time_gpu, Throughput};
+pub use context::{select, AdapterSummary, BackendChoice, GpuContext, Selected};
+pub use dispatch::GpuFailure;
+
+use serde::{Deserialize, Serialize};
+
+/// The lane kernel, embedded so the binary runs from anywhere.
+pub const LANE_WGSL: &str = include_str!("../../shaders/lane.wgsl");
+/// Test entry points for the per-function WGSL-versus-Rust tests; compiled
+/// appended to [`LANE_WGSL`] so the tests run the kernel's own function text.
+pub const TEST_FUNCTIONS_WGSL: &str = include_str!("../../shaders/test_functions.wgsl");
+
+/// The `[gpu]` section of the config: how lanes are cut into dispatches.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GpuParams {
+    /// Time steps each lane advances per dispatch (bounded so no driver
+    /// watchdog kills a long dispatch; 2000 steps = 2 s simulated at 1 ms).
+    pub steps_per_dispatch: u32,
+    /// Invocations per workgroup.
+    pub workgroup_size: u32,
+    /// Most lanes in one batch (0: as many as the device limits allow).
+    pub max_batch_lanes: u32,
+    /// Dispatches submitted between two reads of the done-counter.
+    pub dispatches_per_check: u32,
+}
+
+impl Default for GpuParams {
+    fn default() -> Self {
+        Self {
+            steps_per_dispatch: 4000,
+            workgroup_size: 64,
+            max_batch_lanes: 0,
+            dispatches_per_check: 1,
+        }
+    }
+}
+
+impl GpuParams {
+    /// Refuses values the kernel cannot run with, naming the field.
+    pub fn validate(&self) -> crate::Result<()> {
+        let fail = |field: &str, value: u32, reason: &str| crate::Error::Config {
+            source_name: "config".into(),
+            field: format!("gpu.{field}"),
+            value: value.to_string(),
+            reason: reason.into(),
+        };
+        if self.steps_per_dispatch == 0 {
+            return Err(fail("steps_per_dispatch", 0, "must be ≥ 1"));
+        }
+        if !(1..=1024).contains(&self.workgroup_size) {
+            return Err(fail(
+                "workgroup_size",
+                self.workgroup_size,
+                "must be in 1..=1024",
+            ));
+        }
+        if self.dispatches_per_check == 0 {
+            return Err(fail("dispatches_per_check", 0, "must be ≥ 1"));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gpu_params_refuse_zero_steps_and_oversized_workgroups() {
+        assert!(GpuParams::default().validate().is_ok());
+        let e = GpuParams {
+            steps_per_dispatch: 0,
+            ..GpuParams::default()
+        }
+        .validate()
+        .unwrap_err();
+        assert!(e.to_string().contains("gpu.steps_per_dispatch"), "{e}");
+        let e = GpuParams {
+            workgroup_size: 2048,
+            ..GpuParams::default()
+        }
+        .validate()
+        .unwrap_err();
+        assert!(e.to_string().contains("2048"), "{e}");
+    }
+
+    #[test]
+    fn gpu_params_read_from_toml_with_defaults() {
+        let p: GpuParams = toml::from_str("steps_per_dispatch = 1000").unwrap();
+        assert_eq!(p.steps_per_dispatch, 1000);
+        assert_eq!(p.workgroup_size, 64);
+        assert!(toml::from_str::<GpuParams>("steps = 1").is_err());
+    }
+}

@@ -1,0 +1,825 @@
+//! The GPU kernel against the CPU reference: every WGSL physics function next
+//! to its Rust twin on the same inputs, then whole lanes GPU versus CPU within
+//! the `check` tolerances. Runs on any adapter, software ones included
+//! (`WGPU_BACKEND=gl` for llvmpipe). Without an adapter the tests say loudly
+//! that they were skipped; with `CI=true` they fail instead.
+
+use tractor_sweep::check::{compare, Tolerances};
+use tractor_sweep::cycle::Demand;
+use tractor_sweep::gpu::dispatch::{TestKernel, TEST_INPUTS, TEST_OUTPUTS};
+use tractor_sweep::gpu::{GpuContext, GpuParams};
+use tractor_sweep::maps::grid::{EffMap, Grid, MapMeta};
+use tractor_sweep::maps::{Library, MachineMaps, MachineType};
+use tractor_sweep::model::drivetrain::{self, MotorDrive, PtoDrive};
+use tractor_sweep::model::lane::{self, PreparedCycle, Vehicle};
+use tractor_sweep::model::{driver, tire, vehicle};
+use tractor_sweep::params::{SimParams, SoilCoefficients, Tractor};
+use tractor_sweep::report::CycleInfo;
+use tractor_sweep::space::{Candidate, Topology};
+use tractor_sweep::sweep::SweepJob;
+
+fn context() -> Option<GpuContext> {
+    match GpuContext::new(None, &GpuParams::default()) {
+        Ok(c) => {
+            eprintln!("GPU tests on {}", c.adapter);
+            Some(c)
+        }
+        Err(e) => {
+            if std::env::var("CI").as_deref() == Ok("true") {
+                panic!("CI=true and no GPU adapter: {e}");
+            }
+            eprintln!("!!!!!!!! GPU TEST SKIPPED: no GPU adapter ({e}) !!!!!!!!");
+            None
+        }
+    }
+}
+
+/// A machine whose efficiencies vary over the grid (so the bilinear twin is
+/// tested for real) with an envelope of `t_max` up to `base` rpm, constant power above.
+fn machine(t: MachineType, grid: Grid, t_max: f64, base_rpm: f64, p_ref_kw: f64) -> MachineMaps {
+    let env: Vec<f64> = (0..grid.n_speed)
+        .map(|i| {
+            let n = grid.speed_rpm(i);
+            if n <= base_rpm {
+                t_max
+            } else {
+                t_max * base_rpm / n
+            }
+        })
+        .collect();
+    let map = |component: &str, f: &dyn Fn(f64, f64) -> f64| {
+        let mut eta = vec![0.0; grid.n_speed * grid.n_torque];
+        for j in 0..grid.n_torque {
+            for i in 0..grid.n_speed {
+                let u = i as f64 / (grid.n_speed - 1) as f64;
+                let w = j as f64 / (grid.n_torque - 1) as f64;
+                eta[j * grid.n_speed + i] = f(u, w);
+            }
+        }
+        EffMap {
+            meta: MapMeta {
+                name: format!("{t}_{component}"),
+                component: component.into(),
+                machine: t,
+                reference_power_kw: p_ref_kw,
+                base_speed_rpm: base_rpm,
+                max_speed_rpm: grid.max_speed_rpm(),
+                max_torque_nm: t_max,
+                gears: 0,
+                generator: "test".into(),
+            },
+            grid,
+            eta,
+            torque_max_nm: env.clone(),
+        }
+    };
+    MachineMaps {
+        motor: map("motor", &|u, w| {
+            0.70 + 0.25 * (1.0 - (u - 0.4).powi(2)) * (1.0 - 0.3 * (w - 0.5).powi(2))
+        }),
+        inverter: map("inverter", &|u, w| 0.96 + 0.02 * u - 0.01 * w),
+        gearbox: [
+            map("gearbox", &|u, w| 0.975 - 0.01 * u + 0.005 * w),
+            map("gearbox", &|u, w| 0.965 - 0.012 * u + 0.004 * w * u),
+        ],
+    }
+}
+
+fn library() -> Library {
+    Library {
+        psm: machine(
+            MachineType::Psm,
+            Grid {
+                speed_step_rpm: 1000.0,
+                torque_step_nm: 30.0,
+                n_speed: 16,
+                n_torque: 11,
+            },
+            300.0,
+            5000.0,
+            157.08,
+        ),
+        // another grid size and step, so the texture's per-machine grids are tested
+        im: machine(
+            MachineType::Im,
+            Grid {
+                speed_step_rpm: 750.0,
+                torque_step_nm: 25.0,
+                n_speed: 21,
+                n_torque: 15,
+            },
+            350.0,
+            4500.0,
+            164.9,
+        ),
+    }
+}
+
+/// A field pass: ramp up from 0.1 m/s, hold `v_kmh`, slow down; a PTO load when asked.
+fn demand(
+    name: &str,
+    v_kmh: f64,
+    draft_kn: f64,
+    distance_m: f64,
+    slope: f64,
+    pto_nm: f64,
+) -> Demand {
+    let dx = 0.1;
+    let n = (distance_m / dx).round() as usize + 1;
+    let v = v_kmh / 3.6;
+    let xs = (0..n).map(|k| k as f64 * dx);
+    Demand {
+        name: name.into(),
+        width_m: Some(3.0),
+        cone_index_kpa: 900.0,
+        time_share: 1.0,
+        recorded_duration_s: distance_m / v * 1.5,
+        dx_m: dx,
+        v_target_mps: xs
+            .clone()
+            .map(|x| (v * (x / 10.0).min((distance_m - x) / 10.0).clamp(0.0, 1.0)).max(0.1))
+            .collect(),
+        draft_n: xs
+            .clone()
+            .map(|x| draft_kn * 1e3 * (1.0 + 0.2 * (x / 7.0).sin()))
+            .collect(),
+        slope_rad: xs.clone().map(|x| slope * (x / 25.0).cos()).collect(),
+        pto_torque_nm: vec![pto_nm; n],
+        pto_speed_rpm: vec![540.0; n],
+        in_work: vec![true; n],
+    }
+}
+
+fn candidate(
+    topology: Topology,
+    m: MachineType,
+    gears: u32,
+    p1: f64,
+    p2: f64,
+    step: f64,
+) -> Candidate {
+    let ai = topology == Topology::AxleIndividual;
+    Candidate {
+        id: 0,
+        topology,
+        machine_front: m,
+        machine_rear: m,
+        gears,
+        power_front_kw: if ai { p1 } else { 0.0 },
+        power_rear_kw: if ai { p2 } else { 0.0 },
+        power_central_kw: if ai { 0.0 } else { p1 },
+        gear_step: step,
+    }
+}
+
+struct Fixture {
+    lib: Library,
+    vehicle: Vehicle,
+    sim: SimParams,
+}
+
+fn fixture() -> Fixture {
+    let sim = SimParams::default();
+    Fixture {
+        lib: library(),
+        vehicle: Vehicle::new(&Tractor::default(), &sim),
+        sim,
+    }
+}
+
+fn kernel(ctx: &GpuContext, f: &Fixture) -> TestKernel {
+    ctx.test_kernel(&f.lib, &f.vehicle, &f.sim).unwrap()
+}
+
+fn case(args: &[f64]) -> [f32; TEST_INPUTS] {
+    let mut c = [0.0f32; TEST_INPUTS];
+    for (k, a) in args.iter().enumerate() {
+        c[k] = *a as f32;
+    }
+    c
+}
+
+/// The argument as the GPU saw it (rounded to f32), back in f64.
+fn r(x: f64) -> f64 {
+    f64::from(x as f32)
+}
+
+/// Runs `function` on the cases and compares output `k` of each with the CPU
+/// values within |gpu − cpu| ≤ abs + rel·|cpu|.
+fn pairs(
+    ctx: &GpuContext,
+    k: &TestKernel,
+    function: u32,
+    cases: &[Vec<f64>],
+    cpu: impl Fn(&[f64]) -> Vec<f64>,
+    rel: f64,
+    abs: f64,
+) {
+    let input: Vec<[f32; TEST_INPUTS]> = cases.iter().map(|c| case(c)).collect();
+    let out: Vec<[f32; TEST_OUTPUTS]> = k.run(ctx, function, &input).unwrap();
+    for (c, o) in cases.iter().zip(&out) {
+        let args: Vec<f64> = c.iter().map(|&x| r(x)).collect();
+        let want = cpu(&args);
+        for (i, w) in want.iter().enumerate() {
+            let g = f64::from(o[i]);
+            assert!(
+                (g - w).abs() <= abs + rel * w.abs(),
+                "function {function} output {i} at {c:?}: GPU {g} vs CPU {w} (diff {:e})",
+                g - w
+            );
+        }
+    }
+}
+
+const SOIL: SoilCoefficients = SoilCoefficients::MODEL;
+
+#[test]
+fn tire_functions_match_their_rust_twins() {
+    let Some(ctx) = context() else { return };
+    let f = fixture();
+    let k = kernel(&ctx, &f);
+    let t = Tractor::default();
+    let rt = t.rear_tire;
+    // mobility number: 900 kPa, rear tire, 19 914 N → 60.128 (tire.rs test by hand)
+    let cases: Vec<Vec<f64>> = [(900e3, 19914.3), (400e3, 30e3), (1.5e6, 8e3)]
+        .iter()
+        .map(|&(ci, load)| {
+            vec![
+                ci,
+                rt.width_m,
+                rt.diameter_m,
+                rt.deflection_m,
+                rt.section_height_m,
+                load,
+            ]
+        })
+        .collect();
+    pairs(
+        &ctx,
+        &k,
+        0,
+        &cases,
+        |a| {
+            let tire = tractor_sweep::params::Tire {
+                width_m: a[1],
+                diameter_m: a[2],
+                deflection_m: a[3],
+                section_height_m: a[4],
+                wheel_mass_kg: 0.0,
+            };
+            vec![tire::mobility_number(a[0], &tire, a[5])]
+        },
+        2e-6,
+        0.0,
+    );
+    let bns = [3.0, 10.0, 30.0, 60.0, 150.0];
+    let slips = [-0.6, -0.1, -1e-3, 0.0, 1e-4, 0.02, 0.15, 0.6];
+    let bn_cases: Vec<Vec<f64>> = bns.iter().map(|&b| vec![900e3, b]).collect();
+    pairs(
+        &ctx,
+        &k,
+        1,
+        &bn_cases,
+        |a| vec![tire::multipass_cone_index(a[0], a[1], &SOIL)],
+        2e-6,
+        0.0,
+    );
+    let bn1: Vec<Vec<f64>> = bns.iter().map(|&b| vec![b]).collect();
+    pairs(
+        &ctx,
+        &k,
+        2,
+        &bn1,
+        |a| vec![tire::traction_amplitude(a[0], &SOIL)],
+        2e-6,
+        1e-7,
+    );
+    let bs: Vec<Vec<f64>> = bns
+        .iter()
+        .flat_map(|&b| slips.iter().map(move |&s| vec![b, s]))
+        .collect();
+    pairs(
+        &ctx,
+        &k,
+        3,
+        &bs,
+        |a| vec![tire::gross_traction_ratio(a[0], a[1], &SOIL)],
+        1e-5,
+        1e-7,
+    );
+    pairs(
+        &ctx,
+        &k,
+        5,
+        &bs,
+        |a| vec![tire::motion_resistance_ratio(a[0], a[1], &SOIL)],
+        2e-6,
+        0.0,
+    );
+    // slip for traction: the inverse, at traction ratios strictly inside the curve
+    let gts: Vec<Vec<f64>> = bns
+        .iter()
+        .flat_map(|&b| {
+            [-0.5, -0.2, 0.0, 0.03, 0.031, 0.2, 0.5]
+                .iter()
+                .map(move |&q| vec![b, q * tire::traction_amplitude(b, &SOIL) / 0.88 + 0.0])
+        })
+        .collect();
+    pairs(
+        &ctx,
+        &k,
+        4,
+        &gts,
+        |a| vec![tire::slip_for_traction(a[0], a[1], &SOIL)],
+        1e-4,
+        2e-6,
+    );
+    let ws: Vec<Vec<f64>> = [
+        (0.1, 2.0),
+        (-0.1, 2.0),
+        (0.3, 0.05),
+        (-0.3, 0.05),
+        (0.9, 3.0),
+        (0.0, 0.0),
+    ]
+    .iter()
+    .map(|&(s, v)| vec![s, v, 0.1])
+    .collect();
+    pairs(
+        &ctx,
+        &k,
+        6,
+        &ws,
+        |a| vec![tire::wheel_speed_for_slip(a[0], a[1], a[2])],
+        2e-6,
+        1e-7,
+    );
+}
+
+#[test]
+fn vehicle_and_driver_functions_match_their_rust_twins() {
+    let Some(ctx) = context() else { return };
+    let f = fixture();
+    let k = kernel(&ctx, &f);
+    let t = &f.vehicle.tractor;
+    let loads: Vec<Vec<f64>> = [
+        (0.0, 0.0, 0.0, 0.0),
+        (0.0, 20e3, 0.0, 0.0),
+        (0.0997, 15e3, 120.0, 0.7),
+        (-0.05, 0.0, 30.0, -1.5),
+    ]
+    .iter()
+    .map(|&(s, d, a, acc)| vec![s, d, a, acc])
+    .collect();
+    // static loads: 2320 kg·g/2 = 11 379.6 N front, 4060·g/2 = 19 914.3 N rear
+    pairs(
+        &ctx,
+        &k,
+        7,
+        &loads,
+        |a| {
+            let (fw_f, fw_r) = vehicle::tire_loads(t, a[0], a[1], a[2], a[3]);
+            vec![fw_f, fw_r]
+        },
+        2e-6,
+        1e-3,
+    );
+    // ½·0.9·1.2·5.6·10² = 302.4 N
+    let vs: Vec<Vec<f64>> = [0.0, 1.0, 10.0, 13.9].iter().map(|&v| vec![v]).collect();
+    pairs(
+        &ctx,
+        &k,
+        8,
+        &vs,
+        |a| vec![vehicle::drag_force(t, a[0])],
+        2e-6,
+        0.0,
+    );
+    let pa: Vec<Vec<f64>> = [(3.0, 2.0, 0.5), (0.1, 2.7, 0.5)]
+        .iter()
+        .map(|&(a, b, c)| vec![a, b, c])
+        .collect();
+    pairs(
+        &ctx,
+        &k,
+        16,
+        &pa,
+        |a| vec![driver::preview_acceleration(a[0], a[1], a[2])],
+        2e-6,
+        1e-6,
+    );
+    let ie: Vec<Vec<f64>> = [(0.0, 1.0), (0.9999, 10.0), (-0.9999, -10.0), (0.3, -0.2)]
+        .iter()
+        .map(|&(i, e)| vec![i, e, 0.5, 0.001, 1.0])
+        .collect();
+    pairs(
+        &ctx,
+        &k,
+        17,
+        &ie,
+        |a| vec![driver::integrate_error(a[0], a[1], a[2], a[3], a[4])],
+        2e-6,
+        1e-9,
+    );
+    // motoring, saturated, regenerating, friction: (0.5, 0), (1, 0), (−0.5, 0), (−1, −800)
+    let th: Vec<Vec<f64>> = [
+        (500.0, 1000.0, 1200.0),
+        (5000.0, 1000.0, 1200.0),
+        (-600.0, 1000.0, 1200.0),
+        (-2000.0, 1000.0, 1200.0),
+        (10.0, 0.0, 0.0),
+    ]
+    .iter()
+    .map(|&(a, b, c)| vec![a, b, c])
+    .collect();
+    pairs(
+        &ctx,
+        &k,
+        18,
+        &th,
+        |a| {
+            let (p, fr) = driver::throttle(a[0], a[1], a[2]);
+            vec![p, fr]
+        },
+        2e-6,
+        1e-6,
+    );
+}
+
+#[test]
+fn grid_and_bilinear_lookup_match_at_and_between_grid_points() {
+    let Some(ctx) = context() else { return };
+    let f = fixture();
+    let k = kernel(&ctx, &f);
+    // grid_cell: 2.5 steps → (2, 0.5); clamped below 0 and above n − 1
+    let gc: Vec<Vec<f64>> = [
+        (250.0, 100.0, 5.0),
+        (-3.0, 100.0, 5.0),
+        (400.0, 100.0, 5.0),
+        (1e6, 100.0, 5.0),
+        (0.1, 0.1, 1001.0),
+    ]
+    .iter()
+    .map(|&(x, s, n)| vec![x, s, n])
+    .collect();
+    pairs(
+        &ctx,
+        &k,
+        9,
+        &gc,
+        |a| {
+            let (i, w) = tractor_sweep::maps::grid::grid_cell(a[0], a[1], a[2] as usize);
+            vec![i as f64, w]
+        },
+        1e-6,
+        1e-6,
+    );
+    for t in MachineType::ALL {
+        let m = f.lib.machine(t);
+        let g = m.motor.grid;
+        let mut cases = Vec::new();
+        // at grid points, between them, at the corners and beyond the grid
+        for &(u, w) in &[
+            (0.0, 0.0),
+            (1.0, 1.0),
+            (3.0, 2.0),
+            (0.5, 0.5),
+            (2.25, 7.75),
+            (14.9, 9.1),
+            (19.99, 13.5),
+            (40.0, 30.0),
+            (-1.0, -2.0),
+        ] {
+            for layer in 0..4 {
+                cases.push(vec![
+                    t.index() as f64,
+                    layer as f64,
+                    u * g.speed_step_rpm,
+                    w * g.torque_step_nm,
+                ]);
+            }
+        }
+        let maps = [&m.motor, &m.inverter, &m.gearbox[0], &m.gearbox[1]];
+        pairs(
+            &ctx,
+            &k,
+            10,
+            &cases,
+            |a| {
+                let map = maps[a[1] as usize];
+                let c = map.grid.cell(a[2], a[3]);
+                vec![map.bilinear(c), c.i as f64, c.j as f64, c.a, c.b]
+            },
+            1e-6,
+            1e-6,
+        );
+        let env: Vec<Vec<f64>> = [0.0, 2500.0, 4500.0, 7300.0, 15000.0, 40000.0]
+            .iter()
+            .map(|&n| vec![t.index() as f64, n])
+            .collect();
+        pairs(
+            &ctx,
+            &k,
+            11,
+            &env,
+            |a| vec![m.motor.torque_max(a[1])],
+            2e-6,
+            1e-4,
+        );
+    }
+}
+
+#[test]
+fn drivetrain_functions_match_their_rust_twins() {
+    let Some(ctx) = context() else { return };
+    let f = fixture();
+    let k = kernel(&ctx, &f);
+    let t = &f.vehicle.tractor;
+    for mt in MachineType::ALL {
+        let maps = f.lib.machine(mt);
+        for (gears, step) in [(1, 1.0), (2, 2.3)] {
+            let d = MotorDrive::new(
+                maps,
+                87.5,
+                gears,
+                step,
+                0.7885,
+                t.eta_diff * t.eta_final_drive,
+                t,
+            );
+            let mut cases = Vec::new();
+            for &n in &[0.0, 1234.0, 4999.0, 9100.0, -700.0, 14000.0] {
+                // not p = ±1: at the envelope the f32 and f64 clamp flags differ by rounding alone
+                for &p in &[0.0, 0.3, -0.7, 0.999, 1.5] {
+                    let tq = p * d.torque_max(n);
+                    cases.push(vec![
+                        mt.index() as f64,
+                        d.gearbox as f64,
+                        d.k,
+                        d.eta_fixed,
+                        n,
+                        tq,
+                    ]);
+                }
+            }
+            pairs(
+                &ctx,
+                &k,
+                12,
+                &cases,
+                |a| {
+                    let dd = MotorDrive {
+                        k: a[2],
+                        eta_fixed: a[3],
+                        ..d
+                    };
+                    let (eta, clamped) = dd.chain_efficiency(a[4], a[5]);
+                    vec![eta, f64::from(u8::from(clamped)), dd.torque_max(a[4])]
+                },
+                1e-5,
+                1e-5,
+            );
+        }
+    }
+    let wt: Vec<Vec<f64>> = [(100.0, 20.0, 0.8), (-100.0, 20.0, 0.8), (50.0, 90.0, 0.0)]
+        .iter()
+        .map(|&(a, b, c)| vec![a, b, c])
+        .collect();
+    // 100·20·0.8 = 1600; −100·20/0.8 = −2500
+    pairs(
+        &ctx,
+        &k,
+        13,
+        &wt,
+        |a| vec![drivetrain::wheel_torque(a[0], a[1], a[2])],
+        2e-6,
+        1e-6,
+    );
+    let vs = 15.0 / 3.6;
+    let gs: Vec<Vec<f64>> = [(vs - 1e-3, 2.0), (vs + 1e-3, 2.0), (20.0, 1.0)]
+        .iter()
+        .map(|&(v, g)| vec![v, vs, g])
+        .collect();
+    pairs(
+        &ctx,
+        &k,
+        14,
+        &gs,
+        |a| vec![drivetrain::gear_for_speed(a[0], a[1], a[2] as u32) as f64],
+        0.0,
+        0.0,
+    );
+    // at v_max in top gear 15 000 rpm
+    let ms: Vec<Vec<f64>> = [(50.0 / 3.6, 0.7885, 89.177), (1.0, 0.6327, 100.0)]
+        .iter()
+        .map(|&(v, rr, i)| vec![v, rr, i])
+        .collect();
+    pairs(
+        &ctx,
+        &k,
+        15,
+        &ms,
+        |a| vec![drivetrain::motor_speed_rpm(a[0], a[1], a[2])],
+        2e-6,
+        0.0,
+    );
+}
+
+#[test]
+fn axle_and_coupled_slip_match_their_rust_twins() {
+    let Some(ctx) = context() else { return };
+    let f = fixture();
+    let k = kernel(&ctx, &f);
+    // traction control caps at slip_limit; braking mirror; tiny forces
+    let ax: Vec<Vec<f64>> = [
+        (8e3, 12e3, 30.0),
+        (30e3, 12e3, 30.0),
+        (-9e3, 12e3, 30.0),
+        (1.0, 15e3, 80.0),
+        (720.0, 12e3, 30.0),
+    ]
+    .iter()
+    .map(|&(fz, l, bn)| vec![fz, l, bn, 0.6])
+    .collect();
+    pairs(
+        &ctx,
+        &k,
+        19,
+        &ax,
+        |a| {
+            let (s, fz) = lane::axle_slip(a[0], a[1], a[2], a[3], &SOIL);
+            vec![s, fz]
+        },
+        1e-4,
+        1e-5,
+    );
+    let cs: Vec<Vec<f64>> = [
+        (15e3, 11e3, 25.0, 20e3, 35.0, 0.05),
+        (15e3, 11e3, 25.0, 20e3, 35.0, 0.0),
+        (60e3, 11e3, 25.0, 20e3, 35.0, 0.1),
+        (-12e3, 11e3, 25.0, 20e3, 35.0, -0.02),
+        (1900.0, 11e3, 25.0, 20e3, 35.0, 0.0),
+    ]
+    .iter()
+    .map(|&(fz, lf, bf, lr, br, s0)| vec![fz, lf, bf, lr, br, s0, 0.6])
+    .collect();
+    pairs(
+        &ctx,
+        &k,
+        20,
+        &cs,
+        |a| {
+            let (s, ff, fr) = lane::coupled_slip(a[0], a[1], a[2], a[3], a[4], a[5], a[6], &SOIL);
+            vec![s, ff, fr]
+        },
+        2e-4,
+        1e-4,
+    );
+}
+
+#[test]
+fn compensated_sums_do_not_drift_on_the_device() {
+    let Some(ctx) = context() else { return };
+    let f = fixture();
+    let k = kernel(&ctx, &f);
+    // 60 000 additions of 0.001 (llvmpipe stops loops at 65 535 iterations):
+    // 60 in f64 (within 6e-5·0.001 of f32 0.001); plain f32 drifts by ~4e-4,
+    // Kahan stays within an ulp, if the compiler kept the compensation.
+    let out = k.run(&ctx, 21, &[case(&[0.001, 6e4])]).unwrap();
+    let (kahan, plain) = (f64::from(out[0][0]), f64::from(out[0][1]));
+    let exact = 6e4 * f64::from(0.001f32);
+    assert!(
+        (kahan - exact).abs() < 1e-5,
+        "Kahan sum {kahan}, plain {plain}, exact {exact}"
+    );
+    assert!(
+        (plain - exact).abs() > 1e-3,
+        "plain sum {plain} should drift from {exact}"
+    );
+    let s = k
+        .run(&ctx, 22, &[case(&[0.0]), case(&[-2.0]), case(&[3.0])])
+        .unwrap();
+    assert_eq!(
+        [s[0][0], s[1][0], s[2][0]],
+        [1.0, -1.0, 1.0],
+        "f64::signum semantics"
+    );
+}
+
+/// Candidates of every topology × machine × gear count, strong and undersized.
+fn candidates() -> Vec<Candidate> {
+    let mut v = Vec::new();
+    for m in MachineType::ALL {
+        v.push(candidate(Topology::AxleIndividual, m, 1, 60.0, 100.0, 1.0));
+        v.push(candidate(Topology::AxleIndividual, m, 2, 45.0, 120.0, 2.2));
+        v.push(candidate(Topology::CentralMotor, m, 1, 150.0, 0.0, 1.0));
+        v.push(candidate(Topology::CentralMotor, m, 2, 130.0, 0.0, 1.8));
+    }
+    v.push(candidate(
+        Topology::AxleIndividual,
+        MachineType::Psm,
+        1,
+        30.0,
+        50.0,
+        1.0,
+    ));
+    v.push(candidate(
+        Topology::CentralMotor,
+        MachineType::Im,
+        2,
+        70.0,
+        0.0,
+        3.0,
+    ));
+    for (i, c) in v.iter_mut().enumerate() {
+        c.id = i;
+    }
+    v
+}
+
+#[test]
+fn gpu_lanes_match_the_cpu_within_the_check_tolerances() {
+    let Some(ctx) = context() else { return };
+    let f = fixture();
+    let demands = [
+        demand("tillage", 9.9, 17.0, 60.0, 0.0, 0.0),
+        demand("hill", 7.0, 8.0, 40.0, 0.08, 300.0),
+        demand("transport", 25.0, 1.0, 120.0, 0.02, 0.0),
+    ];
+    let pto = PtoDrive::new(&f.lib.psm, 30.0);
+    let cycles: Vec<PreparedCycle> = demands
+        .iter()
+        .map(|d| PreparedCycle::new(d, &pto, &f.sim))
+        .collect();
+    let cands = candidates();
+    let job = SweepJob {
+        candidates: &cands,
+        cycles: &cycles,
+        lib: &f.lib,
+        vehicle: f.vehicle.clone(),
+        sim: f.sim.clone(),
+    };
+    let lanes: Vec<usize> = (0..job.n_lanes()).collect();
+    let finished = std::sync::atomic::AtomicUsize::new(0);
+    let gpu = ctx
+        .run_lanes(&job, &lanes, &|n| {
+            finished.fetch_add(n, std::sync::atomic::Ordering::Relaxed);
+        })
+        .unwrap();
+    assert_eq!(
+        finished.into_inner(),
+        lanes.len(),
+        "progress counts every lane"
+    );
+    let cpu = job.run_cpu(&lanes, &|_| {});
+    let infos: Vec<CycleInfo> = demands.iter().map(CycleInfo::from_demand).collect();
+    let report = compare(&job, &lanes, &cpu, &gpu, &infos, &Tolerances::default());
+    eprintln!("{report}");
+    assert!(report.passed(), "{report}");
+    assert!(report.pareto.is_some_and(|p| p.2), "{report}");
+    // the comparison can fail: a lane with half the energy is reported
+    let mut bad = gpu.clone();
+    bad[3].energy_kwh *= 0.5;
+    bad[3].traction_kwh *= 0.5;
+    let r = compare(&job, &lanes, &cpu, &bad, &infos, &Tolerances::default());
+    assert!(!r.passed());
+    assert!(r.to_string().contains("lane 3"), "{r}");
+}
+
+#[test]
+fn lanes_run_in_several_batches_and_dispatches_give_the_same_metrics() {
+    let Some(ctx) = context() else { return };
+    let f = fixture();
+    let d = demand("short", 9.9, 12.0, 25.0, 0.0, 0.0);
+    let pto = PtoDrive::new(&f.lib.psm, 10.0);
+    let cycles = vec![PreparedCycle::new(&d, &pto, &f.sim)];
+    let cands = candidates();
+    let job = SweepJob {
+        candidates: &cands,
+        cycles: &cycles,
+        lib: &f.lib,
+        vehicle: f.vehicle.clone(),
+        sim: f.sim.clone(),
+    };
+    let lanes: Vec<usize> = (0..job.n_lanes()).rev().collect();
+    let one = ctx.run_lanes(&job, &lanes, &|_| {}).unwrap();
+    // three lanes per batch, 700 steps per dispatch, workgroups of 8
+    let small = GpuParams {
+        steps_per_dispatch: 700,
+        workgroup_size: 8,
+        max_batch_lanes: 3,
+        dispatches_per_check: 2,
+    };
+    let ctx2 = GpuContext::new(Some(&ctx.adapter.name), &small).unwrap();
+    let many = ctx2.run_lanes(&job, &lanes, &|_| {}).unwrap();
+    assert_eq!(one.len(), lanes.len());
+    for (a, b) in one.iter().zip(&many) {
+        assert_eq!(a, b, "batching and dispatch size must not change a lane");
+    }
+    // results come back in the order asked: lane 0 (last here) is the first candidate
+    let cpu = job.run_cpu(&lanes, &|_| {});
+    for (g, c) in one.iter().zip(&cpu) {
+        assert!((g.energy_kwh - c.energy_kwh).abs() <= 5e-3 * c.energy_kwh.abs() + 1e-6);
+    }
+    assert!(ctx.run_lanes(&job, &[job.n_lanes()], &|_| {}).is_err());
+}
