@@ -7,6 +7,7 @@
 //! field and the value. A new section is one more field with `#[serde(default)]`
 //! and one more `validate_*` call.
 
+use crate::cycle::PreprocessParams;
 use crate::error::{Error, Result};
 use crate::params::{SimParams, Tire, Tractor};
 use crate::space::SpaceConfig;
@@ -27,6 +28,8 @@ pub struct Config {
     pub sim: SimParams,
     #[serde(default)]
     pub space: SpaceConfig,
+    #[serde(default)]
+    pub preprocess: PreprocessParams,
 }
 
 impl Default for Config {
@@ -66,6 +69,7 @@ impl Config {
         validate_tractor(&c, &self.tractor)?;
         validate_sim(&c, &self.sim)?;
         validate_space(&c, &self.space)?;
+        validate_preprocess(&c, &self.preprocess)?;
         Ok(())
     }
 }
@@ -221,6 +225,19 @@ fn validate_tractor(c: &Check, t: &Tractor) -> Result<()> {
     c.positive("tractor.i_final_drive", t.i_final_drive)?;
     c.positive("tractor.v_max_kmh", t.v_max_kmh)?;
     c.non_negative("tractor.v_shift_kmh", t.v_shift_kmh)?;
+    Ok(())
+}
+
+fn validate_preprocess(c: &Check, p: &PreprocessParams) -> Result<()> {
+    c.positive("preprocess.dx_m", p.dx_m)?;
+    c.unit("preprocess.eta_t_f314", p.eta_t_f314)?;
+    c.unit("preprocess.eta_pto_f314", p.eta_pto_f314)?;
+    if !(0.0..1.0).contains(&p.aux_share) {
+        return Err(c.fail("preprocess.aux_share", p.aux_share, "must be in [0, 1)"));
+    }
+    c.non_negative("preprocess.trailer_c_rr", p.trailer_c_rr)?;
+    c.positive("preprocess.altitude_smoothing_m", p.altitude_smoothing_m)?;
+    c.non_negative("preprocess.pto_speed_min_rpm", p.pto_speed_min_rpm)?;
     Ok(())
 }
 

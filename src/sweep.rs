@@ -59,3 +59,110 @@ impl SweepJob<'_> {
             .collect()
     }
 }
+
+/// The loaded inputs of a run: config, cycles' demand, maps, and what is
+/// derived from them once (candidates, prepared cycles, the PTO choice).
+pub struct Inputs {
+    pub config: crate::config::Config,
+    pub demands: Vec<crate::cycle::Demand>,
+    pub lib: Library,
+    pub candidates: Vec<Candidate>,
+}
+
+/// Where a run's inputs come from; `None` takes the embedded defaults.
+#[derive(Debug, Clone, Default)]
+pub struct Sources {
+    pub config: Option<std::path::PathBuf>,
+    pub cycles: Vec<std::path::PathBuf>,
+    pub maps: Option<std::path::PathBuf>,
+}
+
+impl Inputs {
+    pub fn load(src: &Sources) -> crate::Result<Self> {
+        let config = match &src.config {
+            Some(p) => crate::config::Config::from_file(p)?,
+            None => crate::config::Config::default(),
+        };
+        config.validate()?;
+        let pp = &config.preprocess;
+        let demands = if src.cycles.is_empty() {
+            crate::cycle::reference_demands(&config.tractor, &config.sim, pp)?
+        } else {
+            src.cycles
+                .iter()
+                .map(|p| {
+                    let rec = crate::cycle::load(p)?;
+                    crate::cycle::preprocess(&rec, &config.tractor, &config.sim, pp)
+                })
+                .collect::<crate::Result<Vec<_>>>()?
+        };
+        let lib = match &src.maps {
+            Some(d) => Library::load_dir(d)?,
+            None => Library::embedded()?,
+        };
+        let candidates = crate::space::enumerate(&config.space);
+        Ok(Self {
+            config,
+            demands,
+            lib,
+            candidates,
+        })
+    }
+
+    /// The PTO drive every lane uses and the cycles prepared for the lane loop.
+    pub fn prepare(&self) -> Prepared {
+        let (pto_machine, pto_rated_kw, pto) =
+            crate::model::lane::choose_pto(&self.lib, &self.demands);
+        let cycles = self
+            .demands
+            .iter()
+            .map(|d| PreparedCycle::new(d, &pto, &self.config.sim))
+            .collect();
+        Prepared {
+            pto_machine,
+            pto_rated_kw,
+            cycles,
+        }
+    }
+
+    /// A job over `candidates` (a subset or all of `self.candidates`).
+    pub fn job<'a>(&'a self, candidates: &'a [Candidate], prepared: &'a Prepared) -> SweepJob<'a> {
+        SweepJob {
+            candidates,
+            cycles: &prepared.cycles,
+            lib: &self.lib,
+            vehicle: Vehicle::new(&self.config.tractor, &self.config.sim),
+            sim: self.config.sim.clone(),
+        }
+    }
+
+    pub fn cycle_infos(&self) -> Vec<crate::report::CycleInfo> {
+        self.demands
+            .iter()
+            .map(crate::report::CycleInfo::from_demand)
+            .collect()
+    }
+}
+
+/// Cycles prepared with the chosen PTO drive.
+pub struct Prepared {
+    pub pto_machine: crate::maps::MachineType,
+    pub pto_rated_kw: f64,
+    pub cycles: Vec<PreparedCycle>,
+}
+
+/// Groups lane results (in lane order over all of `job.candidates`) per candidate.
+pub fn collect_results(
+    job: &SweepJob,
+    metrics: Vec<LaneMetrics>,
+) -> Vec<crate::report::CandidateResult> {
+    let nc = job.cycles.len();
+    let mut it = metrics.into_iter();
+    job.candidates
+        .iter()
+        .map(|c| crate::report::CandidateResult {
+            candidate: *c,
+            per_cycle: it.by_ref().take(nc).collect(),
+        })
+        .collect()
+}

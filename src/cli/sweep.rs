@@ -1,18 +1,478 @@
-use clap::Args;
+//! `sweep`, `simulate` and `bench`: turn flags into a loaded job and run it.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+use std::time::Instant;
+use tractor_sweep::maps::MachineType;
+use tractor_sweep::model::lane::{simulate as simulate_lane, Lane, Trace};
+use tractor_sweep::model::metrics::LaneMetrics;
+use tractor_sweep::space::{Candidate, Topology};
+use tractor_sweep::sweep::{collect_results, Inputs, Sources, SweepJob};
+
+/// Where the inputs come from (embedded defaults when absent).
+#[derive(Args, Clone, Default)]
+pub struct InputArgs {
+    /// TOML config (tractor, sim, space, preprocess); default: the embedded one.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Cycle CSV files (each with its .toml sidecar); default: the five reference operations.
+    #[arg(long, num_args = 1..)]
+    pub cycles: Vec<PathBuf>,
+    /// Folder of efficiency maps; default: the embedded maps.
+    #[arg(long)]
+    pub maps: Option<PathBuf>,
+}
+
+impl InputArgs {
+    pub fn load(&self) -> Result<Inputs> {
+        let src = Sources {
+            config: self.config.clone(),
+            cycles: self.cycles.clone(),
+            maps: self.maps.clone(),
+        };
+        Ok(Inputs::load(&src)?)
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BackendArg {
+    /// A hardware GPU if there is one, else a software adapter, else the CPU.
+    Auto,
+    Gpu,
+    Cpu,
+}
 
 #[derive(Args)]
-pub struct SweepArgs {}
-#[derive(Args)]
-pub struct SimulateArgs {}
-#[derive(Args)]
-pub struct BenchArgs {}
+pub struct SweepArgs {
+    #[command(flatten)]
+    pub inputs: InputArgs,
+    /// Output folder for sweep.csv, pareto.csv, best.csv.
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+    #[arg(long, value_enum, default_value_t = BackendArg::Cpu)]
+    pub backend: BackendArg,
+    /// Adapter name (substring) for the GPU backend.
+    #[arg(long)]
+    pub adapter: Option<String>,
+    /// Worker threads of the CPU backend (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
 
-pub fn sweep(_a: SweepArgs) -> anyhow::Result<()> {
-    anyhow::bail!("not built yet")
+pub fn sweep(a: SweepArgs) -> Result<()> {
+    set_threads(a.threads)?;
+    let inputs = a.inputs.load()?;
+    let prepared = inputs.prepare();
+    let job = inputs.job(&inputs.candidates, &prepared);
+    let lanes: Vec<usize> = (0..job.n_lanes()).collect();
+    eprintln!(
+        "{} candidates × {} cycles = {} lanes, about {:.2e} lane-steps at dt = {} s; PTO: {} {:.1} kW",
+        job.candidates.len(),
+        job.cycles.len(),
+        lanes.len(),
+        estimated_lane_steps(&job, &lanes),
+        job.sim.dt_s,
+        prepared.pto_machine,
+        prepared.pto_rated_kw
+    );
+    let t0 = Instant::now();
+    let metrics = run_backend(&job, &lanes, a.backend, a.adapter.as_deref())?;
+    let wall = t0.elapsed().as_secs_f64();
+    let steps = lane_steps(&metrics, job.sim.dt_s);
+    eprintln!(
+        "simulated {:.3e} lane-steps in {:.1} s: {:.3e} lane-steps/s",
+        steps,
+        wall,
+        steps / wall
+    );
+    let cycles = inputs.cycle_infos();
+    let table =
+        tractor_sweep::report::build_table(collect_results(&job, metrics), &cycles, &job.sim);
+    tractor_sweep::report::write_outputs(&table, &a.out)
+        .with_context(|| format!("writing results to {}", a.out.display()))?;
+    println!(
+        "{}",
+        tractor_sweep::report::summary(&table, job.sim.battery_kwh)
+    );
+    println!("wrote {}/sweep.csv, pareto.csv, best.csv", a.out.display());
+    Ok(())
 }
-pub fn simulate(_a: SimulateArgs) -> anyhow::Result<()> {
-    anyhow::bail!("not built yet")
+
+/// Runs lanes on the chosen backend with a progress bar.
+pub fn run_backend(
+    job: &SweepJob,
+    lanes: &[usize],
+    backend: BackendArg,
+    adapter: Option<&str>,
+) -> Result<Vec<LaneMetrics>> {
+    match backend {
+        BackendArg::Cpu => Ok(run_cpu_with_progress(job, lanes)),
+        BackendArg::Gpu | BackendArg::Auto => {
+            let _ = adapter;
+            bail!("the GPU backend is not available in this build")
+        }
+    }
 }
-pub fn bench(_a: BenchArgs) -> anyhow::Result<()> {
-    anyhow::bail!("not built yet")
+
+fn progress_bar(job: &SweepJob, lanes: &[usize]) -> ProgressBar {
+    let pb = ProgressBar::new(lanes.len() as u64);
+    let per_lane = estimated_lane_steps(job, lanes) / lanes.len().max(1) as f64;
+    pb.set_style(
+        ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} lanes  {msg}  elapsed {elapsed_precise}  ETA {eta_precise}",
+        )
+        .expect("progress template"),
+    );
+    pb.set_message(format!("~{per_lane:.0} steps/lane"));
+    pb
+}
+
+fn run_cpu_with_progress(job: &SweepJob, lanes: &[usize]) -> Vec<LaneMetrics> {
+    let pb = progress_bar(job, lanes);
+    let per_lane = estimated_lane_steps(job, lanes) / lanes.len().max(1) as f64;
+    let t0 = Instant::now();
+    let out = job.run_cpu(lanes, &|n| {
+        pb.inc(n as u64);
+        let pos = pb.position();
+        if pos % 64 == 0 {
+            let rate = pos as f64 * per_lane / t0.elapsed().as_secs_f64().max(1e-9);
+            pb.set_message(format!("{rate:.2e} lane-steps/s"));
+        }
+    });
+    pb.finish_and_clear();
+    out
+}
+
+/// Lane-steps the lanes would take following their target speeds.
+pub fn estimated_lane_steps(job: &SweepJob, lanes: &[usize]) -> f64 {
+    let per_cycle: Vec<f64> = (0..job.cycles.len())
+        .map(|y| job.estimated_steps(y))
+        .collect();
+    lanes.iter().map(|&l| per_cycle[job.lane(l).1]).sum()
+}
+
+/// Lane-steps actually simulated.
+pub fn lane_steps(metrics: &[LaneMetrics], dt: f64) -> f64 {
+    metrics.iter().map(|m| (m.time_s / dt).round()).sum()
+}
+
+fn set_threads(threads: Option<usize>) -> Result<()> {
+    if let Some(n) = threads {
+        if n == 0 {
+            bail!("--threads: value '0': must be at least 1");
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("setting the thread count")?;
+    }
+    Ok(())
+}
+
+#[derive(Args)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    pub inputs: InputArgs,
+    /// Candidate id in the design space (see sweep.csv).
+    #[arg(long)]
+    pub id: Option<usize>,
+    /// Or the design variables: topology…
+    #[arg(long, value_parser = ["axle_individual", "central_motor"])]
+    pub topology: Option<String>,
+    /// …machine type (front and rear, or central)…
+    #[arg(long, value_parser = ["psm", "im"], default_value = "psm")]
+    pub machine: String,
+    /// …rear machine type when it differs from the front (AI only)…
+    #[arg(long, value_parser = ["psm", "im"])]
+    pub machine_rear: Option<String>,
+    #[arg(long, default_value_t = 1)]
+    pub gears: u32,
+    #[arg(long, default_value_t = 0.0)]
+    pub power_front_kw: f64,
+    #[arg(long, default_value_t = 0.0)]
+    pub power_rear_kw: f64,
+    #[arg(long, default_value_t = 0.0)]
+    pub power_central_kw: f64,
+    #[arg(long, default_value_t = 1.0)]
+    pub gear_step: f64,
+    /// Cycle name (operation), e.g. tillage.
+    #[arg(long, default_value = "tillage")]
+    pub cycle: String,
+    /// Trace CSV to write.
+    #[arg(long, default_value = "out/trace.csv")]
+    pub trace: PathBuf,
+    /// Write every N-th time step (100 = 10 Hz at dt = 1 ms).
+    #[arg(long, default_value_t = 100)]
+    pub every: usize,
+}
+
+fn machine(s: &str) -> MachineType {
+    if s == "im" {
+        MachineType::Im
+    } else {
+        MachineType::Psm
+    }
+}
+
+impl SimulateArgs {
+    fn candidate(&self, inputs: &Inputs) -> Result<Candidate> {
+        if let Some(id) = self.id {
+            return inputs.candidates.get(id).copied().with_context(|| {
+                format!(
+                    "--id: value '{id}': the design space has {} candidates",
+                    inputs.candidates.len()
+                )
+            });
+        }
+        let Some(topology) = self.topology.as_deref() else {
+            bail!("give --id or --topology with the design variables");
+        };
+        let front = machine(&self.machine);
+        let rear = self.machine_rear.as_deref().map(machine).unwrap_or(front);
+        let c = if topology == "axle_individual" {
+            if self.power_front_kw <= 0.0 || self.power_rear_kw <= 0.0 {
+                bail!("axle_individual needs --power-front-kw and --power-rear-kw > 0");
+            }
+            Candidate {
+                id: usize::MAX,
+                topology: Topology::AxleIndividual,
+                machine_front: front,
+                machine_rear: rear,
+                gears: self.gears,
+                power_front_kw: self.power_front_kw,
+                power_rear_kw: self.power_rear_kw,
+                power_central_kw: 0.0,
+                gear_step: self.gear_step,
+            }
+        } else {
+            if self.power_central_kw <= 0.0 {
+                bail!("central_motor needs --power-central-kw > 0");
+            }
+            Candidate {
+                id: usize::MAX,
+                topology: Topology::CentralMotor,
+                machine_front: front,
+                machine_rear: front,
+                gears: self.gears,
+                power_front_kw: 0.0,
+                power_rear_kw: 0.0,
+                power_central_kw: self.power_central_kw,
+                gear_step: self.gear_step,
+            }
+        };
+        if !(1..=2).contains(&c.gears) {
+            bail!("--gears: value '{}': must be 1 or 2", c.gears);
+        }
+        if c.gears == 2 && c.gear_step < 1.0 {
+            bail!("--gear-step: value '{}': must be at least 1", c.gear_step);
+        }
+        // Match the design-space row when there is one, for its id.
+        Ok(inputs
+            .candidates
+            .iter()
+            .find(|d| {
+                let mut d = **d;
+                d.id = usize::MAX;
+                d == c
+            })
+            .copied()
+            .unwrap_or(c))
+    }
+}
+
+pub fn simulate(a: SimulateArgs) -> Result<()> {
+    let inputs = a.inputs.load()?;
+    let cand = a.candidate(&inputs)?;
+    let prepared = inputs.prepare();
+    let Some(yi) = prepared.cycles.iter().position(|c| c.name == a.cycle) else {
+        let names: Vec<_> = prepared.cycles.iter().map(|c| c.name.as_str()).collect();
+        bail!(
+            "--cycle: value '{}': no such cycle (have {})",
+            a.cycle,
+            names.join(", ")
+        );
+    };
+    let cands = [cand];
+    let job = inputs.job(&cands, &prepared);
+    let lane = Lane::new(&cand, job.lib, &job.vehicle);
+    let mut trace = Trace::new(a.every);
+    let m = simulate_lane(&lane, &job.cycles[yi], &job.vehicle, &job.sim, &mut trace);
+    write_trace(&a.trace, &trace)?;
+    let d = &inputs.demands[yi];
+    println!(
+        "candidate {}: {} {}/{} {} gear(s), front {} kW, rear {} kW, central {} kW, gear step {}",
+        if cand.id == usize::MAX {
+            "(custom)".to_string()
+        } else {
+            cand.id.to_string()
+        },
+        cand.topology,
+        cand.machine_front,
+        cand.machine_rear,
+        cand.gears,
+        cand.power_front_kw,
+        cand.power_rear_kw,
+        cand.power_central_kw,
+        cand.gear_step
+    );
+    print_metrics(&a.cycle, &m, d.width_m, &job.sim);
+    println!("trace: {} ({} rows)", a.trace.display(), trace.rows.len());
+    Ok(())
+}
+
+fn print_metrics(
+    cycle: &str,
+    m: &LaneMetrics,
+    width_m: Option<f64>,
+    sim: &tractor_sweep::params::SimParams,
+) {
+    println!(
+        "cycle {cycle}: {:.1} s, {:.1} m, completed: {}",
+        m.time_s, m.distance_m, m.completed
+    );
+    println!(
+        "  battery energy {:.4} kWh (traction {:.4}, regenerated {:.4}, PTO {:.4}, aux {:.4}; friction-braked {:.4})",
+        m.energy_kwh, m.traction_kwh, m.regen_kwh, m.pto_kwh, m.aux_kwh, m.friction_brake_kwh
+    );
+    let per_ha = m
+        .kwh_per_ha(width_m)
+        .map(|v| format!("{v:.3} kWh/ha, "))
+        .unwrap_or_default();
+    println!(
+        "  {per_ha}{:.3} kWh/h, {:.1} h on a {} kWh battery",
+        m.kwh_per_h(),
+        sim.battery_kwh / m.kwh_per_h(),
+        sim.battery_kwh
+    );
+    println!(
+        "  η_drivetrain {:.4}, η_tractive {:.4}, η_power_delivery {:.4}",
+        m.eta_drivetrain(),
+        m.eta_tractive(),
+        m.eta_power_delivery()
+    );
+    println!(
+        "  mean throttle {:.1} %, full throttle {:.2} s (max {}), stalled {:.2} s (max {}), RMS speed error {:.3} km/h",
+        m.mean_throttle_pct, m.full_throttle_s, sim.max_full_throttle_s, m.stall_s, sim.max_stall_s, m.rms_speed_error_kmh
+    );
+    println!(
+        "  mean slip front {:.4}, rear {:.4}; envelope clamps {}",
+        m.mean_slip_front, m.mean_slip_rear, m.envelope_clamps
+    );
+}
+
+fn write_trace(path: &std::path::Path, trace: &Trace) -> Result<()> {
+    tractor_sweep::io::write_atomic(path, |w| {
+        writeln!(
+            w,
+            "time_s,distance_m,target_speed_kmh,speed_kmh,throttle,gear,slip_front,slip_rear,\
+motor_speed_front_rpm,motor_speed_rear_rpm,motor_torque_front_nm,motor_torque_rear_nm,\
+eta_chain_front,eta_chain_rear,battery_power_kw"
+        )?;
+        for r in &trace.rows {
+            writeln!(
+                w,
+                "{:.3},{:.3},{:.3},{:.3},{:.4},{},{:.5},{:.5},{:.1},{:.1},{:.2},{:.2},{:.4},{:.4},{:.3}",
+                r.time_s,
+                r.distance_m,
+                r.v_target_mps * 3.6,
+                r.v_mps * 3.6,
+                r.throttle,
+                r.gear,
+                r.slip_front,
+                r.slip_rear,
+                r.motor_speed_front_rpm,
+                r.motor_speed_rear_rpm,
+                r.motor_torque_front_nm,
+                r.motor_torque_rear_nm,
+                r.eta_chain_front,
+                r.eta_chain_rear,
+                r.battery_power_kw
+            )?;
+        }
+        Ok(())
+    })
+    .with_context(|| format!("writing trace {}", path.display()))
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BenchBackend {
+    Cpu,
+    Gpu,
+    Both,
+}
+
+#[derive(Args)]
+pub struct BenchArgs {
+    #[command(flatten)]
+    pub inputs: InputArgs,
+    #[arg(long, value_enum, default_value_t = BenchBackend::Cpu)]
+    pub backend: BenchBackend,
+    /// Candidates in the workload: every k-th of the design space so that this many
+    /// are taken, each over every cycle.
+    #[arg(long, default_value_t = 64)]
+    pub candidates: usize,
+    /// Run the whole design space instead.
+    #[arg(long)]
+    pub full: bool,
+    #[arg(long)]
+    pub adapter: Option<String>,
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+/// Every k-th candidate so that `n` are taken (the bench's documented workload).
+pub fn spread_candidates(all: &[Candidate], n: usize) -> Vec<Candidate> {
+    if n >= all.len() {
+        return all.to_vec();
+    }
+    (0..n).map(|i| all[i * all.len() / n]).collect()
+}
+
+pub fn bench(a: BenchArgs) -> Result<()> {
+    set_threads(a.threads)?;
+    let inputs = a.inputs.load()?;
+    let prepared = inputs.prepare();
+    let cands = if a.full {
+        inputs.candidates.clone()
+    } else {
+        spread_candidates(&inputs.candidates, a.candidates)
+    };
+    let job = inputs.job(&cands, &prepared);
+    let lanes: Vec<usize> = (0..job.n_lanes()).collect();
+    println!(
+        "workload: {} candidates (every {}-th of {}) × {} cycles = {} lanes, dt = {} s, {} CPU threads",
+        cands.len(),
+        inputs.candidates.len() / cands.len().max(1),
+        inputs.candidates.len(),
+        job.cycles.len(),
+        lanes.len(),
+        job.sim.dt_s,
+        rayon::current_num_threads()
+    );
+    let mut rates = Vec::new();
+    for (name, backend) in [("cpu", BackendArg::Cpu), ("gpu", BackendArg::Gpu)] {
+        let wanted = match a.backend {
+            BenchBackend::Both => true,
+            BenchBackend::Cpu => name == "cpu",
+            BenchBackend::Gpu => name == "gpu",
+        };
+        if !wanted {
+            continue;
+        }
+        let t0 = Instant::now();
+        let m = run_backend(&job, &lanes, backend, a.adapter.as_deref())?;
+        let wall = t0.elapsed().as_secs_f64();
+        let steps = lane_steps(&m, job.sim.dt_s);
+        println!(
+            "{name}: {steps:.4e} lane-steps in {wall:.2} s = {:.4e} lane-steps/s",
+            steps / wall
+        );
+        rates.push((name, steps / wall));
+    }
+    if rates.len() == 2 {
+        println!("gpu/cpu speed ratio: {:.2}", rates[1].1 / rates[0].1);
+    }
+    Ok(())
 }

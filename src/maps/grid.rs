@@ -64,7 +64,8 @@ impl Grid {
 #[inline]
 pub fn grid_cell(x: f64, step: f64, n: usize) -> (usize, f64) {
     let u = (x / step).clamp(0.0, (n - 1) as f64);
-    let i = (u.floor() as usize).min(n - 2);
+    // u ≥ 0, so truncation is floor (and needs no libm call).
+    let i = (u as usize).min(n - 2);
     (i, u - i as f64)
 }
 
@@ -134,10 +135,8 @@ impl EffMap {
     pub fn bilinear(&self, c: Cell) -> f64 {
         let n = self.grid.n_speed;
         let k = c.j * n + c.i;
-        let e00 = self.eta[k];
-        let e10 = self.eta[k + 1];
-        let e01 = self.eta[k + n];
-        let e11 = self.eta[k + n + 1];
+        let (r0, r1) = (&self.eta[k..k + 2], &self.eta[k + n..k + n + 2]);
+        let (e00, e10, e01, e11) = (r0[0], r0[1], r1[0], r1[1]);
         (1.0 - c.a) * (1.0 - c.b) * e00
             + c.a * (1.0 - c.b) * e10
             + (1.0 - c.a) * c.b * e01

@@ -6,7 +6,7 @@
 //! battery pays for (P_bat = T·ω_motor in motoring, also in generating), and the
 //! wheel receives T·i·η_chain in motoring and T·i/η_chain in generating.
 
-use crate::maps::grid::Cell;
+use crate::maps::grid::{grid_cell, Cell};
 use crate::maps::MachineMaps;
 use crate::model::vehicle::top_gear_ratio;
 use crate::params::Tractor;
@@ -60,17 +60,43 @@ impl<'a> MotorDrive<'a> {
     /// T_max(n) of the scaled envelope: k·T_max,ref(n).
     #[inline]
     pub fn torque_max(&self, speed_rpm: f64) -> f64 {
-        self.k * self.maps.motor.torque_max(speed_rpm)
+        self.k * self.at_speed(speed_rpm).torque_max_ref_nm
+    }
+
+    /// The speed cell of the maps and the reference envelope there; the lane loop
+    /// computes it once per step for the limit and the efficiency.
+    #[inline]
+    pub fn at_speed(&self, speed_rpm: f64) -> SpeedPoint {
+        let m = &self.maps.motor;
+        let (i, a) = grid_cell(speed_rpm.abs(), m.grid.speed_step_rpm, m.grid.n_speed);
+        let env = &m.torque_max_nm[i..i + 2];
+        SpeedPoint {
+            i,
+            a,
+            torque_max_ref_nm: (1.0 - a) * env[0] + a * env[1],
+        }
     }
 
     /// η_chain(T, n) with |T| clamped to the envelope; the flag reports a clamp.
     #[inline]
     pub fn chain_efficiency(&self, speed_rpm: f64, torque_nm: f64) -> (f64, bool) {
-        let n = speed_rpm.abs();
+        self.chain_efficiency_at(&self.at_speed(speed_rpm), torque_nm)
+    }
+
+    /// [`Self::chain_efficiency`] at a known speed cell.
+    #[inline]
+    pub fn chain_efficiency_at(&self, sp: &SpeedPoint, torque_nm: f64) -> (f64, bool) {
         let t_ref = torque_nm.abs() / self.k;
-        let t_env = self.maps.motor.torque_max(n);
+        let t_env = sp.torque_max_ref_nm;
         let clamped = t_ref > t_env * (1.0 + 1e-9);
-        let c = self.maps.motor.grid.cell(n, t_ref.min(t_env));
+        let g = &self.maps.motor.grid;
+        let (j, b) = grid_cell(t_ref.min(t_env), g.torque_step_nm, g.n_torque);
+        let c = Cell {
+            i: sp.i,
+            j,
+            a: sp.a,
+            b,
+        };
         (self.eta_at(c), clamped)
     }
 
@@ -83,14 +109,27 @@ impl<'a> MotorDrive<'a> {
     }
 }
 
+/// A motor speed located on the map grid: cell index, weight, and T_max,ref there.
+#[derive(Debug, Clone, Copy)]
+pub struct SpeedPoint {
+    pub i: usize,
+    pub a: f64,
+    pub torque_max_ref_nm: f64,
+}
+
+/// Floor of the chain efficiency when generating. Maps give η → 0 at zero torque
+/// (no output, finite losses), where 1/η would turn a vanishing brake command into a
+/// finite brake torque and make the throttle chatter around zero; with the floor the
+/// wheel torque goes to zero with the command.
+pub const ETA_GENERATING_FLOOR: f64 = 0.5;
+
 /// Wheel torque of a torque command: T·i·η in motoring, T·i/η in generating.
 #[inline]
 pub fn wheel_torque(torque_cmd_nm: f64, ratio: f64, eta: f64) -> f64 {
-    let eta = eta.max(ETA_FLOOR);
     if torque_cmd_nm >= 0.0 {
         torque_cmd_nm * ratio * eta
     } else {
-        torque_cmd_nm * ratio / eta
+        torque_cmd_nm * ratio / eta.max(ETA_GENERATING_FLOOR)
     }
 }
 
@@ -248,6 +287,9 @@ pub(crate) mod tests {
     fn wheel_torque_in_motoring_and_generating() {
         assert!((wheel_torque(100.0, 20.0, 0.8) - 1600.0).abs() < 1e-9);
         assert!((wheel_torque(-100.0, 20.0, 0.8) + 2500.0).abs() < 1e-9);
+        // near zero torque the map's η → 0: the floor keeps T·i/η → 0
+        assert!((wheel_torque(-1e-3, 20.0, 1e-3) + 0.04).abs() < 1e-12);
+        assert_eq!(wheel_torque(0.0, 20.0, 0.0), 0.0);
     }
 
     #[test]

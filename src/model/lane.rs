@@ -2,9 +2,9 @@
 //!
 //! The wheel equation is stiff (time constant down to 0.25 ms at v_min), so the
 //! wheels are quasi-static: the slip is the closed-form inverse of GT(s) for the
-//! traction the axle transmits (one Newton solve for the coupled axles of the
-//! central motor), and the wheel inertia J is lumped into the vehicle mass
-//! (2J/r² per axle = m_wheel). Traction control caps the slip at `slip_limit`.
+//! traction the axle transmits (for the coupled axles of the central motor,
+//! whose slips are equal, of the summed traction), and the wheel inertia J is
+//! lumped into the vehicle mass (2J/r² per axle = m_wheel). Traction control caps the slip at `slip_limit`.
 //! The vehicle is integrated semi-implicitly (v first, then x with the new v).
 //! `shaders/lane.wgsl` mirrors this loop step for step.
 
@@ -16,17 +16,12 @@ use crate::model::drivetrain::{
 };
 use crate::model::metrics::LaneMetrics;
 use crate::model::tire::{
-    gross_traction_ratio, mobility_number, motion_resistance_ratio, multipass_cone_index,
-    slip_for_traction, traction_amplitude, wheel_speed_for_slip,
+    mobility_number, motion_resistance_ratio, multipass_cone_index, slip_for_traction_amplitude,
+    traction_amplitude, wheel_speed_for_slip,
 };
-use crate::model::vehicle::{drag_force, tire_loads};
+use crate::model::vehicle::{drag_force, tire_loads_sin_cos};
 use crate::params::{SimParams, SoilCoefficients, Tractor, G};
 use crate::space::{Candidate, Topology};
-
-/// Newton iterations of the coupled-axle slip solve (warm-started from the last step).
-pub const COUPLED_SLIP_ITERATIONS: usize = 3;
-/// Efficiency assumed by the driver before the first step has looked one up.
-pub const ETA_INITIAL: f64 = 0.85;
 
 /// A cycle made ready for the lane loop: demand per grid point packed as
 /// [v_target m/s, draft N, slope rad, PTO electric power W].
@@ -270,58 +265,48 @@ impl Observer for Trace {
 }
 
 /// Slip of one axle for the traction force it must transmit, with traction control:
-/// returns (slip, transmitted force ≤ demanded in magnitude).
+/// returns (slip, transmitted force ≤ demanded in magnitude). `amplitude` is
+/// [`traction_amplitude`] of the axle's Bn, `shape_limit` = 1 − e^(−c·s_limit).
 #[inline]
 pub fn axle_slip(
     force_n: f64,
     tire_load_n: f64,
-    bn: f64,
-    slip_limit: f64,
+    amplitude: f64,
+    shape_limit: f64,
     c: &SoilCoefficients,
 ) -> (f64, f64) {
     let cap = 2.0 * tire_load_n;
-    let gt_max = gross_traction_ratio(bn, slip_limit, c);
-    let gt_min = gross_traction_ratio(bn, -slip_limit, c);
+    let gt_max = amplitude * shape_limit + c.gt_d;
+    let gt_min = -amplitude * shape_limit + c.gt_d;
     let gt = (force_n / cap).clamp(gt_min, gt_max);
-    (slip_for_traction(bn, gt, c), gt * cap)
+    (slip_for_traction_amplitude(amplitude, gt, c), gt * cap)
 }
 
 /// Common slip of coupled axles (central motor: equal circumferential speed) that
-/// transmits `force_n` in total: Newton on Σ 2·F_w·GT(Bn, s) = F from `slip_guess`.
+/// transmits `force_n` in total. Both axles share the slip and the shape
+/// 1 − e^(−c·|s|), so Σ 2·F_w·GT(Bn, s) = W·sign(s)·(1 − e^(−c|s|)) + offset with
+/// W = Σ 2·F_w·A: the closed-form inverse applies to the sum, with traction control.
 /// Returns (slip, front force, rear force).
-#[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn coupled_slip(
     force_n: f64,
     load_front_n: f64,
-    bn_front: f64,
+    amplitude_front: f64,
     load_rear_n: f64,
-    bn_rear: f64,
-    slip_guess: f64,
-    slip_limit: f64,
+    amplitude_rear: f64,
+    shape_limit: f64,
     c: &SoilCoefficients,
 ) -> (f64, f64, f64) {
-    let wf = 2.0 * load_front_n * traction_amplitude(bn_front, c);
-    let wr = 2.0 * load_rear_n * traction_amplitude(bn_rear, c);
-    let offset = 2.0 * (load_front_n + load_rear_n) * c.gt_d;
-    // F(s) = (wf + wr)·sign(s)·(1 − e^(−c|s|)) + offset: monotone, so clamp then solve.
+    let wf = 2.0 * load_front_n * amplitude_front;
+    let wr = 2.0 * load_rear_n * amplitude_rear;
     let w = wf + wr;
-    let f_hi = w * (1.0 - (-c.gt_c * slip_limit).exp()) + offset;
-    let f_lo = -w * (1.0 - (-c.gt_c * slip_limit).exp()) + offset;
-    let f = force_n.clamp(f_lo, f_hi);
-    let mut s = slip_guess.clamp(-slip_limit, slip_limit);
-    for _ in 0..COUPLED_SLIP_ITERATIONS {
-        let e = (-c.gt_c * s.abs()).exp();
-        let g = w * s.signum() * (1.0 - e) + offset - f;
-        let dg = w * c.gt_c * e;
-        s = (s - g / dg).clamp(-slip_limit, slip_limit);
-    }
-    let e = (-c.gt_c * s.abs()).exp();
-    let shape = s.signum() * (1.0 - e);
+    let offset = 2.0 * (load_front_n + load_rear_n) * c.gt_d;
+    let y = ((force_n - offset) / w).clamp(-shape_limit, shape_limit);
+    let s = -y.signum() * (1.0 - y.abs()).ln() / c.gt_c;
     (
         s,
-        wf * shape + 2.0 * load_front_n * c.gt_d,
-        wr * shape + 2.0 * load_rear_n * c.gt_d,
+        wf * y + 2.0 * load_front_n * c.gt_d,
+        wr * y + 2.0 * load_rear_n * c.gt_d,
     )
 }
 
@@ -333,8 +318,13 @@ pub fn simulate<O: Observer>(
     sim: &SimParams,
     obs: &mut O,
 ) -> LaneMetrics {
-    let t = &veh.tractor;
-    let c = &veh.soil;
+    // Local copies: libm calls may write errno, so LLVM would otherwise reload
+    // (and recompute from) these parameters every step.
+    // Local copies: libm calls may write errno, so LLVM would otherwise reload
+    // these parameters every step.
+    let tractor = veh.tractor.clone();
+    let soil = veh.soil;
+    let (t, c) = (&tractor, &soil);
     let dt = sim.dt_s;
     let v_min = sim.v_min_mps;
     let (r_f, r_r) = (veh.r_front_m, veh.r_rear_m);
@@ -346,12 +336,11 @@ pub fn simulate<O: Observer>(
     let mut accel = 0.0f64;
     let mut vw_f = v;
     let mut vw_r = v;
-    let mut s_f = 0.0f64;
-    let mut s_r = 0.0f64;
     let mut gear = gear_for_speed(v, veh.v_shift_mps, lane.gears);
-    let mut eta_f = ETA_INITIAL;
-    let mut eta_r = ETA_INITIAL;
     let mut integral = 0.0f64;
+    // Rolling resistance of the last step: the driver's estimate for this one.
+    let mut f_roll = 0.0f64;
+    let shape_limit = 1.0 - (-c.gt_c * sim.slip_limit).exp();
 
     // Integrals in J, N·m·rad, s.
     let mut e_trac = 0.0f64;
@@ -374,29 +363,36 @@ pub fn simulate<O: Observer>(
         let time = steps as f64 * dt;
         let [v_target, draft, slope, pto_w] = cycle.at(x);
         let v_preview = cycle.v_target_at(x + v * sim.preview_s);
-        let (sin_th, _) = slope.sin_cos();
+        // Field cycles are mostly level: skip the libm call there.
+        let (sin_th, cos_th) = if slope == 0.0 {
+            (0.0, 1.0)
+        } else {
+            slope.sin_cos()
+        };
         let f_air = drag_force(t, v);
         let f_slope = m * G * sin_th;
-        let (fw_f, fw_r) = tire_loads(t, slope, draft, f_air, accel);
+        let (fw_f, fw_r) = tire_loads_sin_cos(t, sin_th, cos_th, draft, f_air, accel);
         let bn_f = mobility_number(cycle.cone_index_pa, &t.front_tire, fw_f);
         let ci_r = multipass_cone_index(cycle.cone_index_pa, bn_f, c);
         let bn_r = mobility_number(ci_r, &t.rear_tire, fw_r);
+        let amp_f = traction_amplitude(bn_f, c);
+        let amp_r = traction_amplitude(bn_r, c);
 
         // Motor speeds and limits from the last step's wheel speeds and gear.
         let i_f = lane.front.ratio[0];
         let i_r = lane.rear.ratio[gear];
         let n_f = motor_speed_rpm(vw_f, r_f, i_f);
         let n_r = motor_speed_rpm(vw_r, r_r, i_r);
+        let sp_f = lane.front.at_speed(n_f);
+        let sp_r = lane.rear.at_speed(n_r);
         let tmax_f = if coupled {
             0.0
         } else {
-            lane.front.torque_max(n_f)
+            lane.front.k * sp_f.torque_max_ref_nm
         };
-        let tmax_r = lane.rear.torque_max(n_r);
+        let tmax_r = lane.rear.k * sp_r.torque_max_ref_nm;
 
         // Driver: force needed for the preview acceleration over the force available.
-        let f_roll_est = 2.0 * fw_f * motion_resistance_ratio(bn_f, s_f, c)
-            + 2.0 * fw_r * motion_resistance_ratio(bn_r, s_r, c);
         integral = integrate_error(
             integral,
             v_target - v,
@@ -405,9 +401,22 @@ pub fn simulate<O: Observer>(
             sim.driver_integral_max,
         );
         let a_cmd = preview_acceleration(v_preview, v, sim.preview_s) + integral;
-        let f_need = veh.mass_eff_kg * a_cmd + draft + f_air + f_slope + f_roll_est;
-        let ef = eta_f.max(ETA_FLOOR);
-        let er = eta_r.max(ETA_FLOOR);
+        let f_need = veh.mass_eff_kg * a_cmd + draft + f_air + f_slope + f_roll;
+        // What the drivetrain can give now: the chain at full torque (the last
+        // step's efficiency would feed back and make the throttle chatter).
+        let ef = if coupled {
+            1.0
+        } else {
+            lane.front
+                .chain_efficiency_at(&sp_f, tmax_f)
+                .0
+                .max(ETA_FLOOR)
+        };
+        let er = lane
+            .rear
+            .chain_efficiency_at(&sp_r, tmax_r)
+            .0
+            .max(ETA_FLOOR);
         let f_mot = tmax_f * i_f * ef / r_f + tmax_r * i_r * er / r_r;
         let f_gen = tmax_f * i_f / ef / r_f + tmax_r * i_r / er / r_r;
         let (p, f_fric) = throttle(f_need, f_mot, f_gen);
@@ -418,30 +427,22 @@ pub fn simulate<O: Observer>(
         let (ef_now, cl_f) = if coupled {
             (0.0, false)
         } else {
-            lane.front.chain_efficiency(n_f, tc_f)
+            lane.front.chain_efficiency_at(&sp_f, tc_f)
         };
-        let (er_now, cl_r) = lane.rear.chain_efficiency(n_r, tc_r);
-        eta_f = if coupled { er_now } else { ef_now };
-        eta_r = er_now;
+        let (er_now, cl_r) = lane.rear.chain_efficiency_at(&sp_r, tc_r);
+        let eta_f = if coupled { er_now } else { ef_now };
+        let eta_r = er_now;
         clamps += u64::from(cl_f || cl_r);
         let tw_f = wheel_torque(tc_f, i_f, eta_f);
         let tw_r = wheel_torque(tc_r, i_r, eta_r);
         let load_share_f = fw_f / (fw_f + fw_r);
 
         // Tires: slip for the traction each axle transmits (friction brakes by load share).
-        let (f_gross_f, f_gross_r, fric_applied);
+        let (f_gross_f, f_gross_r, fric_applied, s_f, s_r);
         if coupled {
             let f_drive = tw_r / r_r;
-            let (s, ff, fr) = coupled_slip(
-                f_drive + f_fric,
-                fw_f,
-                bn_f,
-                fw_r,
-                bn_r,
-                s_r,
-                sim.slip_limit,
-                c,
-            );
+            let (s, ff, fr) =
+                coupled_slip(f_drive + f_fric, fw_f, amp_f, fw_r, amp_r, shape_limit, c);
             let want = f_drive + f_fric;
             let scale = if want.abs() > 1e-9 {
                 (ff + fr) / want
@@ -457,8 +458,8 @@ pub fn simulate<O: Observer>(
         } else {
             let want_f = tw_f / r_f + f_fric * load_share_f;
             let want_r = tw_r / r_r + f_fric * (1.0 - load_share_f);
-            let (sf, ff) = axle_slip(want_f, fw_f, bn_f, sim.slip_limit, c);
-            let (sr, fr) = axle_slip(want_r, fw_r, bn_r, sim.slip_limit, c);
+            let (sf, ff) = axle_slip(want_f, fw_f, amp_f, shape_limit, c);
+            let (sr, fr) = axle_slip(want_r, fw_r, amp_r, shape_limit, c);
             let scale_f = if want_f.abs() > 1e-9 {
                 ff / want_f
             } else {
@@ -479,7 +480,7 @@ pub fn simulate<O: Observer>(
         }
 
         // Vehicle.
-        let f_roll = 2.0 * fw_f * motion_resistance_ratio(bn_f, s_f, c)
+        f_roll = 2.0 * fw_f * motion_resistance_ratio(bn_f, s_f, c)
             + 2.0 * fw_r * motion_resistance_ratio(bn_r, s_r, c);
         let a = (f_gross_f + f_gross_r - f_roll - f_air - f_slope - draft) / veh.mass_eff_kg;
         let v_new = (v + a * dt).max(0.0);
@@ -506,7 +507,8 @@ pub fn simulate<O: Observer>(
         e_pto += pto_w * dt;
         e_fric += -fric_applied * v_new * dt;
         e_wheel += p_wheel * dt;
-        e_prod += (draft + f_slope + m * accel + f_air) * v_new * dt;
+        // Kinetic part at the mid-step speed, so that it telescopes to Δ(½·m·v²).
+        e_prod += (draft + f_slope + f_air) * v_new * dt + m * (v_new - v) * 0.5 * (v_new + v);
         throttle_sum += p.max(0.0);
         full_s += if p >= sim.full_throttle { dt } else { 0.0 };
         stall_s += if v_new < v_min && v_target > v_min {

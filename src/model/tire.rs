@@ -32,9 +32,15 @@ pub fn gross_traction_ratio(bn: f64, slip: f64, c: &SoilCoefficients) -> f64 {
 /// [`gross_traction_ratio`], used quasi-statically (the wheel equation is stiff).
 /// `gt` must lie strictly inside the curve's range; callers clamp first.
 pub fn slip_for_traction(bn: f64, gt: f64, c: &SoilCoefficients) -> f64 {
-    let a = traction_amplitude(bn, c);
+    slip_for_traction_amplitude(traction_amplitude(bn, c), gt, c)
+}
+
+/// [`slip_for_traction`] for a known amplitude A = 0.88·(1 − e^(−0.08·Bn)):
+/// s = −sign(y)·ln(1 − |y|/A)/7 with y = GT − 0.03.
+#[inline]
+pub fn slip_for_traction_amplitude(amplitude: f64, gt: f64, c: &SoilCoefficients) -> f64 {
     let y = gt - c.gt_d;
-    -y.signum() * (1.0 - y.abs() / a).ln() / c.gt_c
+    -y.signum() * (1.0 - y.abs() / amplitude).ln() / c.gt_c
 }
 
 /// Motion resistance ratio ρ(s) = 1.2/Bn + 0.5·|s|/√Bn + 0.03 (resists in both directions).

@@ -13,8 +13,21 @@ pub fn tire_loads(
     air_n: f64,
     accel_mps2: f64,
 ) -> (f64, f64) {
-    let m = t.mass_kg;
     let (s, c) = slope_rad.sin_cos();
+    tire_loads_sin_cos(t, s, c, draft_n, air_n, accel_mps2)
+}
+
+/// [`tire_loads`] with sin θ and cos θ already known (the lane loop has them).
+#[inline]
+pub fn tire_loads_sin_cos(
+    t: &Tractor,
+    s: f64,
+    c: f64,
+    draft_n: f64,
+    air_n: f64,
+    accel_mps2: f64,
+) -> (f64, f64) {
+    let m = t.mass_kg;
     let transfer = draft_n * t.h_hitch_m + (air_n + m * accel_mps2 + m * G * s) * t.h_cog_m;
     let two_l = 2.0 * t.wheelbase_m;
     (

@@ -1,0 +1,270 @@
+//! The CPU reference simulation on the real maps and reference cycles:
+//! stability at the default time step, determinism, and the physical checks
+//! of the sweep issue (each on a reduced grid).
+
+use tractor_sweep::config::Config;
+use tractor_sweep::maps::MachineType;
+use tractor_sweep::model::metrics::LaneMetrics;
+use tractor_sweep::report::{build_table, CycleInfo};
+use tractor_sweep::space::{enumerate, Candidate, Topology};
+use tractor_sweep::sweep::{collect_results, Inputs, Sources};
+
+fn inputs(config: Config) -> Inputs {
+    let mut i = Inputs::load(&Sources::default()).expect("embedded inputs load");
+    i.candidates = enumerate(&config.space);
+    i.config = config;
+    i
+}
+
+fn cand(
+    id: usize,
+    topology: Topology,
+    gears: u32,
+    pf: f64,
+    pr: f64,
+    pc: f64,
+    step: f64,
+) -> Candidate {
+    Candidate {
+        id,
+        topology,
+        machine_front: MachineType::Psm,
+        machine_rear: MachineType::Psm,
+        gears,
+        power_front_kw: pf,
+        power_rear_kw: pr,
+        power_central_kw: pc,
+        gear_step: step,
+    }
+}
+
+/// Smallest and largest motors of each topology, one gear and two gears at
+/// gear step 1.0 and 3.0.
+fn corner_candidates() -> Vec<Candidate> {
+    let mut v = Vec::new();
+    for (pf, pr, pc, topo) in [
+        (30.0, 50.0, 0.0, Topology::AxleIndividual),
+        (100.0, 150.0, 0.0, Topology::AxleIndividual),
+        (0.0, 0.0, 70.0, Topology::CentralMotor),
+        (0.0, 0.0, 220.0, Topology::CentralMotor),
+    ] {
+        for (gears, step) in [(1, 1.0), (2, 1.0), (2, 3.0)] {
+            v.push(cand(v.len(), topo, gears, pf, pr, pc, step));
+        }
+    }
+    v
+}
+
+fn run(i: &Inputs, cands: &[Candidate]) -> Vec<LaneMetrics> {
+    let prepared = i.prepare();
+    let job = i.job(cands, &prepared);
+    let lanes: Vec<usize> = (0..job.n_lanes()).collect();
+    job.run_cpu(&lanes, &|_| {})
+}
+
+#[test]
+fn halving_the_time_step_changes_every_energy_by_less_than_0_2_percent() {
+    let cands = corner_candidates();
+    let i1 = inputs(Config::default());
+    let mut cfg = Config::default();
+    cfg.sim.dt_s /= 2.0;
+    let i2 = inputs(cfg);
+    let a = run(&i1, &cands);
+    let b = run(&i2, &cands);
+    let n_cycles = i1.demands.len();
+    let mut worst = (0.0f64, String::new());
+    for (l, (m1, m2)) in a.iter().zip(&b).enumerate() {
+        let who = format!(
+            "candidate {:?} cycle {}",
+            cands[l / n_cycles],
+            i1.demands[l % n_cycles].name
+        );
+        assert_eq!(m1.completed, m2.completed, "{who}");
+        // The battery energy and its large parts against themselves; regeneration and
+        // friction braking (a few per mille of a field cycle) against the lane's energy.
+        let e = m1.energy_kwh.abs();
+        for (name, x, y, scale) in [
+            ("energy", m1.energy_kwh, m2.energy_kwh, m1.energy_kwh.abs()),
+            (
+                "traction",
+                m1.traction_kwh,
+                m2.traction_kwh,
+                m1.traction_kwh.abs(),
+            ),
+            ("pto", m1.pto_kwh, m2.pto_kwh, m1.pto_kwh.abs()),
+            ("wheel", m1.wheel_kwh, m2.wheel_kwh, m1.wheel_kwh.abs()),
+            (
+                "productive",
+                m1.productive_kwh,
+                m2.productive_kwh,
+                m1.productive_kwh.abs(),
+            ),
+            ("regen", m1.regen_kwh, m2.regen_kwh, e),
+            ("friction", m1.friction_brake_kwh, m2.friction_brake_kwh, e),
+        ] {
+            let rel = (x - y).abs() / scale.max(1e-12);
+            if rel > worst.0 {
+                worst = (rel, format!("{who} {name}: {x} vs {y}"));
+            }
+            assert!(
+                rel < 2e-3,
+                "{who}: {name} {x} kWh at dt, {y} kWh at dt/2 ({:.3} %)",
+                rel * 100.0
+            );
+        }
+    }
+    eprintln!(
+        "largest relative change: {:.4} % ({})",
+        worst.0 * 100.0,
+        worst.1
+    );
+}
+
+#[test]
+fn cpu_sweep_is_bit_identical_run_to_run_and_across_thread_counts() {
+    let i = inputs(Config::default());
+    let cands: Vec<Candidate> = corner_candidates().into_iter().step_by(2).collect();
+    let prepared = i.prepare();
+    let job = i.job(&cands, &prepared);
+    let lanes: Vec<usize> = (0..job.n_lanes()).collect();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let three = rayon::ThreadPoolBuilder::new()
+        .num_threads(3)
+        .build()
+        .unwrap();
+    let a = one.install(|| job.run_cpu(&lanes, &|_| {}));
+    let b = three.install(|| job.run_cpu(&lanes, &|_| {}));
+    let c = job.run_cpu(&lanes, &|_| {});
+    let bits = |v: &[LaneMetrics]| -> Vec<u64> {
+        v.iter()
+            .flat_map(|m| {
+                [
+                    m.energy_kwh,
+                    m.wheel_kwh,
+                    m.productive_kwh,
+                    m.time_s,
+                    m.rms_speed_error_kmh,
+                ]
+            })
+            .map(f64::to_bits)
+            .collect()
+    };
+    assert_eq!(bits(&a), bits(&b));
+    assert_eq!(bits(&a), bits(&c));
+    assert_eq!(a, c);
+}
+
+/// A reduced grid: AI rear 50–150 step 25, front 30/65/100, CM 70–220 step 25,
+/// gear steps 1.0–3.0 step 0.5, PSM (132 candidates).
+fn reduced_config() -> Config {
+    let mut cfg = Config::default();
+    cfg.space.ai_rear_kw.step_kw = 25.0;
+    cfg.space.ai_front_kw.step_kw = 35.0;
+    cfg.space.central_kw.step_kw = 25.0;
+    cfg.space.gear_step.step = 0.5;
+    cfg.space.machine_types = vec![MachineType::Psm];
+    cfg
+}
+
+#[test]
+fn physical_checks_on_a_reduced_grid() {
+    let i = inputs(reduced_config());
+    let metrics = run(&i, &i.candidates);
+    let prepared = i.prepare();
+    let job = i.job(&i.candidates, &prepared);
+    let cycles: Vec<CycleInfo> = i.cycle_infos();
+    let table = build_table(collect_results(&job, metrics), &cycles, &i.config.sim);
+    let feasible = table.rows.iter().filter(|r| r.feasible).count();
+    assert!(feasible > 0, "no feasible design on the reduced grid");
+
+    // Best two-gear design uses no more energy than the best one-gear design.
+    for topo in [Topology::AxleIndividual, Topology::CentralMotor] {
+        let best = |g: u32| {
+            table
+                .rows
+                .iter()
+                .filter(|r| r.feasible && r.candidate.topology == topo && r.candidate.gears == g)
+                .map(|r| r.mix.energy_kwh_per_h)
+                .fold(f64::INFINITY, f64::min)
+        };
+        assert!(
+            best(2) <= best(1),
+            "{topo}: best 2-gear {} kWh/h > best 1-gear {}",
+            best(2),
+            best(1)
+        );
+    }
+
+    // Tractive efficiency on the field cycles that pull an implement (in-work mean
+    // draft ≥ 5 kN: tillage, seed drill). Fertilizing (0.3 kN) and mowing (1.5 kN)
+    // spend most wheel power on rolling resistance, so their η_TE is low by physics:
+    // there it must only be positive and below 0.9.
+    let pulling: Vec<bool> = i
+        .demands
+        .iter()
+        .map(|d| {
+            let work: Vec<f64> = d
+                .draft_n
+                .iter()
+                .zip(&d.in_work)
+                .filter(|(_, w)| **w)
+                .map(|(f, _)| *f)
+                .collect();
+            d.width_m.is_some() && work.iter().sum::<f64>() / work.len().max(1) as f64 >= 5e3
+        })
+        .collect();
+    assert_eq!(
+        pulling.iter().filter(|p| **p).count(),
+        2,
+        "tillage and seed drill pull"
+    );
+    for r in table.rows.iter().filter(|r| r.feasible) {
+        for ((m, c), pulls) in r.per_cycle.iter().zip(&cycles).zip(&pulling) {
+            let te = m.eta_tractive();
+            if *pulls {
+                assert!(
+                    (0.5..=0.9).contains(&te),
+                    "{:?} {}: η_TE {te}",
+                    r.candidate,
+                    c.name
+                );
+            } else if c.width_m.is_some() {
+                assert!(
+                    te > 0.0 && te <= 0.9,
+                    "{:?} {}: η_TE {te}",
+                    r.candidate,
+                    c.name
+                );
+            }
+            // Feasible designs follow the target speed.
+            assert!(
+                m.rms_speed_error_kmh < 0.5,
+                "{:?} {}: RMS {} km/h",
+                r.candidate,
+                c.name,
+                m.rms_speed_error_kmh
+            );
+        }
+    }
+
+    // The smallest motors with one gear cannot do the transport.
+    let small = table
+        .rows
+        .iter()
+        .find(|r| {
+            r.candidate.topology == Topology::AxleIndividual
+                && r.candidate.gears == 1
+                && r.candidate.power_front_kw == 30.0
+                && r.candidate.power_rear_kw == 50.0
+        })
+        .expect("smallest AI design in the grid");
+    assert!(!small.feasible);
+    assert!(
+        small.infeasible_reason.contains("transport"),
+        "reason: {}",
+        small.infeasible_reason
+    );
+}
