@@ -11,18 +11,21 @@
 
 // Constants mirrored from Rust (tests/shaders.rs compares them).
 const ETA_FLOOR: f32 = 1e-3;
-const ETA_INITIAL: f32 = 0.85;
-const COUPLED_SLIP_ITERATIONS: u32 = 3u;
+const ETA_GENERATING_FLOOR: f32 = 0.5;
 const PI: f32 = 3.14159265358979;
 // The CPU flags an envelope clamp at t_ref > t_env·(1 + 1e-9) in f64; in f32 the
 // command p·T_max and T_max differ by rounding alone at p = 1, hence 1e-5.
 const ENVELOPE_TOLERANCE: f32 = 1e-5;
 const TOPOLOGY_CENTRAL: u32 = 1u;
-const LAYERS_PER_MACHINE: u32 = 5u;
-const LAYER_MOTOR: u32 = 0u;
-const LAYER_INVERTER: u32 = 1u;
-const LAYER_GEARBOX: u32 = 2u;
-const LAYER_ENVELOPE: u32 = 4u;
+// Texture layers: machine·2 + {maps, envelope}; a maps texel holds
+// (motor, inverter, gearbox 1, gearbox 2) η at one grid point, the envelope
+// layer T_max at each speed point in row 0, channel x.
+const LAYERS_PER_MACHINE: u32 = 2u;
+const LAYER_MAPS: u32 = 0u;
+const LAYER_ENVELOPE: u32 = 1u;
+const CHANNEL_MOTOR: u32 = 0u;
+const CHANNEL_INVERTER: u32 = 1u;
+const CHANNEL_GEARBOX: u32 = 2u;
 
 override WORKGROUP_SIZE: u32 = 64u;
 
@@ -145,7 +148,7 @@ struct Cycle {           // GpuCycle (PreparedCycle), 32 bytes
 @group(0) @binding(4) var<storage, read> lanes: array<vec2<u32>>;
 // [v_target m/s, draft N, slope rad, PTO electric W] of every cycle, concatenated.
 @group(0) @binding(5) var<storage, read> points: array<vec4<f32>>;
-// Layer machine·5 + {motor, inverter, gearbox 1, gearbox 2, envelope (row 0)}.
+// Rgba32Float, layers as LAYER_* above.
 @group(0) @binding(6) var maps: texture_2d_array<f32>;
 @group(0) @binding(7) var<storage, read_write> state_f: array<f32>;
 @group(0) @binding(8) var<storage, read_write> state_u: array<u32>;
@@ -195,12 +198,14 @@ fn cell(m: u32, speed_rpm: f32, torque_nm: f32) -> Cell {
     return Cell(s.i, t.i, s.w, t.w);
 }
 
-fn texel(layer: u32, i: u32, j: u32) -> f32 {
-    return textureLoad(maps, vec2<i32>(i32(i), i32(j)), i32(layer), 0).x;
+fn texel(layer: u32, i: u32, j: u32) -> vec4<f32> {
+    return textureLoad(maps, vec2<i32>(i32(i), i32(j)), i32(layer), 0);
 }
 
-// EffMap::bilinear of one texture layer.
-fn bilinear(layer: u32, c: Cell) -> f32 {
+// EffMap::bilinear of machine m's four maps at once, one per channel (the same
+// arithmetic per channel as the CPU's per map; one fetch serves four maps).
+fn bilinear(m: u32, c: Cell) -> vec4<f32> {
+    let layer = m * LAYERS_PER_MACHINE + LAYER_MAPS;
     let e00 = texel(layer, c.i, c.j);
     let e10 = texel(layer, c.i + 1u, c.j);
     let e01 = texel(layer, c.i, c.j + 1u);
@@ -216,7 +221,7 @@ fn envelope_torque_max(m: u32, speed_rpm: f32) -> f32 {
     let g = globals.grids[m];
     let c = grid_cell(speed_rpm, g.speed_step_rpm, g.n_speed);
     let layer = m * LAYERS_PER_MACHINE + LAYER_ENVELOPE;
-    return (1.0 - c.w) * texel(layer, c.i, 0u) + c.w * texel(layer, c.i + 1u, 0u);
+    return (1.0 - c.w) * texel(layer, c.i, 0u).x + c.w * texel(layer, c.i + 1u, 0u).x;
 }
 
 // ---- src/model/tire.rs -----------------------------------------------------
@@ -242,9 +247,12 @@ fn gross_traction_ratio(bn: f32, slip: f32, c: Soil) -> f32 {
 }
 
 fn slip_for_traction(bn: f32, gt: f32, c: Soil) -> f32 {
-    let a = traction_amplitude(bn, c);
+    return slip_for_traction_amplitude(traction_amplitude(bn, c), gt, c);
+}
+
+fn slip_for_traction_amplitude(amplitude: f32, gt: f32, c: Soil) -> f32 {
     let y = gt - c.gt_d;
-    return -signum(y) * log(1.0 - abs(y) / a) / c.gt_c;
+    return -signum(y) * log(1.0 - abs(y) / amplitude) / c.gt_c;
 }
 
 fn motion_resistance_ratio(bn: f32, slip: f32, c: Soil) -> f32 {
@@ -266,9 +274,18 @@ fn wheel_speed_for_slip(slip: f32, v: f32, v_min: f32) -> f32 {
 
 // (front, rear) vertical load per tire.
 fn tire_loads(t: Tractor, slope_rad: f32, draft_n: f32, air_n: f32, accel_mps2: f32) -> vec2<f32> {
+    return tire_loads_sin_cos(t, sin(slope_rad), cos(slope_rad), draft_n, air_n, accel_mps2);
+}
+
+fn tire_loads_sin_cos(
+    t: Tractor,
+    s: f32,
+    c: f32,
+    draft_n: f32,
+    air_n: f32,
+    accel_mps2: f32,
+) -> vec2<f32> {
     let m = t.mass_kg;
-    let s = sin(slope_rad);
-    let c = cos(slope_rad);
     let transfer = draft_n * t.h_hitch_m + (air_n + m * accel_mps2 + m * globals.g * s) * t.h_cog_m;
     let two_l = 2.0 * t.wheelbase_m;
     return vec2<f32>(
@@ -305,17 +322,32 @@ fn throttle(force_needed_n: f32, force_motoring_n: f32, force_regen_n: f32) -> v
 
 // ---- src/model/drivetrain.rs -----------------------------------------------
 
-// MotorDrive::torque_max: k·T_max,ref(n).
+// MotorDrive::torque_max: k·T_max,ref(|n|).
 fn torque_max(d: Drive, speed_rpm: f32) -> f32 {
-    return d.k * envelope_torque_max(d.machine, speed_rpm);
+    return d.k * at_speed(d, speed_rpm).torque_max_ref_nm;
+}
+
+// A motor speed located on the map grid: cell, weight, T_max,ref there.
+struct SpeedPoint {
+    i: u32,
+    a: f32,
+    torque_max_ref_nm: f32,
+}
+
+// MotorDrive::at_speed: the speed cell of |n| and the reference envelope there.
+fn at_speed(d: Drive, speed_rpm: f32) -> SpeedPoint {
+    let g = globals.grids[d.machine];
+    let c = grid_cell(abs(speed_rpm), g.speed_step_rpm, g.n_speed);
+    let layer = d.machine * LAYERS_PER_MACHINE + LAYER_ENVELOPE;
+    let lo = texel(layer, c.i, 0u).x;
+    let hi = texel(layer, c.i + 1u, 0u).x;
+    return SpeedPoint(c.i, c.w, (1.0 - c.w) * lo + c.w * hi);
 }
 
 // MotorDrive::eta_at: inverter·motor·gearbox·fixed.
 fn eta_at(d: Drive, c: Cell) -> f32 {
-    let base = d.machine * LAYERS_PER_MACHINE;
-    return bilinear(base + LAYER_INVERTER, c)
-        * bilinear(base + LAYER_MOTOR, c)
-        * bilinear(base + LAYER_GEARBOX + d.gearbox, c)
+    let eta = bilinear(d.machine, c);
+    return eta[CHANNEL_INVERTER] * eta[CHANNEL_MOTOR] * eta[CHANNEL_GEARBOX + d.gearbox]
         * d.eta_fixed;
 }
 
@@ -326,20 +358,24 @@ struct EtaClamp {
 
 // MotorDrive::chain_efficiency: η_chain(T, n) with |T| clamped to the envelope.
 fn chain_efficiency(d: Drive, speed_rpm: f32, torque_nm: f32) -> EtaClamp {
-    let n = abs(speed_rpm);
+    return chain_efficiency_at(d, at_speed(d, speed_rpm), torque_nm);
+}
+
+// MotorDrive::chain_efficiency_at a known speed cell.
+fn chain_efficiency_at(d: Drive, sp: SpeedPoint, torque_nm: f32) -> EtaClamp {
     let t_ref = abs(torque_nm) / d.k;
-    let t_env = envelope_torque_max(d.machine, n);
+    let t_env = sp.torque_max_ref_nm;
     let clamped = t_ref > t_env * (1.0 + ENVELOPE_TOLERANCE);
-    let c = cell(d.machine, n, min(t_ref, t_env));
-    return EtaClamp(eta_at(d, c), clamped);
+    let g = globals.grids[d.machine];
+    let t = grid_cell(min(t_ref, t_env), g.torque_step_nm, g.n_torque);
+    return EtaClamp(eta_at(d, Cell(sp.i, t.i, sp.a, t.w)), clamped);
 }
 
 fn wheel_torque(torque_cmd_nm: f32, ratio: f32, eta: f32) -> f32 {
-    let e = max(eta, ETA_FLOOR);
     if torque_cmd_nm >= 0.0 {
-        return torque_cmd_nm * ratio * e;
+        return torque_cmd_nm * ratio * eta;
     }
-    return torque_cmd_nm * ratio / e;
+    return torque_cmd_nm * ratio / max(eta, ETA_GENERATING_FLOOR);
 }
 
 // 0-based gear index.
@@ -369,46 +405,38 @@ fn v_target_at(cy: Cycle, x_m: f32) -> f32 {
     return a + c.w * (b - a);
 }
 
-// (slip, transmitted force) of one axle with traction control.
-fn axle_slip(force_n: f32, tire_load_n: f32, bn: f32, slip_limit: f32, c: Soil) -> vec2<f32> {
+// (slip, transmitted force) of one axle with traction control; `amplitude` is
+// traction_amplitude of the axle's Bn, shape_limit = 1 − e^(−c·s_limit).
+fn axle_slip(force_n: f32, tire_load_n: f32, amplitude: f32, shape_limit: f32, c: Soil) -> vec2<f32> {
     let cap = 2.0 * tire_load_n;
-    let gt_max = gross_traction_ratio(bn, slip_limit, c);
-    let gt_min = gross_traction_ratio(bn, -slip_limit, c);
+    let gt_max = amplitude * shape_limit + c.gt_d;
+    let gt_min = -amplitude * shape_limit + c.gt_d;
     let gt = clamp(force_n / cap, gt_min, gt_max);
-    return vec2<f32>(slip_for_traction(bn, gt, c), gt * cap);
+    return vec2<f32>(slip_for_traction_amplitude(amplitude, gt, c), gt * cap);
 }
 
-// (slip, front force, rear force) of the coupled axles: Newton from slip_guess.
+// (slip, front force, rear force) of the coupled axles: both share the slip and
+// the shape 1 − e^(−c·|s|), so the closed-form inverse applies to the summed
+// traction W·sign(s)·(1 − e^(−c|s|)) + offset, with traction control.
 fn coupled_slip(
     force_n: f32,
     load_front_n: f32,
-    bn_front: f32,
+    amplitude_front: f32,
     load_rear_n: f32,
-    bn_rear: f32,
-    slip_guess: f32,
-    slip_limit: f32,
+    amplitude_rear: f32,
+    shape_limit: f32,
     c: Soil,
 ) -> vec3<f32> {
-    let wf = 2.0 * load_front_n * traction_amplitude(bn_front, c);
-    let wr = 2.0 * load_rear_n * traction_amplitude(bn_rear, c);
-    let offset = 2.0 * (load_front_n + load_rear_n) * c.gt_d;
+    let wf = 2.0 * load_front_n * amplitude_front;
+    let wr = 2.0 * load_rear_n * amplitude_rear;
     let w = wf + wr;
-    let f_hi = w * (1.0 - exp(-c.gt_c * slip_limit)) + offset;
-    let f_lo = -w * (1.0 - exp(-c.gt_c * slip_limit)) + offset;
-    let f = clamp(force_n, f_lo, f_hi);
-    var s = clamp(slip_guess, -slip_limit, slip_limit);
-    for (var k = 0u; k < COUPLED_SLIP_ITERATIONS; k++) {
-        let e = exp(-c.gt_c * abs(s));
-        let g = w * signum(s) * (1.0 - e) + offset - f;
-        let dg = w * c.gt_c * e;
-        s = clamp(s - g / dg, -slip_limit, slip_limit);
-    }
-    let e = exp(-c.gt_c * abs(s));
-    let shape = signum(s) * (1.0 - e);
+    let offset = 2.0 * (load_front_n + load_rear_n) * c.gt_d;
+    let y = clamp((force_n - offset) / w, -shape_limit, shape_limit);
+    let s = -signum(y) * log(1.0 - abs(y)) / c.gt_c;
     return vec3<f32>(
         s,
-        wf * shape + 2.0 * load_front_n * c.gt_d,
-        wr * shape + 2.0 * load_rear_n * c.gt_d,
+        wf * y + 2.0 * load_front_n * c.gt_d,
+        wr * y + 2.0 * load_rear_n * c.gt_d,
     );
 }
 
@@ -419,11 +447,12 @@ struct LaneState {
     accel: f32,
     vw_f: f32,
     vw_r: f32,
+    // slips of the last step (kept for traces; the loop does not read them)
     s_f: f32,
     s_r: f32,
-    eta_f: f32,
-    eta_r: f32,
     integral: f32,
+    // rolling resistance of the last step: the driver's estimate for this one
+    f_roll: f32,
     e_trac: vec2<f32>,
     e_regen: vec2<f32>,
     e_pto: vec2<f32>,
@@ -445,7 +474,7 @@ fn running(st: LaneState, cy: Cycle) -> bool {
 }
 
 // One step of the `while` loop of `simulate`, in the same order.
-fn lane_step(st: ptr<function, LaneState>, lane: Candidate, cy: Cycle) {
+fn lane_step(st: ptr<function, LaneState>, lane: Candidate, cy: Cycle, shape_limit: f32) {
     let t = globals.tractor;
     let c = globals.soil;
     let sim = globals.sim;
@@ -465,30 +494,35 @@ fn lane_step(st: ptr<function, LaneState>, lane: Candidate, cy: Cycle) {
     let slope = dem.z;
     let pto_w = dem.w;
     let v_preview = v_target_at(cy, x + v * sim.preview_s);
-    let sin_th = sin(slope);
+    // (the CPU skips sin_cos on level ground)
+    let level = slope == 0.0;
+    let sin_th = select(sin(slope), 0.0, level);
+    let cos_th = select(cos(slope), 1.0, level);
     let f_air = drag_force(t, v);
     let f_slope = m * globals.g * sin_th;
-    let fw = tire_loads(t, slope, draft, f_air, (*st).accel);
+    let fw = tire_loads_sin_cos(t, sin_th, cos_th, draft, f_air, (*st).accel);
     let fw_f = fw.x;
     let fw_r = fw.y;
     let bn_f = mobility_number(cy.cone_index_pa, t.front_tire, fw_f);
     let ci_r = multipass_cone_index(cy.cone_index_pa, bn_f, c);
     let bn_r = mobility_number(ci_r, t.rear_tire, fw_r);
+    let amp_f = traction_amplitude(bn_f, c);
+    let amp_r = traction_amplitude(bn_r, c);
 
     // Motor speeds and limits from the last step's wheel speeds and gear.
     let i_f = lane.front.ratio[0];
     let i_r = lane.rear.ratio[gear];
     let n_f = motor_speed_rpm((*st).vw_f, r_f, i_f);
     let n_r = motor_speed_rpm((*st).vw_r, r_r, i_r);
+    let sp_f = at_speed(lane.front, n_f);
+    let sp_r = at_speed(lane.rear, n_r);
     var tmax_f = 0.0;
     if !coupled {
-        tmax_f = torque_max(lane.front, n_f);
+        tmax_f = lane.front.k * sp_f.torque_max_ref_nm;
     }
-    let tmax_r = torque_max(lane.rear, n_r);
+    let tmax_r = lane.rear.k * sp_r.torque_max_ref_nm;
 
     // Driver.
-    let f_roll_est = 2.0 * fw_f * motion_resistance_ratio(bn_f, (*st).s_f, c)
-        + 2.0 * fw_r * motion_resistance_ratio(bn_r, (*st).s_r, c);
     (*st).integral = integrate_error(
         (*st).integral,
         v_target - v,
@@ -497,9 +531,13 @@ fn lane_step(st: ptr<function, LaneState>, lane: Candidate, cy: Cycle) {
         sim.driver_integral_max,
     );
     let a_cmd = preview_acceleration(v_preview, v, sim.preview_s) + (*st).integral;
-    let f_need = t.mass_eff_kg * a_cmd + draft + f_air + f_slope + f_roll_est;
-    let ef = max((*st).eta_f, ETA_FLOOR);
-    let er = max((*st).eta_r, ETA_FLOOR);
+    let f_need = t.mass_eff_kg * a_cmd + draft + f_air + f_slope + (*st).f_roll;
+    // what the drivetrain can give now: the chain at full torque
+    var ef = 1.0;
+    if !coupled {
+        ef = max(chain_efficiency_at(lane.front, sp_f, tmax_f).eta, ETA_FLOOR);
+    }
+    let er = max(chain_efficiency_at(lane.rear, sp_r, tmax_r).eta, ETA_FLOOR);
     let f_mot = tmax_f * i_f * ef / r_f + tmax_r * i_r * er / r_r;
     let f_gen = tmax_f * i_f / ef / r_f + tmax_r * i_r / er / r_r;
     let pf = throttle(f_need, f_mot, f_gen);
@@ -511,14 +549,12 @@ fn lane_step(st: ptr<function, LaneState>, lane: Candidate, cy: Cycle) {
     var tc_r = p * tmax_r;
     var ef_now = EtaClamp(0.0, false);
     if !coupled {
-        ef_now = chain_efficiency(lane.front, n_f, tc_f);
+        ef_now = chain_efficiency_at(lane.front, sp_f, tc_f);
     }
-    let er_now = chain_efficiency(lane.rear, n_r, tc_r);
-    (*st).eta_f = select(ef_now.eta, er_now.eta, coupled);
-    (*st).eta_r = er_now.eta;
+    let er_now = chain_efficiency_at(lane.rear, sp_r, tc_r);
+    let eta_f = select(ef_now.eta, er_now.eta, coupled);
+    let eta_r = er_now.eta;
     (*st).clamps += select(0u, 1u, ef_now.clamped || er_now.clamped);
-    let eta_f = (*st).eta_f;
-    let eta_r = (*st).eta_r;
     let tw_f = wheel_torque(tc_f, i_f, eta_f);
     let tw_r = wheel_torque(tc_r, i_r, eta_r);
     let load_share_f = fw_f / (fw_f + fw_r);
@@ -532,11 +568,10 @@ fn lane_step(st: ptr<function, LaneState>, lane: Candidate, cy: Cycle) {
         let sff = coupled_slip(
             f_drive + f_fric,
             fw_f,
-            bn_f,
+            amp_f,
             fw_r,
-            bn_r,
-            (*st).s_r,
-            sim.slip_limit,
+            amp_r,
+            shape_limit,
             c,
         );
         let want = f_drive + f_fric;
@@ -553,8 +588,8 @@ fn lane_step(st: ptr<function, LaneState>, lane: Candidate, cy: Cycle) {
     } else {
         let want_f = tw_f / r_f + f_fric * load_share_f;
         let want_r = tw_r / r_r + f_fric * (1.0 - load_share_f);
-        let sf = axle_slip(want_f, fw_f, bn_f, sim.slip_limit, c);
-        let sr = axle_slip(want_r, fw_r, bn_r, sim.slip_limit, c);
+        let sf = axle_slip(want_f, fw_f, amp_f, shape_limit, c);
+        let sr = axle_slip(want_r, fw_r, amp_r, shape_limit, c);
         var scale_f = 1.0;
         if abs(want_f) > 1e-9 {
             scale_f = sf.y / want_f;
@@ -577,6 +612,7 @@ fn lane_step(st: ptr<function, LaneState>, lane: Candidate, cy: Cycle) {
     // Vehicle.
     let f_roll = 2.0 * fw_f * motion_resistance_ratio(bn_f, s_f, c)
         + 2.0 * fw_r * motion_resistance_ratio(bn_r, s_r, c);
+    (*st).f_roll = f_roll;
     let a = (f_gross_f + f_gross_r - f_roll - f_air - f_slope - draft) / t.mass_eff_kg;
     let v_new = max(v + a * dt, 0.0);
     (*st).accel = (v_new - v) / dt;
@@ -605,7 +641,11 @@ fn lane_step(st: ptr<function, LaneState>, lane: Candidate, cy: Cycle) {
     (*st).e_pto = kahan_add((*st).e_pto, pto_w * dt);
     (*st).e_fric = kahan_add((*st).e_fric, -fric_applied * v_new * dt);
     (*st).e_wheel = kahan_add((*st).e_wheel, p_wheel * dt);
-    (*st).e_prod = kahan_add((*st).e_prod, (draft + f_slope + m * (*st).accel + f_air) * v_new * dt);
+    // kinetic part at the mid-step speed, so that it telescopes to Δ(½·m·v²)
+    (*st).e_prod = kahan_add(
+        (*st).e_prod,
+        (draft + f_slope + f_air) * v_new * dt + m * (v_new - v) * 0.5 * (v_new + v),
+    );
     (*st).throttle_sum = kahan_add((*st).throttle_sum, max(p, 0.0));
     (*st).full_steps += select(0u, 1u, p >= sim.full_throttle);
     (*st).stall_steps += select(0u, 1u, v_new < v_min && v_target > v_min);
@@ -641,9 +681,8 @@ fn load_state(l: u32) -> LaneState {
     st.vw_r = sf(5u, l);
     st.s_f = sf(6u, l);
     st.s_r = sf(7u, l);
-    st.eta_f = sf(8u, l);
-    st.eta_r = sf(9u, l);
     st.integral = sf(10u, l);
+    st.f_roll = sf(31u, l);
     st.e_trac = sf2(11u, l);
     st.e_regen = sf2(13u, l);
     st.e_pto = sf2(15u, l);
@@ -682,9 +721,8 @@ fn store_state(l: u32, st: LaneState) {
     put_f(5u, l, st.vw_r);
     put_f(6u, l, st.s_f);
     put_f(7u, l, st.s_r);
-    put_f(8u, l, st.eta_f);
-    put_f(9u, l, st.eta_r);
     put_f(10u, l, st.integral);
+    put_f(31u, l, st.f_roll);
     put_f2(11u, l, st.e_trac);
     put_f2(13u, l, st.e_regen);
     put_f2(15u, l, st.e_pto);
@@ -712,9 +750,8 @@ fn initial_state(cy: Cycle) -> LaneState {
     st.vw_r = v;
     st.s_f = 0.0;
     st.s_r = 0.0;
-    st.eta_f = ETA_INITIAL;
-    st.eta_r = ETA_INITIAL;
     st.integral = 0.0;
+    st.f_roll = 0.0;
     st.e_trac = vec2<f32>(0.0);
     st.e_regen = vec2<f32>(0.0);
     st.e_pto = vec2<f32>(0.0);
@@ -751,6 +788,7 @@ fn lane_main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let lane = candidates[ids.x];
     let cy = cycles[ids.y];
     var st = load_state(l);
+    let shape_limit = 1.0 - exp(-globals.soil.gt_c * globals.sim.slip_limit);
     if !running(st, cy) {
         atomicAdd(&done_count, 1u);
         return;
@@ -759,7 +797,7 @@ fn lane_main(@builtin(global_invocation_id) gid: vec3<u32>) {
         if !running(st, cy) {
             break;
         }
-        lane_step(&st, lane, cy);
+        lane_step(&st, lane, cy, shape_limit);
     }
     store_state(l, st);
     if !running(st, cy) {

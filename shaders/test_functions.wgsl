@@ -64,10 +64,10 @@ fn run_case(f: u32, i: u32) -> array<f32, 8> {
             o[1] = c.w;
         }
         case 10u: {
+            // map (channel) 0 motor, 1 inverter, 2 gearbox 1, 3 gearbox 2
             let m = u32(arg(i, 0u));
-            let layer = m * LAYERS_PER_MACHINE + u32(arg(i, 1u));
             let c = cell(m, arg(i, 2u), arg(i, 3u));
-            o[0] = bilinear(layer, c);
+            o[0] = bilinear(m, c)[u32(arg(i, 1u))];
             o[1] = f32(c.i);
             o[2] = f32(c.j);
             o[3] = c.a;
@@ -109,9 +109,7 @@ fn run_case(f: u32, i: u32) -> array<f32, 8> {
             o[1] = s.y;
         }
         case 20u: {
-            let s = coupled_slip(
-                arg(i, 0u), arg(i, 1u), arg(i, 2u), arg(i, 3u), arg(i, 4u), arg(i, 5u), arg(i, 6u), soil,
-            );
+            let s = coupled_slip(arg(i, 0u), arg(i, 1u), arg(i, 2u), arg(i, 3u), arg(i, 4u), arg(i, 5u), soil);
             o[0] = s.x;
             o[1] = s.y;
             o[2] = s.z;
@@ -130,6 +128,14 @@ fn run_case(f: u32, i: u32) -> array<f32, 8> {
         }
         case 22u: {
             o[0] = signum(arg(i, 0u));
+        }
+        case 23u: {
+            o[0] = slip_for_traction_amplitude(arg(i, 0u), arg(i, 1u), soil);
+        }
+        case 24u: {
+            let fw = tire_loads_sin_cos(globals.tractor, arg(i, 0u), arg(i, 1u), arg(i, 2u), arg(i, 3u), arg(i, 4u));
+            o[0] = fw.x;
+            o[1] = fw.y;
         }
         default: {
             o[0] = -12345.0;

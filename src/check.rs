@@ -13,10 +13,16 @@
 //!   than 0.1 % in mix kWh/h (listed), or whose feasibility differed near a
 //!   threshold.
 //!
+//! - a lane beyond the energy or efficiency tolerance is tolerated (listed as
+//!   ill-conditioned) when the CPU itself moves beyond the same tolerance with
+//!   the cycle demand rounded to f32 (`rounded_demand_metrics`): such lanes sit
+//!   on a bifurcation of the model, where a rounding flips the outcome.
+//!
 //! The f32 kernel cannot match the f64 loop bit for bit (WGSL has no f64 and
 //! may reassociate), so no comparison here is exact.
 
 use crate::maps::MachineType;
+use crate::model::lane::PreparedCycle;
 use crate::model::metrics::LaneMetrics;
 use crate::report::{CycleInfo, Feasibility};
 use crate::space::{Candidate, Topology};
@@ -182,6 +188,9 @@ pub struct CheckReport {
     pub failures: Vec<String>,
     /// Whether the Pareto fronts were compared, and their sizes (cpu, gpu).
     pub pareto: Option<(usize, usize, bool)>,
+    /// Lanes with an energy, efficiency or feasibility difference beyond the
+    /// tolerances (tolerated as ill-conditioned or not).
+    pub failing_lanes: BTreeSet<usize>,
 }
 
 impl CheckReport {
@@ -275,6 +284,54 @@ pub fn compare(
     cycles: &[CycleInfo],
     tol: &Tolerances,
 ) -> CheckReport {
+    compare_conditioned(job, lanes, cpu, gpu, cycles, tol, &BTreeMap::new())
+}
+
+/// The CPU metrics of `lanes` with every cycle's demand rounded to f32, as the
+/// GPU reads it. A lane whose CPU result moves beyond the tolerances under
+/// this rounding is ill-conditioned (it sits on a bifurcation, e.g. just at the
+/// power limit): no f32 kernel can be held to the f64 result there.
+pub fn rounded_demand_metrics(job: &SweepJob, lanes: &[usize]) -> BTreeMap<usize, LaneMetrics> {
+    let cycles: Vec<PreparedCycle> = job
+        .cycles
+        .iter()
+        .map(|c| PreparedCycle {
+            points: c
+                .points
+                .iter()
+                .map(|p| p.map(|v| f64::from(v as f32)))
+                .collect(),
+            dx_m: f64::from(c.dx_m as f32),
+            cone_index_pa: f64::from(c.cone_index_pa as f32),
+            ..c.clone()
+        })
+        .collect();
+    let rounded = SweepJob {
+        candidates: job.candidates,
+        cycles: &cycles,
+        lib: job.lib,
+        vehicle: job.vehicle.clone(),
+        sim: job.sim.clone(),
+    };
+    lanes
+        .iter()
+        .copied()
+        .zip(rounded.run_cpu(lanes, &|_| {}))
+        .collect()
+}
+
+/// [`compare`], where a lane's energy and efficiency differences are tolerated
+/// (and listed) when `rounded` (from [`rounded_demand_metrics`]) shows the CPU
+/// itself differs beyond the same tolerances with f32-rounded demand.
+pub fn compare_conditioned(
+    job: &SweepJob,
+    lanes: &[usize],
+    cpu: &[LaneMetrics],
+    gpu: &[LaneMetrics],
+    cycles: &[CycleInfo],
+    tol: &Tolerances,
+    rounded: &BTreeMap<usize, LaneMetrics>,
+) -> CheckReport {
     assert_eq!(lanes.len(), cpu.len(), "one CPU result per lane");
     assert_eq!(lanes.len(), gpu.len(), "one GPU result per lane");
     let mut failures = Vec::new();
@@ -323,6 +380,7 @@ pub fn compare(
     let feas = Feasibility::from_sim(&job.sim);
     let mut agree = 0;
     let mut excused_candidates = BTreeSet::new();
+    let mut failing_lanes = BTreeSet::new();
     for ((&l, c), g) in lanes.iter().zip(cpu).zip(gpu) {
         let checks = [
             tol.energy
@@ -332,12 +390,27 @@ pub fn compare(
             tol.efficiency
                 .check("η_TE", l, g.eta_tractive(), c.eta_tractive()),
         ];
-        failures.extend(
-            checks
-                .into_iter()
-                .filter_map(|r| r.err())
-                .map(|m| m.to_string()),
-        );
+        let mismatches: Vec<Mismatch> = checks.into_iter().filter_map(|r| r.err()).collect();
+        if !mismatches.is_empty() {
+            failing_lanes.insert(l);
+            let ill = rounded.get(&l).filter(|r| {
+                !tol.energy.allows(r.energy_kwh, c.energy_kwh)
+                    || !tol
+                        .efficiency
+                        .allows(r.eta_drivetrain(), c.eta_drivetrain())
+                    || !tol.efficiency.allows(r.eta_tractive(), c.eta_tractive())
+            });
+            match ill {
+                Some(r) => tolerated.extend(mismatches.iter().map(|m| {
+                    format!(
+                        "{m}: ill-conditioned, the CPU with f32-rounded demand gives energy {} kWh, η_DE {}",
+                        r.energy_kwh,
+                        r.eta_drivetrain()
+                    )
+                })),
+                None => failures.extend(mismatches.iter().map(|m| m.to_string())),
+            }
+        }
         let (fc, fg) = (lane_feasible(c, &feas), lane_feasible(g, &feas));
         if fc == fg {
             agree += 1;
@@ -354,6 +427,7 @@ pub fn compare(
             ));
             excused_candidates.insert(job.lane(l).0);
         } else {
+            failing_lanes.insert(l);
             failures.push(line);
         }
     }
@@ -372,6 +446,7 @@ pub fn compare(
         tolerated,
         failures,
         pareto,
+        failing_lanes,
     }
 }
 

@@ -631,6 +631,8 @@ fn axle_and_coupled_slip_match_their_rust_twins() {
     let f = fixture();
     let k = kernel(&ctx, &f);
     // traction control caps at slip_limit; braking mirror; tiny forces
+    let shape = 1.0 - (-SOIL.gt_c * 0.6f64).exp();
+    let amp = |bn: f64| tire::traction_amplitude(bn, &SOIL);
     let ax: Vec<Vec<f64>> = [
         (8e3, 12e3, 30.0),
         (30e3, 12e3, 30.0),
@@ -639,7 +641,7 @@ fn axle_and_coupled_slip_match_their_rust_twins() {
         (720.0, 12e3, 30.0),
     ]
     .iter()
-    .map(|&(fz, l, bn)| vec![fz, l, bn, 0.6])
+    .map(|&(fz, l, bn)| vec![fz, l, amp(bn), shape])
     .collect();
     pairs(
         &ctx,
@@ -653,15 +655,28 @@ fn axle_and_coupled_slip_match_their_rust_twins() {
         1e-4,
         1e-5,
     );
+    let sa: Vec<Vec<f64>> = [(30.0, 0.2), (30.0, -0.2), (80.0, 0.03), (5.0, 0.1)]
+        .iter()
+        .map(|&(bn, gt)| vec![amp(bn), gt])
+        .collect();
+    pairs(
+        &ctx,
+        &k,
+        23,
+        &sa,
+        |a| vec![tire::slip_for_traction_amplitude(a[0], a[1], &SOIL)],
+        1e-4,
+        2e-6,
+    );
+    // driving, saturated at the slip limit, braking, at the rolling offset
     let cs: Vec<Vec<f64>> = [
-        (15e3, 11e3, 25.0, 20e3, 35.0, 0.05),
-        (15e3, 11e3, 25.0, 20e3, 35.0, 0.0),
-        (60e3, 11e3, 25.0, 20e3, 35.0, 0.1),
-        (-12e3, 11e3, 25.0, 20e3, 35.0, -0.02),
-        (1900.0, 11e3, 25.0, 20e3, 35.0, 0.0),
+        (15e3, 11e3, 25.0, 20e3, 35.0),
+        (60e3, 11e3, 25.0, 20e3, 35.0),
+        (-12e3, 11e3, 25.0, 20e3, 35.0),
+        (1860.0, 11e3, 25.0, 20e3, 35.0),
     ]
     .iter()
-    .map(|&(fz, lf, bf, lr, br, s0)| vec![fz, lf, bf, lr, br, s0, 0.6])
+    .map(|&(fz, lf, bf, lr, br)| vec![fz, lf, amp(bf), lr, amp(br), shape])
     .collect();
     pairs(
         &ctx,
@@ -669,7 +684,7 @@ fn axle_and_coupled_slip_match_their_rust_twins() {
         20,
         &cs,
         |a| {
-            let (s, ff, fr) = lane::coupled_slip(a[0], a[1], a[2], a[3], a[4], a[5], a[6], &SOIL);
+            let (s, ff, fr) = lane::coupled_slip(a[0], a[1], a[2], a[3], a[4], a[5], &SOIL);
             vec![s, ff, fr]
         },
         2e-4,

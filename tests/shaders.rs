@@ -189,27 +189,27 @@ fn wgsl_const(src: &str, name: &str) -> String {
 #[test]
 fn wgsl_constants_equal_the_rust_constants() {
     use tractor_sweep::gpu::layout::*;
-    use tractor_sweep::model::drivetrain::ETA_FLOOR;
-    use tractor_sweep::model::lane::{COUPLED_SLIP_ITERATIONS, ETA_INITIAL};
+    use tractor_sweep::model::drivetrain::{ETA_FLOOR, ETA_GENERATING_FLOOR};
     let f = |n: &str| wgsl_const(LANE_WGSL, n).parse::<f64>().unwrap();
     assert_eq!(f("ETA_FLOOR") as f32, ETA_FLOOR as f32);
-    assert_eq!(f("ETA_INITIAL") as f32, ETA_INITIAL as f32);
     assert_eq!(
-        f("COUPLED_SLIP_ITERATIONS") as usize,
-        COUPLED_SLIP_ITERATIONS
+        f("ETA_GENERATING_FLOOR") as f32,
+        ETA_GENERATING_FLOOR as f32
     );
     assert_eq!(f("PI") as f32, std::f32::consts::PI);
     assert_eq!(f("LAYERS_PER_MACHINE") as u32, LAYERS_PER_MACHINE);
-    assert_eq!(f("LAYER_MOTOR") as u32, LAYER_MOTOR);
-    assert_eq!(f("LAYER_INVERTER") as u32, LAYER_INVERTER);
-    assert_eq!(f("LAYER_GEARBOX") as u32, LAYER_GEARBOX);
+    assert_eq!(f("LAYER_MAPS") as u32, LAYER_MAPS);
     assert_eq!(f("LAYER_ENVELOPE") as u32, LAYER_ENVELOPE);
+    assert_eq!(f("CHANNEL_MOTOR") as u32, CHANNEL_MOTOR);
+    assert_eq!(f("CHANNEL_INVERTER") as u32, CHANNEL_INVERTER);
+    assert_eq!(f("CHANNEL_GEARBOX") as u32, CHANNEL_GEARBOX);
     // field indices of the SoA state in load_state/store_state
     for (name, idx) in [
         ("st.v = sf(", field::V),
         ("st.x = sf2(", field::X),
         ("st.accel = sf(", field::ACCEL),
         ("st.integral = sf(", field::INTEGRAL),
+        ("st.f_roll = sf(", field::F_ROLL),
         ("st.e_trac = sf2(", field::E_TRAC),
         ("st.e_prod = sf2(", field::E_PROD),
         ("st.slip_r_sum = sf2(", field::SLIP_R_SUM),

@@ -1,8 +1,94 @@
+//! `check`: a stratified sample of lanes on the GPU and on the CPU, compared
+//! metric by metric (the tolerances are in `tractor_sweep::check`). Exits
+//! non-zero when a difference is beyond them.
+
+use super::sweep::InputArgs;
+use anyhow::{Context, Result};
 use clap::Args;
+use std::process::ExitCode;
+use tractor_sweep::check::{
+    compare, compare_conditioned, lanes_of, rounded_demand_metrics, sample_candidates, Tolerances,
+};
+use tractor_sweep::gpu::{time_cpu, time_gpu, GpuContext, GpuParams};
 
 #[derive(Args)]
-pub struct CheckArgs {}
+pub struct CheckArgs {
+    #[command(flatten)]
+    pub inputs: InputArgs,
+    /// GPU adapter: a substring of its name (see the list printed when none matches).
+    #[arg(long)]
+    pub adapter: Option<String>,
+    /// Lanes to compare: every cycle of ⌈N / cycles⌉ sampled candidates.
+    #[arg(long, default_value_t = 200)]
+    pub lanes: usize,
+    /// Compare every lane of the design space.
+    #[arg(long)]
+    pub all: bool,
+    /// Seed of the random part of the sample.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Time steps per GPU dispatch.
+    #[arg(long)]
+    pub steps_per_dispatch: Option<u32>,
+    /// GPU workgroup size.
+    #[arg(long)]
+    pub workgroup_size: Option<u32>,
+}
 
-pub fn check(_a: CheckArgs) -> anyhow::Result<std::process::ExitCode> {
-    anyhow::bail!("not built yet")
+pub fn check(a: CheckArgs) -> Result<ExitCode> {
+    let mut params = GpuParams::default();
+    if let Some(s) = a.steps_per_dispatch {
+        params.steps_per_dispatch = s;
+    }
+    if let Some(w) = a.workgroup_size {
+        params.workgroup_size = w;
+    }
+    let ctx = GpuContext::new(a.adapter.as_deref(), &params)
+        .context("check needs a GPU adapter (software ones count: WGPU_BACKEND=gl for llvmpipe)")?;
+    eprintln!(
+        "adapter: {} — backend {:?}, device type {:?}",
+        ctx.adapter.name, ctx.adapter.backend, ctx.adapter.device_type
+    );
+    let inputs = a.inputs.load()?;
+    let prepared = inputs.prepare();
+    let job = inputs.job(&inputs.candidates, &prepared);
+    let n_cycles = job.cycles.len();
+    let picked = sample_candidates(
+        job.candidates,
+        n_cycles,
+        (!a.all).then_some(a.lanes),
+        a.seed,
+    );
+    let lanes = lanes_of(&picked, n_cycles);
+    eprintln!(
+        "{} candidates × {n_cycles} cycles = {} lanes",
+        picked.len(),
+        lanes.len()
+    );
+    let (tg, gpu) = time_gpu(&ctx, &job, &lanes)?;
+    eprintln!("{tg}");
+    let (tc, cpu) = time_cpu(&job, &lanes);
+    eprintln!("{tc}");
+    eprintln!(
+        "GPU/CPU throughput: {:.2}×",
+        tg.lane_steps_per_s() / tc.lane_steps_per_s()
+    );
+    let infos = inputs.cycle_infos();
+    let tol = Tolerances::default();
+    let mut report = compare(&job, &lanes, &cpu, &gpu, &infos, &tol);
+    if !report.failing_lanes.is_empty() {
+        let failing: Vec<usize> = report.failing_lanes.iter().copied().collect();
+        eprintln!(
+            "{} lanes beyond the tolerances: rerunning them on the CPU with f32-rounded demand",
+            failing.len()
+        );
+        let rounded = rounded_demand_metrics(&job, &failing);
+        report = compare_conditioned(&job, &lanes, &cpu, &gpu, &infos, &tol, &rounded);
+    }
+    println!("{report}");
+    Ok(if report.passed() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
 }

@@ -194,7 +194,8 @@ fn machine_grid(m: &MachineMaps, t: MachineType) -> Result<GpuGrid> {
     })
 }
 
-/// The maps as one R32Float 2-D array texture (see `layout::LAYER_*`).
+/// The maps as one Rgba32Float 2-D array texture (see `layout::LAYER_*`): one
+/// fetch reads the four maps of a machine at a grid point.
 fn maps_texture_view(
     device: &wgpu::Device,
     queue: &wgpu::Queue,
@@ -225,33 +226,33 @@ fn maps_texture_view(
         mip_level_count: 1,
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::R32Float,
+        format: wgpu::TextureFormat::Rgba32Float,
         usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     });
     let (w, h) = (width as usize, height as usize);
-    let mut texels = vec![0.0f32; w * h * layers as usize];
+    let mut texels = vec![[0.0f32; 4]; w * h * layers as usize];
     for t in MachineType::ALL {
         let m = lib.machine(t);
         let base = t.index() * layout::LAYERS_PER_MACHINE as usize;
-        let maps = [
-            (layout::LAYER_MOTOR, &m.motor),
-            (layout::LAYER_INVERTER, &m.inverter),
-            (layout::LAYER_GEARBOX, &m.gearbox[0]),
-            (layout::LAYER_GEARBOX + 1, &m.gearbox[1]),
+        let plane = &mut texels[(base + layout::LAYER_MAPS as usize) * w * h..][..w * h];
+        let channels = [
+            (layout::CHANNEL_MOTOR, &m.motor),
+            (layout::CHANNEL_INVERTER, &m.inverter),
+            (layout::CHANNEL_GEARBOX, &m.gearbox[0]),
+            (layout::CHANNEL_GEARBOX + 1, &m.gearbox[1]),
         ];
-        for (layer, map) in maps {
+        for (ch, map) in channels {
             let n = map.grid.n_speed;
-            let plane = &mut texels[(base + layer as usize) * w * h..][..w * h];
             for j in 0..map.grid.n_torque {
                 for i in 0..n {
-                    plane[j * w + i] = map.eta[j * n + i] as f32;
+                    plane[j * w + i][ch as usize] = map.eta[j * n + i] as f32;
                 }
             }
         }
         let plane = &mut texels[(base + layout::LAYER_ENVELOPE as usize) * w * h..][..w * h];
         for (i, &t) in m.motor.torque_max_nm.iter().enumerate() {
-            plane[i] = t as f32;
+            plane[i][0] = t as f32;
         }
     }
     queue.write_texture(
@@ -264,7 +265,7 @@ fn maps_texture_view(
         bytemuck::cast_slice(&texels),
         wgpu::TexelCopyBufferLayout {
             offset: 0,
-            bytes_per_row: Some(width * 4),
+            bytes_per_row: Some(width * 16),
             rows_per_image: Some(height),
         },
         size,

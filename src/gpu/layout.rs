@@ -13,13 +13,16 @@ use crate::space::Topology;
 use bytemuck::{Pod, Zeroable};
 use std::mem::{offset_of, size_of};
 
-/// Texture layers per machine type: motor, inverter, gearbox 1, gearbox 2, envelope.
-pub const LAYERS_PER_MACHINE: u32 = 5;
-pub const LAYER_MOTOR: u32 = 0;
-pub const LAYER_INVERTER: u32 = 1;
-pub const LAYER_GEARBOX: u32 = 2;
-/// Row 0 of this layer holds T_max at each speed grid point.
-pub const LAYER_ENVELOPE: u32 = 4;
+/// Layers of the Rgba32Float maps texture per machine type: the maps, whose
+/// texel (i, j) holds the η of the `CHANNEL_*` maps at grid point (i, j), and
+/// the envelope, whose row 0 channel 0 holds T_max at each speed grid point.
+pub const LAYERS_PER_MACHINE: u32 = 2;
+pub const LAYER_MAPS: u32 = 0;
+pub const LAYER_ENVELOPE: u32 = 1;
+pub const CHANNEL_MOTOR: u32 = 0;
+pub const CHANNEL_INVERTER: u32 = 1;
+/// Gearbox 1 (single-speed); gearbox 2 is the next channel.
+pub const CHANNEL_GEARBOX: u32 = 2;
 
 /// f32 lane-state fields, each an array of `stride` lanes (SoA); the Kahan
 /// sums are (sum, compensation) pairs.
@@ -32,8 +35,7 @@ pub mod field {
     pub const VW_R: u32 = 5;
     pub const S_F: u32 = 6;
     pub const S_R: u32 = 7;
-    pub const ETA_F: u32 = 8;
-    pub const ETA_R: u32 = 9;
+    /// 8 and 9 are unused (the loop no longer carries the chain efficiencies).
     pub const INTEGRAL: u32 = 10;
     /// First of the ten Kahan sums, in this order.
     pub const SUMS: u32 = 11;
@@ -47,7 +49,9 @@ pub mod field {
     pub const ERR2: u32 = 25;
     pub const SLIP_F_SUM: u32 = 27;
     pub const SLIP_R_SUM: u32 = 29;
-    pub const COUNT: u32 = 31;
+    /// Rolling resistance of the last step (the driver's estimate).
+    pub const F_ROLL: u32 = 31;
+    pub const COUNT: u32 = 32;
     /// u32 lane-state fields.
     pub const STEPS: u32 = 0;
     pub const FULL_STEPS: u32 = 1;
