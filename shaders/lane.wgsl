@@ -137,7 +137,7 @@ struct Cycle {           // GpuCycle (PreparedCycle), 32 bytes
     dx_m: f32,           // 16
     distance_m: f32,     // 20
     cone_index_pa: f32,  // 24
-    _pad1: f32,
+    towed_mass_kg: f32,  // 28
 }
 
 @group(0) @binding(0) var<uniform> globals: Globals;
@@ -344,15 +344,23 @@ fn at_speed(d: Drive, speed_rpm: f32) -> SpeedPoint {
     return SpeedPoint(c.i, c.w, (1.0 - c.w) * lo + c.w * hi);
 }
 
-// MotorDrive::eta_at: inverter·motor·gearbox·fixed.
-fn eta_at(d: Drive, c: Cell) -> f32 {
+// ChainEta: the electric (inverter·motor) and mechanical (gearbox·fixed) parts.
+struct ChainEta {
+    electric: f32,
+    mechanical: f32,
+}
+
+// MotorDrive::eta_at.
+fn eta_at(d: Drive, c: Cell) -> ChainEta {
     let eta = bilinear(d.machine, c);
-    return eta[CHANNEL_INVERTER] * eta[CHANNEL_MOTOR] * eta[CHANNEL_GEARBOX + d.gearbox]
-        * d.eta_fixed;
+    return ChainEta(
+        eta[CHANNEL_INVERTER] * eta[CHANNEL_MOTOR],
+        eta[CHANNEL_GEARBOX + d.gearbox] * d.eta_fixed,
+    );
 }
 
 struct EtaClamp {
-    eta: f32,
+    eta: ChainEta,
     clamped: bool,
 }
 
@@ -376,6 +384,15 @@ fn wheel_torque(torque_cmd_nm: f32, ratio: f32, eta: f32) -> f32 {
         return torque_cmd_nm * ratio * eta;
     }
     return torque_cmd_nm * ratio / max(eta, ETA_GENERATING_FLOOR);
+}
+
+// T·ω/η_el motoring, T·ω·η_el generating.
+fn battery_power(torque_cmd_nm: f32, motor_speed_rad_s: f32, eta_electric: f32) -> f32 {
+    let p = torque_cmd_nm * motor_speed_rad_s;
+    if p >= 0.0 {
+        return p / max(eta_electric, ETA_FLOOR);
+    }
+    return p * eta_electric;
 }
 
 // 0-based gear index.
@@ -500,7 +517,11 @@ fn lane_step(st: ptr<function, LaneState>, lane: Candidate, cy: Cycle, shape_lim
     let cos_th = select(cos(slope), 1.0, level);
     let f_air = drag_force(t, v);
     let f_slope = m * globals.g * sin_th;
-    let fw = tire_loads_sin_cos(t, sin_th, cos_th, draft, f_air, (*st).accel);
+    // the trailer's inertia at the last step's acceleration loads the hitch
+    let m_tow = cy.towed_mass_kg;
+    let m_move = t.mass_eff_kg + m_tow;
+    let draft_hitch = draft + m_tow * (*st).accel;
+    let fw = tire_loads_sin_cos(t, sin_th, cos_th, draft_hitch, f_air, (*st).accel);
     let fw_f = fw.x;
     let fw_r = fw.y;
     let bn_f = mobility_number(cy.cone_index_pa, t.front_tire, fw_f);
@@ -531,13 +552,13 @@ fn lane_step(st: ptr<function, LaneState>, lane: Candidate, cy: Cycle, shape_lim
         sim.driver_integral_max,
     );
     let a_cmd = preview_acceleration(v_preview, v, sim.preview_s) + (*st).integral;
-    let f_need = t.mass_eff_kg * a_cmd + draft + f_air + f_slope + (*st).f_roll;
+    let f_need = m_move * a_cmd + draft + f_air + f_slope + (*st).f_roll;
     // what the drivetrain can give now: the chain at full torque
     var ef = 1.0;
     if !coupled {
-        ef = max(chain_efficiency_at(lane.front, sp_f, tmax_f).eta, ETA_FLOOR);
+        ef = max(chain_efficiency_at(lane.front, sp_f, tmax_f).eta.mechanical, ETA_FLOOR);
     }
-    let er = max(chain_efficiency_at(lane.rear, sp_r, tmax_r).eta, ETA_FLOOR);
+    let er = max(chain_efficiency_at(lane.rear, sp_r, tmax_r).eta.mechanical, ETA_FLOOR);
     let f_mot = tmax_f * i_f * ef / r_f + tmax_r * i_r * er / r_r;
     let f_gen = tmax_f * i_f / ef / r_f + tmax_r * i_r / er / r_r;
     let pf = throttle(f_need, f_mot, f_gen);
@@ -547,16 +568,19 @@ fn lane_step(st: ptr<function, LaneState>, lane: Candidate, cy: Cycle, shape_lim
     // Torque commands, chain efficiencies, wheel torques.
     var tc_f = p * tmax_f;
     var tc_r = p * tmax_r;
-    var ef_now = EtaClamp(0.0, false);
+    var ef_now = EtaClamp(ChainEta(0.0, 0.0), false);
     if !coupled {
         ef_now = chain_efficiency_at(lane.front, sp_f, tc_f);
     }
     let er_now = chain_efficiency_at(lane.rear, sp_r, tc_r);
-    let eta_f = select(ef_now.eta, er_now.eta, coupled);
+    var eta_f = ef_now.eta;
+    if coupled {
+        eta_f = er_now.eta;
+    }
     let eta_r = er_now.eta;
     (*st).clamps += select(0u, 1u, ef_now.clamped || er_now.clamped);
-    let tw_f = wheel_torque(tc_f, i_f, eta_f);
-    let tw_r = wheel_torque(tc_r, i_r, eta_r);
+    let tw_f = wheel_torque(tc_f, i_f, eta_f.mechanical);
+    let tw_r = wheel_torque(tc_r, i_r, eta_r.mechanical);
     let load_share_f = fw_f / (fw_f + fw_r);
 
     // Tires.
@@ -613,38 +637,42 @@ fn lane_step(st: ptr<function, LaneState>, lane: Candidate, cy: Cycle, shape_lim
     let f_roll = 2.0 * fw_f * motion_resistance_ratio(bn_f, s_f, c)
         + 2.0 * fw_r * motion_resistance_ratio(bn_r, s_r, c);
     (*st).f_roll = f_roll;
-    let a = (f_gross_f + f_gross_r - f_roll - f_air - f_slope - draft) / t.mass_eff_kg;
+    let a = (f_gross_f + f_gross_r - f_roll - f_air - f_slope - draft) / m_move;
     let v_new = max(v + a * dt, 0.0);
     (*st).accel = (v_new - v) / dt;
-    var vw_f = wheel_speed_for_slip(s_f, v_new, v_min);
-    let vw_r = wheel_speed_for_slip(s_r, v_new, v_min);
+    // braking slip at standstill would turn the wheels backwards: they stop
+    var vw_f = max(wheel_speed_for_slip(s_f, v_new, v_min), 0.0);
+    let vw_r = max(wheel_speed_for_slip(s_r, v_new, v_min), 0.0);
     if coupled {
         vw_f = vw_r;
     }
     (*st).vw_f = vw_f;
     (*st).vw_r = vw_r;
 
-    // Powers with the new wheel speeds: the battery pays T·ω_motor.
+    // Powers with the new wheel speeds.
     let om_f = vw_f / r_f;
     let om_r = vw_r / r_r;
     var p_bat_trac: f32;
     var p_wheel: f32;
     if coupled {
-        p_bat_trac = tc_r * i_r * om_r;
-        p_wheel = wheel_torque(tc_r, i_r, eta_r) * om_r;
+        p_bat_trac = battery_power(tc_r, om_r * i_r, eta_r.electric);
+        p_wheel = wheel_torque(tc_r, i_r, eta_r.mechanical) * om_r;
     } else {
-        p_bat_trac = tc_f * i_f * om_f + tc_r * i_r * om_r;
-        p_wheel = wheel_torque(tc_f, i_f, eta_f) * om_f + wheel_torque(tc_r, i_r, eta_r) * om_r;
+        p_bat_trac = battery_power(tc_f, om_f * i_f, eta_f.electric)
+            + battery_power(tc_r, om_r * i_r, eta_r.electric);
+        p_wheel = wheel_torque(tc_f, i_f, eta_f.mechanical) * om_f
+            + wheel_torque(tc_r, i_r, eta_r.mechanical) * om_r;
     }
     (*st).e_trac = kahan_add((*st).e_trac, p_bat_trac * dt);
     (*st).e_regen = kahan_add((*st).e_regen, max(-p_bat_trac, 0.0) * dt);
     (*st).e_pto = kahan_add((*st).e_pto, pto_w * dt);
     (*st).e_fric = kahan_add((*st).e_fric, -fric_applied * v_new * dt);
     (*st).e_wheel = kahan_add((*st).e_wheel, p_wheel * dt);
-    // kinetic part at the mid-step speed, so that it telescopes to Δ(½·m·v²)
+    // kinetic part at the mid-step speed, so that it telescopes to Δ(½·m·v²);
+    // draft includes the trailer's inertia, F_acc the tractor's
     (*st).e_prod = kahan_add(
         (*st).e_prod,
-        (draft + f_slope + f_air) * v_new * dt + m * (v_new - v) * 0.5 * (v_new + v),
+        (draft + f_slope + f_air) * v_new * dt + (m + m_tow) * (v_new - v) * 0.5 * (v_new + v),
     );
     (*st).throttle_sum = kahan_add((*st).throttle_sum, max(p, 0.0));
     (*st).full_steps += select(0u, 1u, p >= sim.full_throttle);

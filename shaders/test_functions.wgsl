@@ -79,9 +79,11 @@ fn run_case(f: u32, i: u32) -> array<f32, 8> {
         case 12u: {
             let d = drive_arg(i);
             let e = chain_efficiency(d, arg(i, 4u), arg(i, 5u));
-            o[0] = e.eta;
+            o[0] = e.eta.electric * e.eta.mechanical;
             o[1] = select(0.0, 1.0, e.clamped);
             o[2] = torque_max(d, arg(i, 4u));
+            o[3] = e.eta.electric;
+            o[4] = e.eta.mechanical;
         }
         case 13u: {
             o[0] = wheel_torque(arg(i, 0u), arg(i, 1u), arg(i, 2u));
@@ -136,6 +138,9 @@ fn run_case(f: u32, i: u32) -> array<f32, 8> {
             let fw = tire_loads_sin_cos(globals.tractor, arg(i, 0u), arg(i, 1u), arg(i, 2u), arg(i, 3u), arg(i, 4u));
             o[0] = fw.x;
             o[1] = fw.y;
+        }
+        case 25u: {
+            o[0] = battery_power(arg(i, 0u), arg(i, 1u), arg(i, 2u));
         }
         default: {
             o[0] = -12345.0;

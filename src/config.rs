@@ -9,6 +9,7 @@
 
 use crate::cycle::PreprocessParams;
 use crate::error::{Error, Result};
+use crate::gpu::GpuParams;
 use crate::params::{SimParams, Tire, Tractor};
 use crate::space::SpaceConfig;
 use serde::{Deserialize, Serialize};
@@ -30,6 +31,8 @@ pub struct Config {
     pub space: SpaceConfig,
     #[serde(default)]
     pub preprocess: PreprocessParams,
+    #[serde(default)]
+    pub gpu: GpuParams,
 }
 
 impl Default for Config {
@@ -70,6 +73,15 @@ impl Config {
         validate_sim(&c, &self.sim)?;
         validate_space(&c, &self.space)?;
         validate_preprocess(&c, &self.preprocess)?;
+        self.gpu.validate().map_err(|e| match e {
+            Error::Config {
+                field,
+                value,
+                reason,
+                ..
+            } => c.fail(&field, value, reason),
+            other => other,
+        })?;
         Ok(())
     }
 }

@@ -28,6 +28,11 @@ fn context() -> Option<GpuContext> {
             if std::env::var("CI").as_deref() == Ok("true") {
                 panic!("CI=true and no GPU adapter: {e}");
             }
+            // An adapter that exists but cannot build the kernel is a failure, not a skip.
+            assert!(
+                tractor_sweep::gpu::context::adapters().is_empty(),
+                "an adapter is present but unusable: {e}"
+            );
             eprintln!("!!!!!!!! GPU TEST SKIPPED: no GPU adapter ({e}) !!!!!!!!");
             None
         }
@@ -147,6 +152,7 @@ fn demand(
         pto_torque_nm: vec![pto_nm; n],
         pto_speed_rpm: vec![540.0; n],
         in_work: vec![true; n],
+        towed_mass_kg: 0.0,
     }
 }
 
@@ -574,7 +580,13 @@ fn drivetrain_functions_match_their_rust_twins() {
                         ..d
                     };
                     let (eta, clamped) = dd.chain_efficiency(a[4], a[5]);
-                    vec![eta, f64::from(u8::from(clamped)), dd.torque_max(a[4])]
+                    vec![
+                        eta.chain(),
+                        f64::from(u8::from(clamped)),
+                        dd.torque_max(a[4]),
+                        eta.electric,
+                        eta.mechanical,
+                    ]
                 },
                 1e-5,
                 1e-5,
@@ -594,6 +606,20 @@ fn drivetrain_functions_match_their_rust_twins() {
         |a| vec![drivetrain::wheel_torque(a[0], a[1], a[2])],
         2e-6,
         1e-6,
+    );
+    // 100 N·m at 200 rad/s, η_el 0.8: 25 kW motoring, −16 kW generating; 0 at standstill
+    let bp: Vec<Vec<f64>> = [(100.0, 200.0, 0.8), (-100.0, 200.0, 0.8), (100.0, 0.0, 0.0)]
+        .iter()
+        .map(|&(a, b, c)| vec![a, b, c])
+        .collect();
+    pairs(
+        &ctx,
+        &k,
+        25,
+        &bp,
+        |a| vec![drivetrain::battery_power(a[0], a[1], a[2])],
+        2e-6,
+        1e-3,
     );
     let vs = 15.0 / 3.6;
     let gs: Vec<Vec<f64>> = [(vs - 1e-3, 2.0), (vs + 1e-3, 2.0), (20.0, 1.0)]

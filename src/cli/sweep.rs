@@ -5,6 +5,7 @@ use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use std::time::Instant;
+use tractor_sweep::gpu::{BackendChoice, Selected};
 use tractor_sweep::maps::MachineType;
 use tractor_sweep::model::lane::{simulate as simulate_lane, Lane, Trace};
 use tractor_sweep::model::metrics::LaneMetrics;
@@ -36,14 +37,6 @@ impl InputArgs {
     }
 }
 
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum BackendArg {
-    /// A hardware GPU if there is one, else a software adapter, else the CPU.
-    Auto,
-    Gpu,
-    Cpu,
-}
-
 #[derive(Args)]
 pub struct SweepArgs {
     #[command(flatten)]
@@ -51,8 +44,10 @@ pub struct SweepArgs {
     /// Output folder for sweep.csv, pareto.csv, best.csv.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
-    #[arg(long, value_enum, default_value_t = BackendArg::Cpu)]
-    pub backend: BackendArg,
+    /// cpu: the f64 reference; gpu: the WGSL kernel on an adapter; auto: a hardware
+    /// GPU if there is one, else a software adapter, else the CPU.
+    #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
+    pub backend: BackendChoice,
     /// Adapter name (substring) for the GPU backend.
     #[arg(long)]
     pub adapter: Option<String>,
@@ -78,7 +73,13 @@ pub fn sweep(a: SweepArgs) -> Result<()> {
         prepared.pto_rated_kw
     );
     let t0 = Instant::now();
-    let metrics = run_backend(&job, &lanes, a.backend, a.adapter.as_deref())?;
+    let (metrics, gpu_error) = run_backend(
+        &job,
+        &lanes,
+        a.backend,
+        a.adapter.as_deref(),
+        &inputs.config.gpu,
+    )?;
     let wall = t0.elapsed().as_secs_f64();
     let steps = lane_steps(&metrics, job.sim.dt_s);
     eprintln!(
@@ -97,21 +98,75 @@ pub fn sweep(a: SweepArgs) -> Result<()> {
         tractor_sweep::report::summary(&table, job.sim.battery_kwh)
     );
     println!("wrote {}/sweep.csv, pareto.csv, best.csv", a.out.display());
-    Ok(())
+    match gpu_error {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
 }
 
-/// Runs lanes on the chosen backend with a progress bar.
+/// Runs lanes on the chosen backend with a progress bar. A GPU that fails part
+/// way keeps the lanes it finished; the rest run on the CPU, and the GPU's error
+/// comes back beside the complete results.
 pub fn run_backend(
     job: &SweepJob,
     lanes: &[usize],
-    backend: BackendArg,
+    backend: BackendChoice,
     adapter: Option<&str>,
-) -> Result<Vec<LaneMetrics>> {
-    match backend {
-        BackendArg::Cpu => Ok(run_cpu_with_progress(job, lanes)),
-        BackendArg::Gpu | BackendArg::Auto => {
-            let _ = adapter;
-            bail!("the GPU backend is not available in this build")
+    params: &tractor_sweep::gpu::GpuParams,
+) -> Result<(Vec<LaneMetrics>, Option<anyhow::Error>)> {
+    match tractor_sweep::gpu::select(backend, adapter, params)? {
+        Selected::Cpu { notice } => {
+            if let Some(n) = notice {
+                eprintln!("notice: {n}");
+            }
+            eprintln!(
+                "backend: cpu (f64 reference, {} threads)",
+                rayon::current_num_threads()
+            );
+            Ok((run_cpu_with_progress(job, lanes), None))
+        }
+        Selected::Gpu(ctx) => {
+            eprintln!(
+                "backend: gpu on {} (backend {:?}, device type {:?})",
+                ctx.adapter.name, ctx.adapter.backend, ctx.adapter.device_type
+            );
+            let pb = progress_bar(job, lanes);
+            let result = ctx.run_lanes(job, lanes, &|n| pb.inc(n as u64));
+            pb.finish_and_clear();
+            match result {
+                Ok(m) => Ok((m, None)),
+                Err(failure) => {
+                    let failure = *failure;
+                    eprintln!(
+                        "error: GPU failed after {} of {} lanes: {}; running the rest on the CPU",
+                        failure.done.len(),
+                        lanes.len(),
+                        failure.error
+                    );
+                    let mut out: Vec<Option<LaneMetrics>> = vec![None; job.n_lanes()];
+                    for (l, m) in failure.done {
+                        out[l] = Some(m);
+                    }
+                    let missing: Vec<usize> = lanes
+                        .iter()
+                        .copied()
+                        .filter(|&l| out[l].is_none())
+                        .collect();
+                    for (l, m) in missing.iter().zip(run_cpu_with_progress(job, &missing)) {
+                        out[*l] = Some(m);
+                    }
+                    let metrics = lanes
+                        .iter()
+                        .map(|&l| out[l].expect("every lane ran"))
+                        .collect();
+                    let err = anyhow::anyhow!(
+                        "the GPU failed ({}); {} lanes were finished on the CPU, results are complete",
+                        failure.error,
+                        missing.len()
+                    );
+                    Ok((metrics, Some(err)))
+                }
+            }
         }
     }
 }
@@ -136,7 +191,7 @@ fn run_cpu_with_progress(job: &SweepJob, lanes: &[usize]) -> Vec<LaneMetrics> {
     let out = job.run_cpu(lanes, &|n| {
         pb.inc(n as u64);
         let pos = pb.position();
-        if pos % 64 == 0 {
+        if pos.is_multiple_of(64) {
             let rate = pos as f64 * per_lane / t0.elapsed().as_secs_f64().max(1e-9);
             pb.set_message(format!("{rate:.2e} lane-steps/s"));
         }
@@ -452,27 +507,24 @@ pub fn bench(a: BenchArgs) -> Result<()> {
         rayon::current_num_threads()
     );
     let mut rates = Vec::new();
-    for (name, backend) in [("cpu", BackendArg::Cpu), ("gpu", BackendArg::Gpu)] {
-        let wanted = match a.backend {
-            BenchBackend::Both => true,
-            BenchBackend::Cpu => name == "cpu",
-            BenchBackend::Gpu => name == "gpu",
-        };
-        if !wanted {
-            continue;
-        }
-        let t0 = Instant::now();
-        let m = run_backend(&job, &lanes, backend, a.adapter.as_deref())?;
-        let wall = t0.elapsed().as_secs_f64();
-        let steps = lane_steps(&m, job.sim.dt_s);
+    if a.backend != BenchBackend::Gpu {
+        let (t, _) = tractor_sweep::gpu::time_cpu(&job, &lanes);
+        println!("{t}");
+        rates.push(t.lane_steps_per_s());
+    }
+    if a.backend != BenchBackend::Cpu {
+        let ctx = tractor_sweep::gpu::GpuContext::new(a.adapter.as_deref(), &inputs.config.gpu)
+            .context("the GPU bench needs an adapter (WGPU_BACKEND=gl selects llvmpipe)")?;
         println!(
-            "{name}: {steps:.4e} lane-steps in {wall:.2} s = {:.4e} lane-steps/s",
-            steps / wall
+            "adapter: {} (backend {:?}, device type {:?})",
+            ctx.adapter.name, ctx.adapter.backend, ctx.adapter.device_type
         );
-        rates.push((name, steps / wall));
+        let (t, _) = tractor_sweep::gpu::time_gpu(&ctx, &job, &lanes)?;
+        println!("{t}");
+        rates.push(t.lane_steps_per_s());
     }
     if rates.len() == 2 {
-        println!("gpu/cpu speed ratio: {:.2}", rates[1].1 / rates[0].1);
+        println!("gpu/cpu speed ratio: {:.2}", rates[1] / rates[0]);
     }
     Ok(())
 }

@@ -16,11 +16,16 @@ pub struct Demand {
     pub dx_m: f64,
     /// Target speed, floored at v_min.
     pub v_target_mps: Vec<f64>,
+    /// Draft at the hitch; for a towed trailer its rolling and grade resistance only.
     pub draft_n: Vec<f64>,
     pub slope_rad: Vec<f64>,
     pub pto_torque_nm: Vec<f64>,
     pub pto_speed_rpm: Vec<f64>,
     pub in_work: Vec<bool>,
+    /// Mass towed on the drawbar (0 without a trailer). Its inertia m·dv/dt
+    /// follows the simulated acceleration, not the recorded one, so a tractor
+    /// that cannot keep up is not held back by the recording's acceleration.
+    pub towed_mass_kg: f64,
 }
 
 /// The demand at one position, linearly interpolated.

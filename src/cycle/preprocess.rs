@@ -339,16 +339,19 @@ pub fn preprocess(
         .map(|x| f64::from(u8::from(x.hitch_in_work)))
         .collect();
     let alt: Vec<f64> = s.iter().map(|x| x.altitude_m).collect();
+    // A trailer's inertia is the simulation's (Demand::towed_mass_kg): here only
+    // its rolling and grade resistance.
+    let draft: Vec<f64> = match rec.meta.trailer_mass_kg {
+        Some(mass) => loads
+            .slope_rad
+            .iter()
+            .map(|&th| trailer_draft_n(mass, pp.trailer_c_rr, th, 0.0))
+            .collect(),
+        None => loads.draft_n.clone(),
+    };
     let (xs, m) = merge_stops(
         &dist,
-        &[
-            &v,
-            &loads.draft_n,
-            &loads.pto_torque_nm,
-            &pto_rpm,
-            &hitch,
-            &alt,
-        ],
+        &[&v, &draft, &loads.pto_torque_nm, &pto_rpm, &hitch, &alt],
     );
     let (dx, n) = distance_grid(xs[xs.len() - 1], pp.dx_m);
     let grid: Vec<f64> = (0..n).map(|k| k as f64 * dx).collect();
@@ -369,6 +372,7 @@ pub fn preprocess(
         pto_torque_nm: at(&m[2]),
         pto_speed_rpm: at(&m[3]),
         in_work: at(&m[4]).into_iter().map(|h| h >= 0.5).collect(),
+        towed_mass_kg: rec.meta.trailer_mass_kg.unwrap_or(0.0),
     })
 }
 

@@ -280,7 +280,7 @@ pub struct GpuCycle {
     pub dx_m: f32,
     pub distance_m: f32,
     pub cone_index_pa: f32,
-    pub _pad1: f32,
+    pub towed_mass_kg: f32,
 }
 
 impl GpuCycle {
@@ -293,7 +293,7 @@ impl GpuCycle {
             dx_m: c.dx_m as f32,
             distance_m: c.distance_m as f32,
             cone_index_pa: c.cone_index_pa as f32,
-            _pad1: 0.0,
+            towed_mass_kg: c.towed_mass_kg as f32,
         }
     }
 }
@@ -370,4 +370,5 @@ const _: () = {
     assert!(offset_of!(GpuCycle, max_steps) == 8);
     assert!(offset_of!(GpuCycle, dx_m) == 16);
     assert!(offset_of!(GpuCycle, cone_index_pa) == 24);
+    assert!(offset_of!(GpuCycle, towed_mass_kg) == 28);
 };

@@ -61,8 +61,13 @@ impl GpuParams {
             value: value.to_string(),
             reason: reason.into(),
         };
-        if self.steps_per_dispatch == 0 {
-            return Err(fail("steps_per_dispatch", 0, "must be ≥ 1"));
+        // llvmpipe stops a shader loop after 65,535 iterations.
+        if !(1..=65_000).contains(&self.steps_per_dispatch) {
+            return Err(fail(
+                "steps_per_dispatch",
+                self.steps_per_dispatch,
+                "must be in 1..=65000",
+            ));
         }
         if !(1..=1024).contains(&self.workgroup_size) {
             return Err(fail(

@@ -2,9 +2,14 @@
 //! gears, the chain efficiency inverter·motor·gearbox·differential·final drive
 //! (·transfer case), gear choice, and the PTO drive.
 //!
-//! Convention of MODEL.md §6: the torque command T = p·T_max(n) is what the
-//! battery pays for (P_bat = T·ω_motor in motoring, also in generating), and the
-//! wheel receives T·i·η_chain in motoring and T·i/η_chain in generating.
+//! The torque command T = p·T_max(n) is the motor's shaft torque. The chain
+//! efficiency η_chain = η_el·η_mech splits into the electric part (inverter·motor),
+//! which the battery pays for (P_bat = T·ω_motor/η_el motoring, T·ω_motor·η_el
+//! generating), and the mechanical part (gearbox·differential·final drive
+//! (·transfer case)), which the torque passes (T·i·η_mech to the wheel, T·i/η_mech
+//! from it). MODEL.md §6 puts the whole η_chain on the torque with P_bat = T·ω; the
+//! energy per unit of wheel work is the same, but there a motor at standstill
+//! (η = 0 at n = 0) gives no torque and a tractor could never start from rest.
 
 use crate::maps::grid::{grid_cell, Cell};
 use crate::maps::MachineMaps;
@@ -79,13 +84,13 @@ impl<'a> MotorDrive<'a> {
 
     /// η_chain(T, n) with |T| clamped to the envelope; the flag reports a clamp.
     #[inline]
-    pub fn chain_efficiency(&self, speed_rpm: f64, torque_nm: f64) -> (f64, bool) {
+    pub fn chain_efficiency(&self, speed_rpm: f64, torque_nm: f64) -> (ChainEta, bool) {
         self.chain_efficiency_at(&self.at_speed(speed_rpm), torque_nm)
     }
 
     /// [`Self::chain_efficiency`] at a known speed cell.
     #[inline]
-    pub fn chain_efficiency_at(&self, sp: &SpeedPoint, torque_nm: f64) -> (f64, bool) {
+    pub fn chain_efficiency_at(&self, sp: &SpeedPoint, torque_nm: f64) -> (ChainEta, bool) {
         let t_ref = torque_nm.abs() / self.k;
         let t_env = sp.torque_max_ref_nm;
         let clamped = t_ref > t_env * (1.0 + 1e-9);
@@ -101,11 +106,26 @@ impl<'a> MotorDrive<'a> {
     }
 
     #[inline]
-    fn eta_at(&self, c: Cell) -> f64 {
-        self.maps.inverter.bilinear(c)
-            * self.maps.motor.bilinear(c)
-            * self.maps.gearbox[self.gearbox].bilinear(c)
-            * self.eta_fixed
+    fn eta_at(&self, c: Cell) -> ChainEta {
+        ChainEta {
+            electric: self.maps.inverter.bilinear(c) * self.maps.motor.bilinear(c),
+            mechanical: self.maps.gearbox[self.gearbox].bilinear(c) * self.eta_fixed,
+        }
+    }
+}
+
+/// The chain efficiency in its electric (inverter·motor) and mechanical
+/// (gearbox·differential·final drive·transfer) parts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChainEta {
+    pub electric: f64,
+    pub mechanical: f64,
+}
+
+impl ChainEta {
+    /// η_chain = η_el·η_mech.
+    pub fn chain(&self) -> f64 {
+        self.electric * self.mechanical
     }
 }
 
@@ -123,13 +143,25 @@ pub struct SpeedPoint {
 /// wheel torque goes to zero with the command.
 pub const ETA_GENERATING_FLOOR: f64 = 0.5;
 
-/// Wheel torque of a torque command: T·i·η in motoring, T·i/η in generating.
+/// Wheel torque of a torque command: T·i·η_mech in motoring, T·i/η_mech in generating.
 #[inline]
 pub fn wheel_torque(torque_cmd_nm: f64, ratio: f64, eta: f64) -> f64 {
     if torque_cmd_nm >= 0.0 {
         torque_cmd_nm * ratio * eta
     } else {
         torque_cmd_nm * ratio / eta.max(ETA_GENERATING_FLOOR)
+    }
+}
+
+/// Battery power of a motor: T·ω/η_el in motoring, T·ω·η_el in generating. Near
+/// standstill η_el ∝ n, so the quotient stays finite (the copper losses).
+#[inline]
+pub fn battery_power(torque_cmd_nm: f64, motor_speed_rad_s: f64, eta_electric: f64) -> f64 {
+    let p = torque_cmd_nm * motor_speed_rad_s;
+    if p >= 0.0 {
+        p / eta_electric.max(ETA_FLOOR)
+    } else {
+        p * eta_electric
     }
 }
 
@@ -247,15 +279,17 @@ pub(crate) mod tests {
             &t,
         );
         let (eta, clamped) = d.chain_efficiency(3000.0, 150.0);
-        // 0.98·0.9·0.97·0.97·0.98
-        assert!((eta - 0.98 * 0.9 * 0.97 * 0.97 * 0.98).abs() < 1e-12);
+        // 0.98·0.9 electric, 0.97·0.97·0.98 mechanical
+        assert!((eta.electric - 0.98 * 0.9).abs() < 1e-12);
+        assert!((eta.mechanical - 0.97 * 0.97 * 0.98).abs() < 1e-12);
+        assert!((eta.chain() - 0.98 * 0.9 * 0.97 * 0.97 * 0.98).abs() < 1e-12);
         assert!(!clamped);
         assert!(
             d.chain_efficiency(10000.0, 200.0).1,
             "150 N·m is the limit at 10 000 rpm"
         );
         let d2 = MotorDrive::new(&m, 157.08, 2, 2.0, 0.7885, 1.0, &t);
-        assert!((d2.chain_efficiency(3000.0, -150.0).0 - 0.98 * 0.9 * 0.96).abs() < 1e-12);
+        assert!((d2.chain_efficiency(3000.0, -150.0).0.chain() - 0.98 * 0.9 * 0.96).abs() < 1e-12);
     }
 
     #[test]
@@ -290,6 +324,15 @@ pub(crate) mod tests {
         // near zero torque the map's η → 0: the floor keeps T·i/η → 0
         assert!((wheel_torque(-1e-3, 20.0, 1e-3) + 0.04).abs() < 1e-12);
         assert_eq!(wheel_torque(0.0, 20.0, 0.0), 0.0);
+    }
+
+    #[test]
+    fn battery_power_in_motoring_and_generating() {
+        // 100 N·m at 200 rad/s: 20 kW shaft; η_el 0.8 → 25 kW motoring, 16 kW generating
+        assert!((battery_power(100.0, 200.0, 0.8) - 25e3).abs() < 1e-9);
+        assert!((battery_power(-100.0, 200.0, 0.8) + 16e3).abs() < 1e-9);
+        // at standstill no power flows, whatever η
+        assert_eq!(battery_power(100.0, 0.0, 0.0), 0.0);
     }
 
     #[test]

@@ -12,7 +12,8 @@ use crate::cycle::Demand;
 use crate::maps::{Library, MachineType};
 use crate::model::driver::{integrate_error, preview_acceleration, throttle};
 use crate::model::drivetrain::{
-    gear_for_speed, motor_speed_rpm, wheel_torque, MotorDrive, PtoDrive, ETA_FLOOR,
+    battery_power, gear_for_speed, motor_speed_rpm, wheel_torque, ChainEta, MotorDrive, PtoDrive,
+    ETA_FLOOR,
 };
 use crate::model::metrics::LaneMetrics;
 use crate::model::tire::{
@@ -32,6 +33,8 @@ pub struct PreparedCycle {
     pub distance_m: f64,
     pub cone_index_pa: f64,
     pub time_limit_s: f64,
+    /// Trailer mass on the drawbar; its inertia adds to the draft.
+    pub towed_mass_kg: f64,
     pub points: Vec<[f64; 4]>,
 }
 
@@ -53,6 +56,7 @@ impl PreparedCycle {
             distance_m: d.distance_m(),
             cone_index_pa: d.cone_index_kpa * 1e3,
             time_limit_s: sim.time_limit_factor * d.recorded_duration_s.max(1.0),
+            towed_mass_kg: d.towed_mass_kg,
             points,
         }
     }
@@ -257,7 +261,7 @@ impl Trace {
 impl Observer for Trace {
     const ACTIVE: bool = true;
     fn step(&mut self, r: &StepRecord) {
-        if self.count % self.every == 0 {
+        if self.count.is_multiple_of(self.every) {
             self.rows.push(*r);
         }
         self.count += 1;
@@ -329,6 +333,9 @@ pub fn simulate<O: Observer>(
     let v_min = sim.v_min_mps;
     let (r_f, r_r) = (veh.r_front_m, veh.r_rear_m);
     let m = t.mass_kg;
+    let m_tow = cycle.towed_mass_kg;
+    // Tractor with its wheels' inertia, and the trailer.
+    let m_move = veh.mass_eff_kg + m_tow;
     let coupled = lane.topology == Topology::CentralMotor;
 
     let mut v = cycle.v_target_at(0.0);
@@ -371,7 +378,9 @@ pub fn simulate<O: Observer>(
         };
         let f_air = drag_force(t, v);
         let f_slope = m * G * sin_th;
-        let (fw_f, fw_r) = tire_loads_sin_cos(t, sin_th, cos_th, draft, f_air, accel);
+        // The trailer's inertia at the last step's acceleration loads the hitch.
+        let draft_hitch = draft + m_tow * accel;
+        let (fw_f, fw_r) = tire_loads_sin_cos(t, sin_th, cos_th, draft_hitch, f_air, accel);
         let bn_f = mobility_number(cycle.cone_index_pa, &t.front_tire, fw_f);
         let ci_r = multipass_cone_index(cycle.cone_index_pa, bn_f, c);
         let bn_r = mobility_number(ci_r, &t.rear_tire, fw_r);
@@ -401,7 +410,7 @@ pub fn simulate<O: Observer>(
             sim.driver_integral_max,
         );
         let a_cmd = preview_acceleration(v_preview, v, sim.preview_s) + integral;
-        let f_need = veh.mass_eff_kg * a_cmd + draft + f_air + f_slope + f_roll;
+        let f_need = m_move * a_cmd + draft + f_air + f_slope + f_roll;
         // What the drivetrain can give now: the chain at full torque (the last
         // step's efficiency would feed back and make the throttle chatter).
         let ef = if coupled {
@@ -410,12 +419,14 @@ pub fn simulate<O: Observer>(
             lane.front
                 .chain_efficiency_at(&sp_f, tmax_f)
                 .0
+                .mechanical
                 .max(ETA_FLOOR)
         };
         let er = lane
             .rear
             .chain_efficiency_at(&sp_r, tmax_r)
             .0
+            .mechanical
             .max(ETA_FLOOR);
         let f_mot = tmax_f * i_f * ef / r_f + tmax_r * i_r * er / r_r;
         let f_gen = tmax_f * i_f / ef / r_f + tmax_r * i_r / er / r_r;
@@ -425,7 +436,13 @@ pub fn simulate<O: Observer>(
         let mut tc_f = p * tmax_f;
         let mut tc_r = p * tmax_r;
         let (ef_now, cl_f) = if coupled {
-            (0.0, false)
+            (
+                ChainEta {
+                    electric: 0.0,
+                    mechanical: 0.0,
+                },
+                false,
+            )
         } else {
             lane.front.chain_efficiency_at(&sp_f, tc_f)
         };
@@ -433,8 +450,8 @@ pub fn simulate<O: Observer>(
         let eta_f = if coupled { er_now } else { ef_now };
         let eta_r = er_now;
         clamps += u64::from(cl_f || cl_r);
-        let tw_f = wheel_torque(tc_f, i_f, eta_f);
-        let tw_r = wheel_torque(tc_r, i_r, eta_r);
+        let tw_f = wheel_torque(tc_f, i_f, eta_f.mechanical);
+        let tw_r = wheel_torque(tc_r, i_r, eta_r.mechanical);
         let load_share_f = fw_f / (fw_f + fw_r);
 
         // Tires: slip for the traction each axle transmits (friction brakes by load share).
@@ -482,24 +499,30 @@ pub fn simulate<O: Observer>(
         // Vehicle.
         f_roll = 2.0 * fw_f * motion_resistance_ratio(bn_f, s_f, c)
             + 2.0 * fw_r * motion_resistance_ratio(bn_r, s_r, c);
-        let a = (f_gross_f + f_gross_r - f_roll - f_air - f_slope - draft) / veh.mass_eff_kg;
+        let a = (f_gross_f + f_gross_r - f_roll - f_air - f_slope - draft) / m_move;
         let v_new = (v + a * dt).max(0.0);
         accel = (v_new - v) / dt;
-        vw_f = wheel_speed_for_slip(s_f, v_new, v_min);
-        vw_r = wheel_speed_for_slip(s_r, v_new, v_min);
+        // Braking slip at standstill would turn the wheels backwards: they stop.
+        vw_f = wheel_speed_for_slip(s_f, v_new, v_min).max(0.0);
+        vw_r = wheel_speed_for_slip(s_r, v_new, v_min).max(0.0);
         if coupled {
             vw_f = vw_r;
         }
 
-        // Powers with the new wheel speeds: the battery pays T·ω_motor.
+        // Powers with the new wheel speeds.
         let om_f = vw_f / r_f;
         let om_r = vw_r / r_r;
         let (p_bat_trac, p_wheel) = if coupled {
-            (tc_r * i_r * om_r, wheel_torque(tc_r, i_r, eta_r) * om_r)
+            (
+                battery_power(tc_r, om_r * i_r, eta_r.electric),
+                wheel_torque(tc_r, i_r, eta_r.mechanical) * om_r,
+            )
         } else {
             (
-                tc_f * i_f * om_f + tc_r * i_r * om_r,
-                wheel_torque(tc_f, i_f, eta_f) * om_f + wheel_torque(tc_r, i_r, eta_r) * om_r,
+                battery_power(tc_f, om_f * i_f, eta_f.electric)
+                    + battery_power(tc_r, om_r * i_r, eta_r.electric),
+                wheel_torque(tc_f, i_f, eta_f.mechanical) * om_f
+                    + wheel_torque(tc_r, i_r, eta_r.mechanical) * om_r,
             )
         };
         e_trac += p_bat_trac * dt;
@@ -508,7 +531,9 @@ pub fn simulate<O: Observer>(
         e_fric += -fric_applied * v_new * dt;
         e_wheel += p_wheel * dt;
         // Kinetic part at the mid-step speed, so that it telescopes to Δ(½·m·v²).
-        e_prod += (draft + f_slope + f_air) * v_new * dt + m * (v_new - v) * 0.5 * (v_new + v);
+        // Draft includes the trailer's inertia, F_acc the tractor's.
+        e_prod +=
+            (draft + f_slope + f_air) * v_new * dt + (m + m_tow) * (v_new - v) * 0.5 * (v_new + v);
         throttle_sum += p.max(0.0);
         full_s += if p >= sim.full_throttle { dt } else { 0.0 };
         stall_s += if v_new < v_min && v_target > v_min {
@@ -534,8 +559,8 @@ pub fn simulate<O: Observer>(
                 motor_speed_rear_rpm: n_r,
                 motor_torque_front_nm: tc_f,
                 motor_torque_rear_nm: tc_r,
-                eta_chain_front: if coupled { 0.0 } else { eta_f },
-                eta_chain_rear: eta_r,
+                eta_chain_front: if coupled { 0.0 } else { eta_f.chain() },
+                eta_chain_rear: eta_r.chain(),
                 battery_power_kw: (p_bat_trac + pto_w) / 1e3 + sim.aux_electric_kw,
             });
         }
@@ -610,6 +635,7 @@ pub(crate) mod tests {
             pto_torque_nm: vec![0.0; n],
             pto_speed_rpm: vec![0.0; n],
             in_work: vec![true; n],
+            towed_mass_kg: 0.0,
         }
     }
 
