@@ -80,7 +80,7 @@ struct Sim {             // GpuSim, 32 bytes
     driver_integral_max: f32, // 16
     full_throttle: f32,  // 20
     slip_limit: f32,     // 24
-    _pad0: f32,
+    abort_stall_steps: u32, // 28
 }
 
 struct Grid {            // GpuGrid, 16 bytes
@@ -487,7 +487,8 @@ struct LaneState {
 }
 
 fn running(st: LaneState, cy: Cycle) -> bool {
-    return st.x.x < cy.distance_m && st.steps < cy.max_steps;
+    return st.x.x < cy.distance_m && st.steps < cy.max_steps
+        && st.stall_steps <= globals.sim.abort_stall_steps;
 }
 
 // One step of the `while` loop of `simulate`, in the same order.

@@ -265,6 +265,8 @@ fn validate_sim(c: &Check, s: &SimParams) -> Result<()> {
     c.non_negative("sim.max_full_throttle_s", s.max_full_throttle_s)?;
     c.non_negative("sim.max_stall_s", s.max_stall_s)?;
     c.at_least("sim.time_limit_factor", s.time_limit_factor, 1.0)?;
+    // Above the stall threshold, or a design the rule would pass could be cut short.
+    c.at_least("sim.abort_stall_s", s.abort_stall_s, s.max_stall_s)?;
     c.positive("sim.battery_kwh", s.battery_kwh)?;
     c.non_negative("sim.aux_electric_kw", s.aux_electric_kw)?;
     c.unit("sim.slip_limit", s.slip_limit)?;

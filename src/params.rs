@@ -175,6 +175,9 @@ pub struct SimParams {
     /// A lane stops after this multiple of the recorded duration (a stalled
     /// design would otherwise never reach the end of the cycle).
     pub time_limit_factor: f64,
+    /// A lane stalled for longer than this ends there (it is infeasible either
+    /// way; simulating it to the time limit only costs time).
+    pub abort_stall_s: f64,
     pub battery_kwh: f64,
     pub aux_electric_kw: f64,
     /// Slip at which traction control limits the drive torque.
@@ -194,6 +197,7 @@ impl Default for SimParams {
             max_full_throttle_s: 10.0,
             max_stall_s: 10.0,
             time_limit_factor: 3.0,
+            abort_stall_s: 60.0,
             battery_kwh: 100.0,
             aux_electric_kw: 0.0,
             slip_limit: 0.6,

@@ -81,9 +81,10 @@ pub fn feasibility(
             ));
         }
         if !m.completed {
+            // Stopped by the time limit, or abandoned after stalling too long.
             reasons.push(format!(
-                "{}: did not complete within the time limit",
-                c.name
+                "{}: did not finish ({:.1} m)",
+                c.name, m.distance_m
             ));
         }
     }
@@ -625,7 +626,7 @@ fn reason_kind(reason: &str) -> String {
             let end = what
                 .find(|c: char| c.is_ascii_digit())
                 .unwrap_or(what.len());
-            format!("{cycle}: {}", what[..end].trim_end())
+            format!("{cycle}: {}", what[..end].trim_end_matches([' ', '(']))
         }
         None => reason.to_string(),
     }

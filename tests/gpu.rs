@@ -78,16 +78,16 @@ fn machine(t: MachineType, grid: Grid, t_max: f64, base_rpm: f64, p_ref_kw: f64)
             torque_max_nm: env.clone(),
         }
     };
-    MachineMaps {
-        motor: map("motor", &|u, w| {
+    MachineMaps::from_parts(
+        map("motor", &|u, w| {
             0.70 + 0.25 * (1.0 - (u - 0.4).powi(2)) * (1.0 - 0.3 * (w - 0.5).powi(2))
         }),
-        inverter: map("inverter", &|u, w| 0.96 + 0.02 * u - 0.01 * w),
-        gearbox: [
+        map("inverter", &|u, w| 0.96 + 0.02 * u - 0.01 * w),
+        [
             map("gearbox", &|u, w| 0.975 - 0.01 * u + 0.005 * w),
             map("gearbox", &|u, w| 0.965 - 0.012 * u + 0.004 * w * u),
         ],
-    }
+    )
 }
 
 fn library() -> Library {

@@ -65,7 +65,7 @@ fn feasibility_names_cycle_quantity_value_and_threshold() {
     assert_eq!(
         reason,
         "transport: full throttle 35.2 s > 10 s; tillage: stalled 12.0 s > 10 s; \
-         tillage: did not complete within the time limit"
+         tillage: did not finish (5000.0 m)"
     );
 
     // One decimal would hide that 10.04 is above 10.
@@ -435,10 +435,7 @@ fn summary_names_groups_without_a_feasible_design() {
     assert_eq!(t.best[&(Topology::CentralMotor, 1)], None);
     let s = summary(&t, 100.0);
     assert!(s.contains("6 candidates: 4 feasible, 2 infeasible"), "{s}");
-    assert!(
-        s.contains("1 × tillage: did not complete within the time limit"),
-        "{s}"
-    );
+    assert!(s.contains("1 × tillage: did not finish\n"), "{s}");
     let cm = s.lines().find(|l| l.contains("central_motor")).unwrap();
     assert!(cm.contains("no feasible design"), "{s}");
     // and best.csv leaves the group out

@@ -144,7 +144,8 @@ fn wgsl_structs_have_the_rust_layout() {
             driver_ki,
             driver_integral_max,
             full_throttle,
-            slip_limit
+            slip_limit,
+            abort_stall_steps
         ]
     );
     check_layout!(

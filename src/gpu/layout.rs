@@ -167,7 +167,7 @@ pub struct GpuSim {
     pub driver_integral_max: f32,
     pub full_throttle: f32,
     pub slip_limit: f32,
-    pub _pad: f32,
+    pub abort_stall_steps: u32,
 }
 
 impl GpuSim {
@@ -180,7 +180,7 @@ impl GpuSim {
             driver_integral_max: s.driver_integral_max as f32,
             full_throttle: s.full_throttle as f32,
             slip_limit: s.slip_limit as f32,
-            _pad: 0.0,
+            abort_stall_steps: (s.abort_stall_s / s.dt_s).ceil() as u32,
         }
     }
 }
@@ -344,6 +344,7 @@ const _: () = {
     assert!(size_of::<GpuSim>() == 32);
     assert!(offset_of!(GpuSim, full_throttle) == 20);
     assert!(offset_of!(GpuSim, slip_limit) == 24);
+    assert!(offset_of!(GpuSim, abort_stall_steps) == 28);
 
     assert!(size_of::<GpuGrid>() == 16);
     assert!(offset_of!(GpuGrid, torque_step_nm) == 12);

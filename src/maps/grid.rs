@@ -63,9 +63,12 @@ impl Grid {
 /// Continuous index clamped to the grid, its cell and the weight inside it.
 #[inline]
 pub fn grid_cell(x: f64, step: f64, n: usize) -> (usize, f64) {
-    let u = (x / step).clamp(0.0, (n - 1) as f64);
-    // u ≥ 0, so truncation is floor (and needs no libm call).
-    let i = (u as usize).min(n - 2);
+    // max/min rather than clamp: no min ≤ max assertion in the hot loop; NaN → 0.
+    let u = (x / step).max(0.0).min((n - 1) as f64);
+    // u ∈ [0, n − 1] (NaN became 0 above), so truncation is floor and the
+    // unchecked conversion is in range (no libm floor, no saturation checks).
+    // SAFETY: u is finite and 0 ≤ u ≤ n − 1 < usize::MAX.
+    let i = unsafe { u.to_int_unchecked::<usize>() }.min(n - 2);
     (i, u - i as f64)
 }
 

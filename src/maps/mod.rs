@@ -21,6 +21,9 @@ pub struct MachineMaps {
     pub inverter: EffMap,
     /// Index 0: single-speed gearbox, 1: two-speed gearbox.
     pub gearbox: [EffMap; 2],
+    /// The four maps' values interleaved per grid point, [motor, inverter,
+    /// gearbox 1, gearbox 2] (one cell, one cache line, as in the GPU's texture).
+    pub interleaved: Vec<[f64; 4]>,
 }
 
 /// All maps the simulation uses, one set per machine type.
@@ -146,11 +149,46 @@ impl MachineMaps {
             }
         }
         let [motor, inverter, g1, g2] = maps;
-        Ok(MachineMaps {
+        Ok(MachineMaps::from_parts(motor, inverter, [g1, g2]))
+    }
+
+    /// A machine set from maps already known to share one grid.
+    pub fn from_parts(motor: EffMap, inverter: EffMap, gearbox: [EffMap; 2]) -> MachineMaps {
+        let interleaved = (0..motor.eta.len())
+            .map(|k| {
+                [
+                    motor.eta[k],
+                    inverter.eta[k],
+                    gearbox[0].eta[k],
+                    gearbox[1].eta[k],
+                ]
+            })
+            .collect();
+        MachineMaps {
             motor,
             inverter,
-            gearbox: [g1, g2],
-        })
+            gearbox,
+            interleaved,
+        }
+    }
+
+    /// All four maps bilinearly interpolated in one cell (each channel exactly as
+    /// [`EffMap::bilinear`]): [motor, inverter, gearbox 1, gearbox 2].
+    #[inline]
+    pub fn bilinear4(&self, c: grid::Cell) -> [f64; 4] {
+        let n = self.motor.grid.n_speed;
+        let k = c.j * n + c.i;
+        let (r0, r1) = (
+            &self.interleaved[k..k + 2],
+            &self.interleaved[k + n..k + n + 2],
+        );
+        let w00 = (1.0 - c.a) * (1.0 - c.b);
+        let w10 = c.a * (1.0 - c.b);
+        let w01 = (1.0 - c.a) * c.b;
+        let w11 = c.a * c.b;
+        let (e00, e10, e01, e11) = (&r0[0], &r0[1], &r1[0], &r1[1]);
+        let at = |q: usize| w00 * e00[q] + w10 * e10[q] + w01 * e01[q] + w11 * e11[q];
+        [at(0), at(1), at(2), at(3)]
     }
 
     pub fn iter(&self) -> impl Iterator<Item = &EffMap> {

@@ -89,7 +89,7 @@ impl<'a> MotorDrive<'a> {
     }
 
     /// [`Self::chain_efficiency`] at a known speed cell.
-    #[inline]
+    #[inline(always)]
     pub fn chain_efficiency_at(&self, sp: &SpeedPoint, torque_nm: f64) -> (ChainEta, bool) {
         let t_ref = torque_nm.abs() / self.k;
         let t_env = sp.torque_max_ref_nm;
@@ -105,11 +105,27 @@ impl<'a> MotorDrive<'a> {
         (self.eta_at(c), clamped)
     }
 
+    /// η_mech(T, n) alone (the driver's capacity needs no electric part).
+    #[inline(always)]
+    pub fn mechanical_efficiency_at(&self, sp: &SpeedPoint, torque_nm: f64) -> f64 {
+        let t_ref = (torque_nm.abs() / self.k).min(sp.torque_max_ref_nm);
+        let g = &self.maps.motor.grid;
+        let (j, b) = grid_cell(t_ref, g.torque_step_nm, g.n_torque);
+        let c = Cell {
+            i: sp.i,
+            j,
+            a: sp.a,
+            b,
+        };
+        self.maps.gearbox[self.gearbox].bilinear(c) * self.eta_fixed
+    }
+
     #[inline]
     fn eta_at(&self, c: Cell) -> ChainEta {
+        let [motor, inverter, g1, g2] = self.maps.bilinear4(c);
         ChainEta {
-            electric: self.maps.inverter.bilinear(c) * self.maps.motor.bilinear(c),
-            mechanical: self.maps.gearbox[self.gearbox].bilinear(c) * self.eta_fixed,
+            electric: inverter * motor,
+            mechanical: if self.gearbox == 0 { g1 } else { g2 } * self.eta_fixed,
         }
     }
 }
@@ -258,11 +274,11 @@ pub(crate) mod tests {
             eta: vec![eta; 16 * 11],
             torque_max_nm: env.clone(),
         };
-        MachineMaps {
-            motor: map(0.9, "motor"),
-            inverter: map(0.98, "inverter"),
-            gearbox: [map(0.97, "gearbox"), map(0.96, "gearbox")],
-        }
+        MachineMaps::from_parts(
+            map(0.9, "motor"),
+            map(0.98, "inverter"),
+            [map(0.97, "gearbox"), map(0.96, "gearbox")],
+        )
     }
 
     #[test]

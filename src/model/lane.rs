@@ -17,8 +17,8 @@ use crate::model::drivetrain::{
 };
 use crate::model::metrics::LaneMetrics;
 use crate::model::tire::{
-    mobility_number, motion_resistance_ratio, multipass_cone_index, slip_for_traction_amplitude,
-    traction_amplitude, wheel_speed_for_slip,
+    mobility_number_with, motion_resistance_ratio, multipass_cone_index,
+    slip_for_traction_amplitude, tire_mobility_factor, traction_amplitude, wheel_speed_for_slip,
 };
 use crate::model::vehicle::{drag_force, tire_loads_sin_cos};
 use crate::params::{SimParams, SoilCoefficients, Tractor, G};
@@ -364,9 +364,17 @@ pub fn simulate<O: Observer>(
     let mut slip_r_sum = 0.0f64;
     let mut clamps = 0u64;
     let mut steps = 0u64;
+    let mut stall_steps = 0u64;
 
     let max_steps = (cycle.time_limit_s / dt).ceil() as u64;
-    while x < cycle.distance_m && steps < max_steps {
+    let abort_stall_steps = (sim.abort_stall_s / dt).ceil() as u64;
+    // Loop invariants the compiler cannot hoist past the libm calls.
+    let k_front = tire_mobility_factor(&t.front_tire);
+    let k_rear = tire_mobility_factor(&t.rear_tire);
+    let (inv_r_f, inv_r_r) = (1.0 / r_f, 1.0 / r_r);
+    let inv_m_move = 1.0 / m_move;
+    let inv_dt = 1.0 / dt;
+    while x < cycle.distance_m && steps < max_steps && stall_steps <= abort_stall_steps {
         let time = steps as f64 * dt;
         let [v_target, draft, slope, pto_w] = cycle.at(x);
         let v_preview = cycle.v_target_at(x + v * sim.preview_s);
@@ -381,9 +389,9 @@ pub fn simulate<O: Observer>(
         // The trailer's inertia at the last step's acceleration loads the hitch.
         let draft_hitch = draft + m_tow * accel;
         let (fw_f, fw_r) = tire_loads_sin_cos(t, sin_th, cos_th, draft_hitch, f_air, accel);
-        let bn_f = mobility_number(cycle.cone_index_pa, &t.front_tire, fw_f);
+        let bn_f = mobility_number_with(cycle.cone_index_pa, k_front, fw_f);
         let ci_r = multipass_cone_index(cycle.cone_index_pa, bn_f, c);
-        let bn_r = mobility_number(ci_r, &t.rear_tire, fw_r);
+        let bn_r = mobility_number_with(ci_r, k_rear, fw_r);
         let amp_f = traction_amplitude(bn_f, c);
         let amp_r = traction_amplitude(bn_r, c);
 
@@ -417,19 +425,15 @@ pub fn simulate<O: Observer>(
             1.0
         } else {
             lane.front
-                .chain_efficiency_at(&sp_f, tmax_f)
-                .0
-                .mechanical
+                .mechanical_efficiency_at(&sp_f, tmax_f)
                 .max(ETA_FLOOR)
         };
         let er = lane
             .rear
-            .chain_efficiency_at(&sp_r, tmax_r)
-            .0
-            .mechanical
+            .mechanical_efficiency_at(&sp_r, tmax_r)
             .max(ETA_FLOOR);
-        let f_mot = tmax_f * i_f * ef / r_f + tmax_r * i_r * er / r_r;
-        let f_gen = tmax_f * i_f / ef / r_f + tmax_r * i_r / er / r_r;
+        let f_mot = tmax_f * i_f * ef * inv_r_f + tmax_r * i_r * er * inv_r_r;
+        let f_gen = tmax_f * i_f / ef * inv_r_f + tmax_r * i_r / er * inv_r_r;
         let (p, f_fric) = throttle(f_need, f_mot, f_gen);
 
         // Torque commands, chain efficiencies, wheel torques.
@@ -457,7 +461,7 @@ pub fn simulate<O: Observer>(
         // Tires: slip for the traction each axle transmits (friction brakes by load share).
         let (f_gross_f, f_gross_r, fric_applied, s_f, s_r);
         if coupled {
-            let f_drive = tw_r / r_r;
+            let f_drive = tw_r * inv_r_r;
             let (s, ff, fr) =
                 coupled_slip(f_drive + f_fric, fw_f, amp_f, fw_r, amp_r, shape_limit, c);
             let want = f_drive + f_fric;
@@ -473,8 +477,8 @@ pub fn simulate<O: Observer>(
             f_gross_f = ff;
             f_gross_r = fr;
         } else {
-            let want_f = tw_f / r_f + f_fric * load_share_f;
-            let want_r = tw_r / r_r + f_fric * (1.0 - load_share_f);
+            let want_f = tw_f * inv_r_f + f_fric * load_share_f;
+            let want_r = tw_r * inv_r_r + f_fric * (1.0 - load_share_f);
             let (sf, ff) = axle_slip(want_f, fw_f, amp_f, shape_limit, c);
             let (sr, fr) = axle_slip(want_r, fw_r, amp_r, shape_limit, c);
             let scale_f = if want_f.abs() > 1e-9 {
@@ -499,9 +503,9 @@ pub fn simulate<O: Observer>(
         // Vehicle.
         f_roll = 2.0 * fw_f * motion_resistance_ratio(bn_f, s_f, c)
             + 2.0 * fw_r * motion_resistance_ratio(bn_r, s_r, c);
-        let a = (f_gross_f + f_gross_r - f_roll - f_air - f_slope - draft) / m_move;
+        let a = (f_gross_f + f_gross_r - f_roll - f_air - f_slope - draft) * inv_m_move;
         let v_new = (v + a * dt).max(0.0);
-        accel = (v_new - v) / dt;
+        accel = (v_new - v) * inv_dt;
         // Braking slip at standstill would turn the wheels backwards: they stop.
         vw_f = wheel_speed_for_slip(s_f, v_new, v_min).max(0.0);
         vw_r = wheel_speed_for_slip(s_r, v_new, v_min).max(0.0);
@@ -510,8 +514,8 @@ pub fn simulate<O: Observer>(
         }
 
         // Powers with the new wheel speeds.
-        let om_f = vw_f / r_f;
-        let om_r = vw_r / r_r;
+        let om_f = vw_f * inv_r_f;
+        let om_r = vw_r * inv_r_r;
         let (p_bat_trac, p_wheel) = if coupled {
             (
                 battery_power(tc_r, om_r * i_r, eta_r.electric),
@@ -536,11 +540,9 @@ pub fn simulate<O: Observer>(
             (draft + f_slope + f_air) * v_new * dt + (m + m_tow) * (v_new - v) * 0.5 * (v_new + v);
         throttle_sum += p.max(0.0);
         full_s += if p >= sim.full_throttle { dt } else { 0.0 };
-        stall_s += if v_new < v_min && v_target > v_min {
-            dt
-        } else {
-            0.0
-        };
+        let stalled = v_new < v_min && v_target > v_min;
+        stall_steps += u64::from(stalled);
+        stall_s += if stalled { dt } else { 0.0 };
         err2 += (v_target - v_new) * (v_target - v_new);
         slip_f_sum += s_f;
         slip_r_sum += s_r;

@@ -4,11 +4,24 @@
 use crate::params::{SoilCoefficients, Tire};
 
 /// Mobility number Bn = (CI·b·d/F_w)·(1 + 5δ/h)/(1 + 3b/d); CI in Pa, F_w in N.
+#[inline]
 pub fn mobility_number(ci_pa: f64, tire: &Tire, load_n: f64) -> f64 {
+    mobility_number_with(ci_pa, tire_mobility_factor(tire), load_n)
+}
+
+/// The tire's part of the mobility number, b·d·(1 + 5δ/h)/(1 + 3b/d), in m².
+#[inline]
+pub fn tire_mobility_factor(tire: &Tire) -> f64 {
     let b = tire.width_m;
     let d = tire.diameter_m;
-    (ci_pa * b * d / load_n) * (1.0 + 5.0 * tire.deflection_m / tire.section_height_m)
-        / (1.0 + 3.0 * b / d)
+    b * d * (1.0 + 5.0 * tire.deflection_m / tire.section_height_m) / (1.0 + 3.0 * b / d)
+}
+
+/// [`mobility_number`] with the tire factor known: Bn = CI·factor/F_w (the lane
+/// loop computes the factor once, not every step).
+#[inline]
+pub fn mobility_number_with(ci_pa: f64, tire_factor_m2: f64, load_n: f64) -> f64 {
+    ci_pa * tire_factor_m2 / load_n
 }
 
 /// Rear tires run in the front ruts: CI_r = CI·(1 + 1.8·e^(−0.11·Bn_f)).
