@@ -276,6 +276,17 @@ fn physical_checks_on_a_reduced_grid() {
         2,
         "tillage and seed drill pull"
     );
+    for (k, c) in cycles.iter().enumerate() {
+        let te: Vec<f64> = table
+            .rows
+            .iter()
+            .filter(|r| r.feasible)
+            .map(|r| r.per_cycle[k].eta_tractive())
+            .collect();
+        let lo = te.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = te.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        eprintln!("{}: η_TE of feasible designs {lo:.3}–{hi:.3}", c.name);
+    }
     for r in table.rows.iter().filter(|r| r.feasible) {
         for ((m, c), pulls) in r.per_cycle.iter().zip(&cycles).zip(&pulling) {
             let te = m.eta_tractive();
