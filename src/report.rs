@@ -448,10 +448,126 @@ pub fn write_outputs(table: &Table, out_dir: &Path) -> Result<()> {
         .map(|&i| &table.rows[i])
         .collect();
     write_csv(table, &out_dir.join("best.csv"), &best)?;
+    let svg = pareto_svg(table);
+    crate::io::write_atomic(&out_dir.join("pareto.svg"), |w| w.write_all(svg.as_bytes()))?;
     let readme = readme(table);
     crate::io::write_atomic(&out_dir.join("README.md"), |w| {
         w.write_all(readme.as_bytes())
     })
+}
+
+/// The trade-off for a person to look at: every feasible design as a dot at
+/// (installed power, mix energy), the Pareto front as a line, and the best
+/// design per topology × gears labelled.
+pub fn pareto_svg(table: &Table) -> String {
+    let (w, h, ml, mr, mt, mb) = (860.0, 520.0, 70.0, 20.0, 40.0, 55.0);
+    let pts: Vec<(f64, f64, &Row)> = table
+        .rows
+        .iter()
+        .filter(|r| r.feasible && r.mix.energy_kwh_per_h.is_finite())
+        .map(|r| (r.candidate.installed_power_kw(), r.mix.energy_kwh_per_h, r))
+        .collect();
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">"
+    );
+    let _ = writeln!(out, "<rect width=\"{w}\" height=\"{h}\" fill=\"white\"/>");
+    let _ = writeln!(
+        out,
+        "<text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">Feasible designs: reference-mix energy vs installed motor power ({} of {} feasible; both minimised)</text>",
+        w / 2.0,
+        pts.len(),
+        table.rows.len()
+    );
+    if pts.is_empty() {
+        let _ = writeln!(
+            out,
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">no feasible design</text></svg>",
+            w / 2.0,
+            h / 2.0
+        );
+        return out;
+    }
+    let span = |v: &mut dyn Iterator<Item = f64>| {
+        let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+        let pad = ((hi - lo) * 0.05).max(1e-6 * hi.abs().max(1.0));
+        (lo - pad, hi + pad)
+    };
+    let (x0, x1) = span(&mut pts.iter().map(|p| p.0));
+    let (y0, y1) = span(&mut pts.iter().map(|p| p.1));
+    let px = |x: f64| ml + (x - x0) / (x1 - x0) * (w - ml - mr);
+    let py = |y: f64| h - mb - (y - y0) / (y1 - y0) * (h - mt - mb);
+    // Axes with five ticks each.
+    let _ = writeln!(out, "<g stroke=\"#444\"><line x1=\"{ml}\" y1=\"{}\" x2=\"{}\" y2=\"{}\"/><line x1=\"{ml}\" y1=\"{mt}\" x2=\"{ml}\" y2=\"{}\"/></g>", h - mb, w - mr, h - mb, h - mb);
+    for k in 0..=4 {
+        let f = k as f64 / 4.0;
+        let (xv, yv) = (x0 + f * (x1 - x0), y0 + f * (y1 - y0));
+        let _ = writeln!(
+            out,
+            "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{xv:.0}</text>",
+            px(xv),
+            h - mb + 18.0
+        );
+        let _ = writeln!(
+            out,
+            "<text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{yv:.2}</text>",
+            ml - 6.0,
+            py(yv) + 4.0
+        );
+    }
+    let _ = writeln!(
+        out,
+        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">installed motor power (kW)</text>",
+        (ml + w - mr) / 2.0,
+        h - 12.0
+    );
+    let _ = writeln!(out, "<text transform=\"translate(18 {}) rotate(-90)\" text-anchor=\"middle\">mix energy (kWh/h)</text>", (mt + h - mb) / 2.0);
+    for (x, y, r) in &pts {
+        let colour = match (r.candidate.topology, r.candidate.gears) {
+            (Topology::AxleIndividual, 1) => "#9ecae1",
+            (Topology::AxleIndividual, _) => "#3182bd",
+            (_, 1) => "#fdae6b",
+            _ => "#e6550d",
+        };
+        let _ = writeln!(
+            out,
+            "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"2\" fill=\"{colour}\" fill-opacity=\"0.6\"/>",
+            px(*x),
+            py(*y)
+        );
+    }
+    let front: Vec<String> = table
+        .front()
+        .iter()
+        .map(|r| {
+            format!(
+                "{:.1},{:.1}",
+                px(r.candidate.installed_power_kw()),
+                py(r.mix.energy_kwh_per_h)
+            )
+        })
+        .collect();
+    let _ = writeln!(
+        out,
+        "<polyline points=\"{}\" fill=\"none\" stroke=\"black\" stroke-width=\"1.5\"/>",
+        front.join(" ")
+    );
+    for (n, label) in [
+        (0, "axle-individual, 1 gear"),
+        (1, "axle-individual, 2 gears"),
+        (2, "central motor, 1 gear"),
+        (3, "central motor, 2 gears"),
+        (4, "Pareto front"),
+    ] {
+        let colour = ["#9ecae1", "#3182bd", "#fdae6b", "#e6550d", "black"][n];
+        let y = mt + 12.0 + 16.0 * n as f64;
+        let _ = writeln!(out, "<rect x=\"{}\" y=\"{}\" width=\"10\" height=\"10\" fill=\"{colour}\"/><text x=\"{}\" y=\"{}\">{label}</text>", w - mr - 190.0, y - 9.0, w - mr - 175.0, y);
+    }
+    out.push_str("</svg>\n");
+    out
 }
 
 fn write_csv(table: &Table, path: &Path, rows: &[&Row]) -> Result<()> {
@@ -474,7 +590,9 @@ fn readme(t: &Table) -> String {
         "- `sweep.csv`: one row per candidate ({} rows).\n\
          - `pareto.csv`: the Pareto front (pareto_rank 0) of the feasible candidates, sorted by installed_power_kw.\n\
          - `best.csv`: per topology × gear count, the feasible design with the lowest mix_energy_kwh_per_h \
-         (ties: lower installed power, then lower id); a group with no feasible design has no row.\n",
+         (ties: lower installed power, then lower id); a group with no feasible design has no row.\n\
+         - `pareto.svg`: every feasible design at (installed_power_kw, mix_energy_kwh_per_h), coloured by \
+         topology and gear count, with the Pareto front as a line.\n",
         t.rows.len()
     );
     let _ = writeln!(

@@ -293,6 +293,12 @@ fn csv_files_parse_back_with_the_exact_header() {
     let (h, rows) = read(&dir.join("sweep.csv"));
     assert_eq!(h, expected_header());
     assert_eq!(rows.len(), 6);
+    // The plot beside the tables: one dot per feasible design, the front as a line.
+    let svg = std::fs::read_to_string(dir.join("pareto.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    let feasible = t.rows.iter().filter(|r| r.feasible).count();
+    assert_eq!(svg.matches("<circle").count(), feasible);
+    assert_eq!(svg.matches("<polyline").count(), 1);
     let col = |name: &str| h.iter().position(|c| c == name).unwrap();
     let r3 = &rows[3];
     assert_eq!(&r3[col("candidate_id")], "3");
@@ -375,7 +381,16 @@ fn atomic_writes_leave_no_partial_files() {
         .map(|e| e.unwrap().file_name().into_string().unwrap())
         .collect();
     names.sort();
-    assert_eq!(names, ["README.md", "best.csv", "pareto.csv", "sweep.csv"]);
+    assert_eq!(
+        names,
+        [
+            "README.md",
+            "best.csv",
+            "pareto.csv",
+            "pareto.svg",
+            "sweep.csv"
+        ]
+    );
 
     // A directory where pareto.csv should go makes its rename fail: the error
     // names the file, sweep.csv stays whole and no temporary file is left.

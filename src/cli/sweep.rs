@@ -97,7 +97,10 @@ pub fn sweep(a: SweepArgs) -> Result<()> {
         "{}",
         tractor_sweep::report::summary(&table, job.sim.battery_kwh)
     );
-    println!("wrote {}/sweep.csv, pareto.csv, best.csv", a.out.display());
+    println!(
+        "wrote {}/sweep.csv, pareto.csv, best.csv, pareto.svg, README.md",
+        a.out.display()
+    );
     match gpu_error {
         Some(e) => Err(e),
         None => Ok(()),
