@@ -25,6 +25,7 @@ use crate::maps::MachineType;
 use crate::model::lane::PreparedCycle;
 use crate::model::metrics::LaneMetrics;
 use crate::report::{CycleInfo, Feasibility};
+use crate::rng::SplitMix64;
 use crate::space::{Candidate, Topology};
 use crate::sweep::SweepJob;
 use std::collections::{BTreeMap, BTreeSet};
@@ -554,30 +555,6 @@ fn compare_fronts(
     Some((fc.len(), fg.len(), fc == fg, tol_lines, fail_lines))
 }
 
-/// splitmix64: a tiny seeded generator whose sequence never changes.
-#[derive(Debug, Clone)]
-pub struct SplitMix64(pub u64);
-
-impl SplitMix64 {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in 0..n (n > 0), by rejection so it has no modulo bias.
-    pub fn below(&mut self, n: u64) -> u64 {
-        let zone = u64::MAX - u64::MAX % n;
-        loop {
-            let x = self.next_u64();
-            if x < zone {
-                return x % n;
-            }
-        }
-    }
-}
-
 type Stratum = (Topology, MachineType, MachineType, u32);
 
 fn stratum(c: &Candidate) -> Stratum {
@@ -653,7 +630,7 @@ pub fn sample_candidates(
             }
         }
     }
-    let mut rng = SplitMix64(seed);
+    let mut rng = SplitMix64::new(seed);
     while chosen.len() < want {
         let i = rng.below(candidates.len() as u64) as usize;
         take(i, &mut chosen);
@@ -726,10 +703,10 @@ mod tests {
     #[test]
     fn splitmix64_sequence_is_fixed() {
         // reference values of splitmix64 from seed 0 (Vigna's splitmix64.c)
-        let mut r = SplitMix64(0);
+        let mut r = SplitMix64::new(0);
         assert_eq!(r.next_u64(), 0xE220_A839_7B1D_CDAF);
         assert_eq!(r.next_u64(), 0x6E78_9E6A_A1B9_65F4);
-        let mut r = SplitMix64(7);
+        let mut r = SplitMix64::new(7);
         assert!((0..1000).all(|_| r.below(10) < 10));
     }
 

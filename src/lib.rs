@@ -14,6 +14,7 @@ pub mod model;
 pub mod params;
 pub mod pareto;
 pub mod report;
+pub mod rng;
 pub mod space;
 pub mod sweep;
 

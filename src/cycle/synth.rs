@@ -23,6 +23,7 @@ use super::recording::{load_from_str, meta_to_toml, samples_to_csv, CycleMeta, R
 use crate::model::tire::{traction_amplitude, wheel_speed_for_slip};
 use crate::model::vehicle::{drag_force, slope_force};
 use crate::params::{SimParams, SoilCoefficients, Tractor};
+use crate::rng::SplitMix64;
 use std::f64::consts::PI;
 
 /// Seed of the committed reference cycles in `cycles/`.
@@ -195,29 +196,6 @@ pub struct Synthesized {
 /// The CSV and sidecar text of a recording (byte-stable).
 pub fn recording_files(rec: &Recording) -> (String, String) {
     (samples_to_csv(&rec.samples), meta_to_toml(&rec.meta))
-}
-
-/// splitmix64: tiny, seeded, the same numbers forever.
-pub struct SplitMix64(u64);
-
-impl SplitMix64 {
-    pub fn new(seed: u64) -> Self {
-        Self(seed)
-    }
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    pub fn next_f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next_f64()
-    }
 }
 
 /// Sum of sines over distance, normalised to [−1, 1].
