@@ -358,7 +358,6 @@ pub fn simulate<O: Observer>(
     let mut e_prod = 0.0f64;
     let mut throttle_sum = 0.0f64;
     let mut full_s = 0.0f64;
-    let mut stall_s = 0.0f64;
     let mut err2 = 0.0f64;
     let mut slip_f_sum = 0.0f64;
     let mut slip_r_sum = 0.0f64;
@@ -542,7 +541,6 @@ pub fn simulate<O: Observer>(
         full_s += if p >= sim.full_throttle { dt } else { 0.0 };
         let stalled = v_new < v_min && v_target > v_min;
         stall_steps += u64::from(stalled);
-        stall_s += if stalled { dt } else { 0.0 };
         err2 += (v_target - v_new) * (v_target - v_new);
         slip_f_sum += s_f;
         slip_r_sum += s_r;
@@ -576,6 +574,7 @@ pub fn simulate<O: Observer>(
     let kwh = 1.0 / 3.6e6;
     let n = steps.max(1) as f64;
     let time = steps as f64 * dt;
+    let stall_s = stall_steps as f64 * dt;
     let aux_j = sim.aux_electric_kw * 1e3 * time;
     LaneMetrics {
         energy_kwh: (e_trac + e_pto + aux_j) * kwh,
