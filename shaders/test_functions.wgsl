@@ -42,6 +42,24 @@ const TF_MAGIC_FORMULA_SLIP: u32 = 34u;
 const TF_LUGRE_RATIO: u32 = 35u;
 const TF_LUGRE_PEAK: u32 = 36u;
 const TF_LUGRE_SLIP: u32 = 37u;
+const TF_SHEPHERD_OCV: u32 = 38u;
+const TF_BATTERY_CURRENT_FOR_POWER: u32 = 39u;
+const TF_SOC_STEP: u32 = 40u;
+const TF_ENGINE_TORQUE_STEP: u32 = 41u;
+const TF_FUEL_MASS_FLOW: u32 = 42u;
+const TF_SUPERVISOR_MODE: u32 = 43u;
+const TF_SUPERVISOR_GENERATOR_POWER: u32 = 44u;
+const TF_AMT_GEAR: u32 = 45u;
+const TF_STAGE_OUTPUT_TORQUE: u32 = 46u;
+const TF_STAGE_INPUT_TORQUE: u32 = 47u;
+const TF_COUPLE: u32 = 48u;
+const TF_CVT_CHOOSE: u32 = 49u;
+const TF_SINGLE_SPLIT: u32 = 50u;
+const TF_GENERATOR_SHAFT_TORQUE_MAX: u32 = 51u;
+const TF_GENERATOR_ELECTRIC_POWER: u32 = 52u;
+const TF_MACHINE_ETA: u32 = 53u;
+const TF_GENERATOR_ELECTRIC: u32 = 54u;
+const TF_MOTOR_TORQUE_FOR_WHEEL: u32 = 55u;
 
 struct TestCase {
     function: u32,
@@ -106,6 +124,15 @@ fn test_tire_curve(model: u32) -> TireCurve {
 
 fn test_cycle(ci_pa: f32, towed: f32, tire_model: u32) -> Cycle {
     return Cycle(0u, 2u, 1u, tire_model, 1.0, 1.0, ci_pa, towed, test_tire_curve(tire_model));
+}
+
+// Hybrid component blocks from inputs: a pack in inputs 0..12, a supervisor in 0..7.
+fn pack_arg(i: u32) -> ShepherdPack {
+    return ShepherdPack(arg(i, 0u), arg(i, 1u), arg(i, 2u), arg(i, 3u), arg(i, 4u), arg(i, 5u), arg(i, 6u), arg(i, 7u), arg(i, 8u), arg(i, 9u), arg(i, 10u), arg(i, 11u));
+}
+
+fn supervisor_arg(i: u32) -> Supervisor {
+    return Supervisor(arg(i, 0u), arg(i, 1u), arg(i, 2u), arg(i, 3u), arg(i, 4u), arg(i, 5u), arg(i, 6u), 0.0);
 }
 
 fn run_case(f: u32, i: u32) -> array<f32, 8> {
@@ -339,6 +366,95 @@ fn run_case(f: u32, i: u32) -> array<f32, 8> {
         case TF_LUGRE_SLIP: {
             // inputs: y, v, v_min, peak slip; coefficients 8..15
             o[0] = lugre_slip(arg(i, 0u), arg(i, 1u), arg(i, 2u), arg(i, 3u), lugre_arg(i));
+        }
+        case TF_SHEPHERD_OCV: {
+            // pack 0..12, soc 12
+            o[0] = shepherd_ocv(pack_arg(i), arg(i, 12u));
+        }
+        case TF_BATTERY_CURRENT_FOR_POWER: {
+            // pack 0..12, soc 12, power 13
+            let b = battery_current_for_power(pack_arg(i), arg(i, 12u), arg(i, 13u));
+            o[0] = b.current_a;
+            o[1] = b.ocv_v;
+            o[2] = b.voltage_v;
+            o[3] = b.power_w;
+            o[4] = b.loss_w;
+            o[5] = select(0.0, 1.0, b.limited);
+        }
+        case TF_SOC_STEP: {
+            // pack 0..12, soc 12, current 13, dt 14
+            o[0] = soc_step(pack_arg(i), arg(i, 12u), arg(i, 13u), arg(i, 14u));
+        }
+        case TF_ENGINE_TORQUE_STEP: {
+            o[0] = engine_torque_step(arg(i, 0u), arg(i, 1u), arg(i, 2u), arg(i, 3u));
+        }
+        case TF_FUEL_MASS_FLOW: {
+            o[0] = fuel_mass_flow(arg(i, 0u), arg(i, 1u), arg(i, 2u));
+        }
+        case TF_SUPERVISOR_MODE: {
+            // supervisor 0..7, soc 8, demand 9, last mode 10
+            o[0] = f32(supervisor_mode(supervisor_arg(i), arg(i, 8u), arg(i, 9u), u32(arg(i, 10u))));
+        }
+        case TF_SUPERVISOR_GENERATOR_POWER: {
+            // supervisor 0..7, mode 8, soc 9, demand 10
+            o[0] = supervisor_generator_power(supervisor_arg(i), u32(arg(i, 8u)), arg(i, 9u), arg(i, 10u));
+        }
+        case TF_AMT_GEAR: {
+            // ratios 0..2, up 2, down 3, eta 4, v 5, gear before 6
+            let a = Amt(arg(i, 0u), arg(i, 1u), arg(i, 2u), arg(i, 3u), arg(i, 4u), 0.0, 0.0, 0.0);
+            o[0] = f32(amt_gear(a, arg(i, 5u), u32(arg(i, 6u))));
+        }
+        case TF_STAGE_OUTPUT_TORQUE: {
+            o[0] = stage_output_torque(arg(i, 0u), arg(i, 1u), arg(i, 2u));
+        }
+        case TF_STAGE_INPUT_TORQUE: {
+            o[0] = stage_input_torque(arg(i, 0u), arg(i, 1u), arg(i, 2u));
+        }
+        case TF_COUPLE: {
+            o[0] = couple(arg(i, 0u), arg(i, 1u), arg(i, 2u), arg(i, 3u), arg(i, 4u));
+        }
+        case TF_CVT_CHOOSE: {
+            // machine 0, k 1, ratio min 2, max 3, eta 4, n_max 5, output speed 6, torque 7
+            let c = Cvt(arg(i, 2u), arg(i, 3u), arg(i, 4u), 0.0);
+            let ch = cvt_choose(c, u32(arg(i, 0u)), arg(i, 1u), arg(i, 5u), arg(i, 6u), arg(i, 7u));
+            o[0] = f32(ch.index);
+            o[1] = ch.ratio;
+            o[2] = ch.motor_speed_rpm;
+            o[3] = ch.motor_torque_nm;
+            o[4] = ch.eta_electric;
+            o[5] = select(0.0, 1.0, ch.feasible);
+        }
+        case TF_SINGLE_SPLIT: {
+            // k 0, eta0 1, engine speed 2, engine torque 3, ring speed 4
+            let sp = single_split(PlanetarySet(arg(i, 0u), arg(i, 1u), 0.0, 0.0), arg(i, 2u), arg(i, 3u), arg(i, 4u));
+            o[0] = sp.generator_speed_rpm;
+            o[1] = sp.generator_torque_nm;
+            o[2] = sp.ring_output_nm;
+        }
+        case TF_GENERATOR_SHAFT_TORQUE_MAX: {
+            // machine 0, k 1, ratio 2, engine speed 3
+            let g = Generator(arg(i, 1u), arg(i, 2u), u32(arg(i, 0u)), 0u);
+            o[0] = generator_shaft_torque_max(g, arg(i, 3u));
+        }
+        case TF_GENERATOR_ELECTRIC_POWER: {
+            // machine 0, k 1, ratio 2, shaft torque 3, engine speed 4
+            let g = Generator(arg(i, 1u), arg(i, 2u), u32(arg(i, 0u)), 0u);
+            let p = generator_electric_power(g, arg(i, 3u), arg(i, 4u));
+            o[0] = p.electric_w;
+            o[1] = p.speed_rpm;
+            o[2] = p.torque_nm;
+            o[3] = p.eta_electric;
+            o[4] = select(0.0, 1.0, p.clamped);
+        }
+        case TF_MACHINE_ETA: {
+            // machine 0, k 1, speed 2, torque 3
+            o[0] = machine_eta(u32(arg(i, 0u)), arg(i, 1u), arg(i, 2u), arg(i, 3u));
+        }
+        case TF_GENERATOR_ELECTRIC: {
+            o[0] = generator_electric(arg(i, 0u), arg(i, 1u));
+        }
+        case TF_MOTOR_TORQUE_FOR_WHEEL: {
+            o[0] = motor_torque_for_wheel(arg(i, 0u), arg(i, 1u), arg(i, 2u), arg(i, 3u));
         }
         default: {
             o[0] = -12345.0;

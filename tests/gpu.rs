@@ -1377,3 +1377,438 @@ fn lanes_with_iterative_tire_curves_finish_and_match_the_cpu() {
     eprintln!("{report}");
     assert!(report.passed(), "{report}");
 }
+
+/// The hybrid lane's components (shaders/hybrid.wgsl) next to their Rust twins.
+#[test]
+fn hybrid_component_functions_match_their_rust_twins() {
+    use tractor_sweep::gpu::layout::GpuShepherdPack;
+    use tractor_sweep::model::hybrid::battery::ShepherdPack;
+    use tractor_sweep::model::hybrid::engine::{fuel_mass_flow_kg_s, torque_step};
+    use tractor_sweep::model::hybrid::generator::Generator;
+    use tractor_sweep::model::hybrid::lane::{
+        generator_electric, machine_eta, motor_torque_for_wheel,
+    };
+    use tractor_sweep::model::hybrid::params::{ShepherdParams, SupervisorParams};
+    use tractor_sweep::model::hybrid::planetary::{single_split, PlanetarySet};
+    use tractor_sweep::model::hybrid::supervisor::{Mode, Supervisor};
+    use tractor_sweep::model::hybrid::transmission::{
+        couple, stage_input_torque, stage_output_torque, Amt, Cvt,
+    };
+    let Some(ctx) = context() else { return };
+    let f = fixture();
+    let k = kernel(&ctx, &f);
+
+    // Shepherd pack: the paper's 792 V / 15 kWh pack, its SOC window and limits.
+    let pack = ShepherdPack::new(&ShepherdParams::default());
+    let head: Vec<f64> = GpuShepherdPack::new(&pack)
+        .as_floats()
+        .iter()
+        .map(|&x| f64::from(x))
+        .collect();
+    // The CPU pack from the rounded inputs, so SOC bounds compare alike on both sides.
+    let pack_of = |a: &[f64]| ShepherdPack {
+        n_series: a[0] as u32,
+        n_parallel: 1,
+        cell_e0_v: a[1],
+        cell_k_v: a[2],
+        cell_a_v: a[3],
+        cell_b_per_ah: a[4],
+        cell_capacity_ah: a[5],
+        r_pack_ohm: a[6],
+        capacity_ah: a[7],
+        discharge_max_w: a[8],
+        charge_max_w: a[9],
+        soc_min: a[10],
+        soc_max: a[11],
+    };
+    let with = |extra: &[f64]| [head.as_slice(), extra].concat();
+    let socs = [0.1, 0.15, 0.4, 0.6, 0.95, 1.0];
+    let soc_cases: Vec<Vec<f64>> = socs.iter().map(|&s| with(&[s])).collect();
+    pairs(
+        &ctx,
+        &k,
+        TestFn::ShepherdOcv,
+        &soc_cases,
+        |a| vec![pack_of(a).ocv(a[12])],
+        2e-6,
+        0.0,
+    );
+    let mut power_cases = Vec::new();
+    for &s in &socs {
+        for &p in &[0.0, 1e3, 1e5, -5e4, 3e5, -3e5, 2.5e6] {
+            power_cases.push(with(&[s, p]));
+        }
+    }
+    pairs(
+        &ctx,
+        &k,
+        TestFn::BatteryCurrentForPower,
+        &power_cases,
+        |a| {
+            let b = pack_of(a).current_for_power(a[12], a[13]);
+            vec![
+                b.current_a,
+                b.ocv_v,
+                b.voltage_v,
+                b.power_w,
+                b.loss_w,
+                f64::from(u8::from(b.limited)),
+            ]
+        },
+        2e-5,
+        1e-4,
+    );
+    let step_cases: Vec<Vec<f64>> = [(0.6, 128.6, 0.02), (0.3, -200.0, 0.001), (0.9, 0.0, 0.5)]
+        .iter()
+        .map(|&(s, i, dt)| with(&[s, i, dt]))
+        .collect();
+    pairs(
+        &ctx,
+        &k,
+        TestFn::SocStep,
+        &step_cases,
+        |a| vec![pack_of(a).soc_step(a[12], a[13], a[14])],
+        1e-6,
+        0.0,
+    );
+
+    // Engine: torque lag and fuel flow.
+    let lag: Vec<Vec<f64>> = [
+        (0.0, 600.0, 0.02, 0.3),
+        (400.0, 100.0, 0.001, 0.2),
+        (250.0, 250.0, 0.05, 0.3),
+        (100.0, 900.0, 2.0, 0.3),
+    ]
+    .iter()
+    .map(|&(t, c, dt, tau)| vec![t, c, dt, tau])
+    .collect();
+    pairs(
+        &ctx,
+        &k,
+        TestFn::EngineTorqueStep,
+        &lag,
+        |a| vec![torque_step(a[0], a[1], a[2], a[3])],
+        1e-5,
+        1e-3,
+    );
+    let fuel: Vec<Vec<f64>> = [(0.0, 0.4), (-5e3, 0.3), (1e5, 0.42), (157e3, 1e-9)]
+        .iter()
+        .map(|&(p, e)| vec![p, e, 43.0])
+        .collect();
+    pairs(
+        &ctx,
+        &k,
+        TestFn::FuelMassFlow,
+        &fuel,
+        |a| vec![fuel_mass_flow_kg_s(a[0], a[1], a[2])],
+        1e-6,
+        0.0,
+    );
+
+    // Supervisor: every mode from every mode, demands away from the thresholds.
+    let sup = Supervisor::new(&SupervisorParams::default(), 141.0, 157e3);
+    let sup_head = [
+        sup.p_d_min_w,
+        sup.p_d_opt_w,
+        sup.soc_low,
+        sup.soc_upp,
+        sup.p_b_max_w,
+        sup.eta_gen,
+        sup.p_gen_max_w,
+        0.0,
+    ];
+    let sup_of = |a: &[f64]| Supervisor {
+        p_d_min_w: a[0],
+        p_d_opt_w: a[1],
+        soc_low: a[2],
+        soc_upp: a[3],
+        p_b_max_w: a[4],
+        eta_gen: a[5],
+        p_gen_max_w: a[6],
+    };
+    let mode_of = |x: f64| match x as u32 {
+        0 => Mode::Battery,
+        1 => Mode::Hybrid,
+        _ => Mode::Max,
+    };
+    let top = sup.eta_gen * sup.p_d_opt_w + sup.p_b_max_w;
+    let demands = [
+        -2e4,
+        0.0,
+        0.5 * sup.p_d_min_w,
+        sup.p_d_min_w,
+        2.0 * sup.p_d_min_w,
+        0.95 * top,
+        1.05 * top,
+    ];
+    let mut mode_cases = Vec::new();
+    let mut power_cases = Vec::new();
+    for &s in &[0.2, 0.4, 0.6, 0.8, 0.9] {
+        for &d in &demands {
+            for m in 0..3 {
+                mode_cases.push([sup_head.as_slice(), &[s, d, f64::from(m)]].concat());
+                power_cases.push([sup_head.as_slice(), &[f64::from(m), s, d]].concat());
+            }
+        }
+    }
+    pairs(
+        &ctx,
+        &k,
+        TestFn::SupervisorMode,
+        &mode_cases,
+        |a| vec![sup_of(a).mode(a[8], a[9], mode_of(a[10])) as u32 as f64],
+        0.0,
+        0.0,
+    );
+    pairs(
+        &ctx,
+        &k,
+        TestFn::SupervisorGeneratorPower,
+        &power_cases,
+        |a| vec![sup_of(a).generator_power(mode_of(a[8]), a[9], a[10])],
+        1e-6,
+        1e-3,
+    );
+
+    // Transmissions: AMT hysteresis, stage torques, coupler, CVT choice.
+    let amt_cases: Vec<Vec<f64>> = [1.0, 2.9, 3.0, 3.2, 3.4, 8.0]
+        .iter()
+        .flat_map(|&v| {
+            (0..2).map(move |g| vec![1.5, 1.3, 12.0 / 3.6, 10.0 / 3.6, 0.97, v, f64::from(g)])
+        })
+        .collect();
+    pairs(
+        &ctx,
+        &k,
+        TestFn::AmtGear,
+        &amt_cases,
+        |a| {
+            let amt = Amt {
+                ratios: [a[0], a[1]],
+                shift_up_mps: a[2],
+                shift_down_mps: a[3],
+                eta: a[4],
+            };
+            vec![amt.gear(a[5], a[6] as usize) as f64]
+        },
+        0.0,
+        0.0,
+    );
+    let stage: Vec<Vec<f64>> = [(300.0, 2.53, 0.97), (-300.0, 2.53, 0.97), (0.0, 1.5, 0.9)]
+        .iter()
+        .map(|&(t, r, e)| vec![t, r, e])
+        .collect();
+    pairs(
+        &ctx,
+        &k,
+        TestFn::StageOutputTorque,
+        &stage,
+        |a| vec![stage_output_torque(a[0], a[1], a[2])],
+        1e-6,
+        0.0,
+    );
+    pairs(
+        &ctx,
+        &k,
+        TestFn::StageInputTorque,
+        &stage,
+        |a| vec![stage_input_torque(a[0], a[1], a[2])],
+        1e-6,
+        0.0,
+    );
+    let coupled: Vec<Vec<f64>> = [(300.0, 1.0, 200.0, 2.53), (-150.0, 1.3, 400.0, 1.0)]
+        .iter()
+        .map(|&(t1, r1, t2, r2)| vec![t1, r1, t2, r2, 0.98])
+        .collect();
+    pairs(
+        &ctx,
+        &k,
+        TestFn::Couple,
+        &coupled,
+        |a| vec![couple(a[0], a[1], a[2], a[3], a[4])],
+        1e-6,
+        1e-4,
+    );
+    let cvt = Cvt {
+        ratio_min: 1.2,
+        ratio_max: 7.0,
+        eta: 0.97,
+    };
+    for mt in MachineType::ALL {
+        let maps = f.lib.machine(mt);
+        let kk = 1.6;
+        let n_max = maps.motor.meta.max_speed_rpm;
+        let mut cases = Vec::new();
+        for &n_out in &[0.0, 300.0, 1100.0, 2400.0, 20000.0] {
+            for &t_out in &[0.0, 450.0, -900.0, 2200.0, 1e5] {
+                cases.push(vec![
+                    mt.index() as f64,
+                    kk,
+                    cvt.ratio_min,
+                    cvt.ratio_max,
+                    cvt.eta,
+                    n_max,
+                    n_out,
+                    t_out,
+                ]);
+            }
+        }
+        let input: Vec<[f32; TEST_INPUTS]> = cases.iter().map(|c| case(c)).collect();
+        let out = k.run(&ctx, TestFn::CvtChoose, &input).unwrap();
+        for (c, o) in cases.iter().zip(&out) {
+            let want = cvt.choose(maps, r(c[1]), r(c[6]), r(c[7]));
+            // The choice is an argmax: on a near-tie f32 may pick a neighbour of
+            // equal efficiency; the efficiency and feasibility must agree.
+            assert_eq!(o[5] == 1.0, want.feasible, "{mt} {c:?}");
+            assert!(
+                (f64::from(o[4]) - want.eta_electric).abs() <= 1e-5,
+                "{mt} {c:?}: η GPU {} vs CPU {}",
+                o[4],
+                want.eta_electric
+            );
+            if o[0] as usize == want.index {
+                for (g, w) in [
+                    (o[1], want.ratio),
+                    (o[2], want.motor_speed_rpm),
+                    (o[3], want.motor_torque_nm),
+                ] {
+                    assert!(
+                        (f64::from(g) - w).abs() <= 1e-5 * w.abs() + 1e-4,
+                        "{mt} {c:?}: GPU {g} vs CPU {w}"
+                    );
+                }
+            }
+        }
+    }
+
+    // Planetary power split: both loss directions and a stopped ring.
+    let split: Vec<Vec<f64>> = [
+        (1500.0, 600.0, 200.0),
+        (1200.0, 400.0, 900.0),
+        (1800.0, 0.0, 100.0),
+        (1000.0, 500.0, 0.0),
+        (900.0, -200.0, 300.0),
+    ]
+    .iter()
+    .map(|&(n, t, ring)| vec![2.53, 0.98, n, t, ring])
+    .collect();
+    pairs(
+        &ctx,
+        &k,
+        TestFn::SingleSplit,
+        &split,
+        |a| {
+            let s = single_split(
+                &PlanetarySet {
+                    k: a[0],
+                    eta0: a[1],
+                },
+                a[2],
+                a[3],
+                a[4],
+            );
+            vec![
+                s.generator_speed_rpm,
+                s.generator_torque_nm,
+                s.ring_output_nm,
+            ]
+        },
+        1e-5,
+        1e-3,
+    );
+
+    // Generator and machine efficiency on the test maps (both machine types).
+    for mt in MachineType::ALL {
+        let maps = f.lib.machine(mt);
+        let g = Generator::new(maps, 141.0, 0.0, 2300.0);
+        let mut cases = Vec::new();
+        for &n in &[0.0, 800.0, 1500.0, 2300.0] {
+            for &frac in &[0.0, 0.4, 0.9, 1.3] {
+                let t = frac * g.shaft_torque_max(maps, n);
+                cases.push(vec![mt.index() as f64, g.k, g.ratio, t, n]);
+            }
+        }
+        let gen_of = |a: &[f64]| Generator {
+            k: a[1],
+            ratio: a[2],
+        };
+        let max_cases: Vec<Vec<f64>> = cases.iter().map(|c| vec![c[0], c[1], c[2], c[4]]).collect();
+        pairs(
+            &ctx,
+            &k,
+            TestFn::GeneratorShaftTorqueMax,
+            &max_cases,
+            |a| vec![gen_of(a).shaft_torque_max(maps, a[3])],
+            1e-5,
+            1e-3,
+        );
+        pairs(
+            &ctx,
+            &k,
+            TestFn::GeneratorElectricPower,
+            &cases,
+            |a| {
+                let p = gen_of(a).electric_power(maps, a[3], a[4]);
+                vec![
+                    p.electric_w,
+                    p.speed_rpm,
+                    p.torque_nm,
+                    p.eta_electric,
+                    f64::from(u8::from(p.clamped)),
+                ]
+            },
+            2e-5,
+            1e-2,
+        );
+        let eta_cases: Vec<Vec<f64>> = [
+            (0.0, 0.0),
+            (3000.0, 120.0),
+            (-7000.0, -300.0),
+            (12000.0, 80.0),
+            (4000.0, 5000.0),
+        ]
+        .iter()
+        .map(|&(n, t)| vec![mt.index() as f64, 1.7, n, t])
+        .collect();
+        pairs(
+            &ctx,
+            &k,
+            TestFn::MachineEta,
+            &eta_cases,
+            |a| vec![machine_eta(maps, a[1], a[2], a[3])],
+            1e-5,
+            1e-6,
+        );
+    }
+    let el: Vec<Vec<f64>> = [(5e4, 0.9), (-5e4, 0.9), (1e4, 0.0), (-1e4, 0.0)]
+        .iter()
+        .map(|&(p, e)| vec![p, e])
+        .collect();
+    pairs(
+        &ctx,
+        &k,
+        TestFn::GeneratorElectric,
+        &el,
+        |a| vec![generator_electric(a[0], a[1])],
+        1e-6,
+        1e-3,
+    );
+    let wheel: Vec<Vec<f64>> = [
+        (12e3, 0.8, 20.0, 0.95),
+        (-8e3, 0.8, 20.0, 0.95),
+        (5e3, 0.7, 15.0, 0.0),
+        (-5e3, 0.7, 15.0, 0.2),
+    ]
+    .iter()
+    .map(|&(f, rad, i, e)| vec![f, rad, i, e])
+    .collect();
+    pairs(
+        &ctx,
+        &k,
+        TestFn::MotorTorqueForWheel,
+        &wheel,
+        |a| vec![motor_torque_for_wheel(a[0], a[1], a[2], a[3])],
+        1e-6,
+        1e-4,
+    );
+}

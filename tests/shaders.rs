@@ -35,8 +35,8 @@ fn composed(path: &Path) -> String {
     let name = path.file_name().unwrap().to_string_lossy();
     if name.starts_with("test_") {
         format!("{LANE_WGSL}\n{text}")
-    } else if name == "lane.wgsl" {
-        // The kernel is lane.wgsl with the generated lane-state accessors.
+    } else if name == "lane.wgsl" || name == "hybrid.wgsl" {
+        // The kernel is lane.wgsl, hybrid.wgsl and the generated lane-state accessors.
         LANE_WGSL.to_string()
     } else {
         text
@@ -58,8 +58,9 @@ fn embedded_shaders_are_the_files() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
     assert_eq!(
         format!(
-            "{}\n{}",
+            "{}\n{}\n{}",
             std::fs::read_to_string(dir.join("lane.wgsl")).unwrap(),
+            std::fs::read_to_string(dir.join("hybrid.wgsl")).unwrap(),
             std::fs::read_to_string(dir.join("generated/state.wgsl")).unwrap()
         ),
         LANE_WGSL

@@ -7,7 +7,13 @@
 //! offset); tests/shaders.rs compares every WGSL member with it in both
 //! directions, so a field added, dropped or moved on one side fails the tests.
 
+use crate::maps::MachineType;
 use crate::model::drivetrain::{Drivetrain, GearboxMap, MAX_UNITS, MAX_WHEELS};
+use crate::model::hybrid::battery::ShepherdPack;
+use crate::model::hybrid::generator::Generator;
+use crate::model::hybrid::planetary::PlanetarySet;
+use crate::model::hybrid::supervisor::Supervisor;
+use crate::model::hybrid::transmission::{Amt, Cvt};
 use crate::model::lane::{PreparedCycle, Vehicle};
 use crate::model::tire::TireCurve;
 use crate::params::{SimParams, SlipControl, SoilCoefficients, Tire, G};
@@ -352,6 +358,128 @@ impl GpuGlobals {
 /// A block's WGSL name, size and field table.
 pub type LayoutEntry = (&'static str, usize, &'static [(&'static str, usize)]);
 
+// ---- hybrid components (shaders/hybrid.wgsl) ----
+
+gpu_struct! {
+    GpuShepherdPack as "ShepherdPack" {
+        n_series: f32, cell_e0_v: f32, cell_k_v: f32, cell_a_v: f32,
+        cell_b_per_ah: f32, cell_capacity_ah: f32, r_pack_ohm: f32, capacity_ah: f32,
+        discharge_max_w: f32, charge_max_w: f32, soc_min: f32, soc_max: f32,
+    }
+}
+
+impl GpuShepherdPack {
+    pub fn new(b: &ShepherdPack) -> Self {
+        Self {
+            n_series: b.n_series as f32,
+            cell_e0_v: b.cell_e0_v as f32,
+            cell_k_v: b.cell_k_v as f32,
+            cell_a_v: b.cell_a_v as f32,
+            cell_b_per_ah: b.cell_b_per_ah as f32,
+            cell_capacity_ah: b.cell_capacity_ah as f32,
+            r_pack_ohm: b.r_pack_ohm as f32,
+            capacity_ah: b.capacity_ah as f32,
+            discharge_max_w: b.discharge_max_w as f32,
+            charge_max_w: b.charge_max_w as f32,
+            soc_min: b.soc_min as f32,
+            soc_max: b.soc_max as f32,
+        }
+    }
+    /// The block as the 12 floats of its WGSL struct, in member order.
+    pub fn as_floats(&self) -> [f32; 12] {
+        bytemuck::cast(*self)
+    }
+}
+
+gpu_struct! {
+    GpuSupervisor as "Supervisor" {
+        p_d_min_w: f32, p_d_opt_w: f32, soc_low: f32, soc_upp: f32,
+        p_b_max_w: f32, eta_gen: f32, p_gen_max_w: f32, _pad0: f32,
+    }
+}
+
+impl GpuSupervisor {
+    pub fn new(s: &Supervisor) -> Self {
+        Self {
+            p_d_min_w: s.p_d_min_w as f32,
+            p_d_opt_w: s.p_d_opt_w as f32,
+            soc_low: s.soc_low as f32,
+            soc_upp: s.soc_upp as f32,
+            p_b_max_w: s.p_b_max_w as f32,
+            eta_gen: s.eta_gen as f32,
+            p_gen_max_w: s.p_gen_max_w as f32,
+            _pad0: 0.0,
+        }
+    }
+}
+
+gpu_struct! {
+    GpuAmt as "Amt" {
+        ratio_1: f32, ratio_2: f32, shift_up_mps: f32, shift_down_mps: f32,
+        eta: f32, _pad0: f32, _pad1: f32, _pad2: f32,
+    }
+}
+
+impl GpuAmt {
+    pub fn new(a: &Amt) -> Self {
+        Self {
+            ratio_1: a.ratios[0] as f32,
+            ratio_2: a.ratios[1] as f32,
+            shift_up_mps: a.shift_up_mps as f32,
+            shift_down_mps: a.shift_down_mps as f32,
+            eta: a.eta as f32,
+            _pad0: 0.0,
+            _pad1: 0.0,
+            _pad2: 0.0,
+        }
+    }
+}
+
+gpu_struct! {
+    GpuCvt as "Cvt" { ratio_min: f32, ratio_max: f32, eta: f32, _pad0: f32 }
+}
+
+impl GpuCvt {
+    pub fn new(c: &Cvt) -> Self {
+        Self {
+            ratio_min: c.ratio_min as f32,
+            ratio_max: c.ratio_max as f32,
+            eta: c.eta as f32,
+            _pad0: 0.0,
+        }
+    }
+}
+
+gpu_struct! {
+    GpuPlanetarySet as "PlanetarySet" { k: f32, eta0: f32, _pad0: f32, _pad1: f32 }
+}
+
+impl GpuPlanetarySet {
+    pub fn new(s: &PlanetarySet) -> Self {
+        Self {
+            k: s.k as f32,
+            eta0: s.eta0 as f32,
+            _pad0: 0.0,
+            _pad1: 0.0,
+        }
+    }
+}
+
+gpu_struct! {
+    GpuGenerator as "Generator" { k: f32, ratio: f32, machine: u32, _pad0: u32 }
+}
+
+impl GpuGenerator {
+    pub fn new(g: &Generator, machine: MachineType) -> Self {
+        Self {
+            k: g.k as f32,
+            ratio: g.ratio as f32,
+            machine: machine.index() as u32,
+            _pad0: 0,
+        }
+    }
+}
+
 /// Every block with its table, for the layout test.
 pub fn all_layouts() -> Vec<LayoutEntry> {
     fn one<T: GpuLayout>() -> LayoutEntry {
@@ -370,6 +498,12 @@ pub fn all_layouts() -> Vec<LayoutEntry> {
         one::<GpuDrivetrain>(),
         one::<GpuTireCurve>(),
         one::<GpuCycle>(),
+        one::<GpuShepherdPack>(),
+        one::<GpuSupervisor>(),
+        one::<GpuAmt>(),
+        one::<GpuCvt>(),
+        one::<GpuPlanetarySet>(),
+        one::<GpuGenerator>(),
     ]
 }
 

@@ -23,10 +23,12 @@ pub use dispatch::GpuFailure;
 
 use serde::{Deserialize, Serialize};
 
-/// The lane kernel, embedded so the binary runs from anywhere: lane.wgsl and
-/// the generated lane-state accessors.
+/// The lane kernel, embedded so the binary runs from anywhere: lane.wgsl, the
+/// hybrid components and the generated lane-state accessors.
 pub const LANE_WGSL: &str = concat!(
     include_str!("../../shaders/lane.wgsl"),
+    "\n",
+    include_str!("../../shaders/hybrid.wgsl"),
     "\n",
     include_str!("../../shaders/generated/state.wgsl")
 );

@@ -150,7 +150,7 @@ impl HybridState {
 }
 
 /// η_inverter·η_motor of a machine (k·maps) at |n|, |T| clamped to its envelope.
-fn machine_eta(maps: &MachineMaps, k: f64, speed_rpm: f64, torque_nm: f64) -> f64 {
+pub fn machine_eta(maps: &MachineMaps, k: f64, speed_rpm: f64, torque_nm: f64) -> f64 {
     let sp = at_speed(maps, speed_rpm.abs());
     let t = (torque_nm.abs() / k).min(sp.torque_max_ref_nm);
     let g = &maps.motor.grid;
@@ -166,7 +166,7 @@ fn machine_eta(maps: &MachineMaps, k: f64, speed_rpm: f64, torque_nm: f64) -> f6
 
 /// Electric power of a machine for a mechanical power it takes in (P_mech > 0:
 /// generating, the bus gets P·η; < 0: motoring, the bus pays P/η).
-fn generator_electric(p_mech_in_w: f64, eta: f64) -> f64 {
+pub fn generator_electric(p_mech_in_w: f64, eta: f64) -> f64 {
     if p_mech_in_w >= 0.0 {
         p_mech_in_w * eta
     } else {
@@ -252,7 +252,7 @@ fn motor_ratio(
 }
 
 /// Motor torque for a wheel force through its chain (inverse of `wheel_torque`).
-fn motor_torque_for_wheel(force_n: f64, radius_m: f64, ratio: f64, eta_mech: f64) -> f64 {
+pub fn motor_torque_for_wheel(force_n: f64, radius_m: f64, ratio: f64, eta_mech: f64) -> f64 {
     let tw = force_n * radius_m;
     if tw >= 0.0 {
         tw / (ratio * eta_mech.max(ETA_FLOOR))
