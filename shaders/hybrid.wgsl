@@ -3,6 +3,8 @@
 // into the kernel after lane.wgsl (it uses the machine-map lookups there).
 
 const CVT_STEPS: u32 = 32u;
+// The engine map's set in the maps texture and `globals.grids` (after the machines).
+const ENGINE_MAP: u32 = 2u;
 const MODE_BATTERY: u32 = 0u;
 const MODE_HYBRID: u32 = 1u;
 const MODE_MAX: u32 = 2u;
@@ -114,6 +116,92 @@ fn fuel_mass_flow(power_w: f32, eta: f32, fuel_lhv_mj_kg: f32) -> f32 {
         return 0.0;
     }
     return power_w / (fuel_lhv_mj_kg * 1e6 * max(eta, 1e-6));
+}
+
+// EngineSize::torque_max: k·T_max,ref(n), linear between grid speeds.
+fn engine_torque_max(k: f32, speed_rpm: f32) -> f32 {
+    return k * envelope_torque_max(ENGINE_MAP, speed_rpm);
+}
+
+// EngineSize::efficiency: η_ref(n, T/k), T/k clamped to [0, T_max,ref(n)].
+fn engine_efficiency(k: f32, speed_rpm: f32, torque_nm: f32) -> f32 {
+    let sp = at_speed(ENGINE_MAP, speed_rpm);
+    let g = globals.grids[ENGINE_MAP];
+    let t = grid_cell(clamp(torque_nm / k, 0.0, sp.torque_max_ref_nm), g.torque_step_nm, g.n_torque);
+    return bilinear(ENGINE_MAP, Cell(sp.i, t.i, sp.a, t.w))[CHANNEL_MOTOR];
+}
+
+// fuel_at_point_kg_s: the flow at (n, T), T held at ≥ k·ΔT; 0 when n ≤ 0.
+fn fuel_at_point(k: f32, fuel_lhv_mj_kg: f32, speed_rpm: f32, torque_nm: f32) -> f32 {
+    if speed_rpm <= 0.0 {
+        return 0.0;
+    }
+    let t = max(torque_nm, k * globals.grids[ENGINE_MAP].torque_step_nm);
+    return fuel_mass_flow(t * speed_rpm * PI / 30.0, engine_efficiency(k, speed_rpm, t), fuel_lhv_mj_kg);
+}
+
+struct OperatingPoint {
+    speed_rpm: f32,
+    torque_nm: f32,
+    power_w: f32,
+    eta: f32,
+    clamped: bool,
+}
+
+// best_operating_point_within: over the map's grid speeds in [max(n_lo, idle),
+// min(n_hi, rated)], T = P/ω within full load, the highest η (the lowest speed
+// on a tie); none carries P: full load at the lowest speed within 1e-6 of the
+// most power; an empty
+// window: the grid speed nearest to it.
+fn best_operating_point_within(k: f32, idle_rpm: f32, rated_rpm: f32, power_w: f32, n_lo: f32, n_hi: f32) -> OperatingPoint {
+    if power_w <= 0.0 {
+        return OperatingPoint(0.0, 0.0, 0.0, 0.0, false);
+    }
+    let g = globals.grids[ENGINE_MAP];
+    let env = ENGINE_MAP * LAYERS_PER_MACHINE + LAYER_ENVELOPE;
+    let tol = 1e-3 * g.speed_step_rpm;
+    let lo = max(n_lo, idle_rpm);
+    let hi = min(n_hi, rated_rpm);
+    if lo <= hi + tol {
+        var best = OperatingPoint(0.0, 0.0, 0.0, 0.0, false);
+        var have_best = false;
+        var strongest = OperatingPoint(0.0, 0.0, 0.0, 0.0, true);
+        for (var i = 0u; i < g.n_speed; i++) {
+            let n = f32(i) * g.speed_step_rpm;
+            if n < lo - tol || n > hi + tol {
+                continue;
+            }
+            let w = n * PI / 30.0;
+            let t_max = k * texel(env, i, 0u).x;
+            if t_max * w > strongest.power_w * (1.0 + 1e-6) {
+                strongest = OperatingPoint(n, t_max, t_max * w, engine_efficiency(k, n, t_max), true);
+            }
+            let t = power_w / w;
+            if t > t_max {
+                continue;
+            }
+            let eta = engine_efficiency(k, n, t);
+            if !have_best || eta > best.eta {
+                best = OperatingPoint(n, t, power_w, eta, false);
+                have_best = true;
+            }
+        }
+        if have_best {
+            return best;
+        }
+        if strongest.power_w > 0.0 {
+            return strongest;
+        }
+    }
+    var n_target = lo;
+    if lo > hi {
+        n_target = min(lo, rated_rpm);
+    }
+    let i = min(u32(round(n_target / g.speed_step_rpm)), g.n_speed - 1u);
+    let n = f32(i) * g.speed_step_rpm;
+    let w = n * PI / 30.0;
+    let t = min(power_w / w, k * texel(env, i, 0u).x);
+    return OperatingPoint(n, t, t * w, engine_efficiency(k, n, t), true);
 }
 
 // ---- supervisor.rs ----------------------------------------------------------

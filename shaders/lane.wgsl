@@ -107,16 +107,16 @@ struct Grid {            // GpuGrid, 16 bytes
     torque_step_nm: f32, // 12
 }
 
-struct Globals {         // GpuGlobals, 256 bytes
+struct Globals {         // GpuGlobals, 272 bytes
     soil: Soil,          // 0
     tractor: Tractor,    // 48
     sim: Sim,            // 144
     control: Control,    // 176
-    grids: array<Grid, 2>, // 208
-    g: f32,              // 240
+    grids: array<Grid, 3>, // 208: psm, im, engine
+    g: f32,              // 256
     // 1.0, unknown to the compiler: keeps Kahan's (t − s) − y from being
     // simplified to 0 (Mesa's NIR does that to inexact float ops).
-    one: f32,            // 244
+    one: f32,            // 260
     _pad0: f32,
     _pad1: f32,
 }

@@ -60,6 +60,10 @@ const TF_GENERATOR_ELECTRIC_POWER: u32 = 52u;
 const TF_MACHINE_ETA: u32 = 53u;
 const TF_GENERATOR_ELECTRIC: u32 = 54u;
 const TF_MOTOR_TORQUE_FOR_WHEEL: u32 = 55u;
+const TF_ENGINE_TORQUE_MAX: u32 = 56u;
+const TF_ENGINE_EFFICIENCY: u32 = 57u;
+const TF_FUEL_AT_POINT: u32 = 58u;
+const TF_BEST_OPERATING_POINT_WITHIN: u32 = 59u;
 
 struct TestCase {
     function: u32,
@@ -455,6 +459,27 @@ fn run_case(f: u32, i: u32) -> array<f32, 8> {
         }
         case TF_MOTOR_TORQUE_FOR_WHEEL: {
             o[0] = motor_torque_for_wheel(arg(i, 0u), arg(i, 1u), arg(i, 2u), arg(i, 3u));
+        }
+        case TF_ENGINE_TORQUE_MAX: {
+            // k 0, speed 1
+            o[0] = engine_torque_max(arg(i, 0u), arg(i, 1u));
+        }
+        case TF_ENGINE_EFFICIENCY: {
+            // k 0, speed 1, torque 2
+            o[0] = engine_efficiency(arg(i, 0u), arg(i, 1u), arg(i, 2u));
+        }
+        case TF_FUEL_AT_POINT: {
+            // k 0, fuel LHV 1, speed 2, torque 3
+            o[0] = fuel_at_point(arg(i, 0u), arg(i, 1u), arg(i, 2u), arg(i, 3u));
+        }
+        case TF_BEST_OPERATING_POINT_WITHIN: {
+            // k 0, idle 1, rated 2, power 3, window 4..6
+            let op = best_operating_point_within(arg(i, 0u), arg(i, 1u), arg(i, 2u), arg(i, 3u), arg(i, 4u), arg(i, 5u));
+            o[0] = op.speed_rpm;
+            o[1] = op.torque_nm;
+            o[2] = op.power_w;
+            o[3] = op.eta;
+            o[4] = select(0.0, 1.0, op.clamped);
         }
         default: {
             o[0] = -12345.0;

@@ -1812,3 +1812,108 @@ fn hybrid_component_functions_match_their_rust_twins() {
         1e-4,
     );
 }
+
+/// The engine map in the texture (its own grid after the machines) and the
+/// engine functions on it, next to their Rust twins.
+#[test]
+fn engine_functions_match_their_rust_twins() {
+    use tractor_sweep::model::hybrid::engine::{
+        best_operating_point_within, fuel_at_point_kg_s, EngineSize,
+    };
+    let Some(ctx) = context() else { return };
+    let f = fixture();
+    let k = kernel(&ctx, &f);
+    let map = &f.lib.engine;
+    let (idle, rated) = (map.meta.idle_speed_rpm, map.meta.rated_speed_rpm);
+    for size in [1.0, 0.62] {
+        let e = EngineSize { k: size };
+        let speeds = [0.0, 800.0, 1234.5, 1777.0, 2300.0, 2611.0, 9000.0];
+        let tmax: Vec<Vec<f64>> = speeds.iter().map(|&n| vec![size, n]).collect();
+        pairs(
+            &ctx,
+            &k,
+            TestFn::EngineTorqueMax,
+            &tmax,
+            |a| vec![EngineSize { k: a[0] }.torque_max(map, a[1])],
+            1e-6,
+            1e-3,
+        );
+        let mut points = Vec::new();
+        for &n in &speeds[1..6] {
+            for &frac in &[0.0, 0.03, 0.37, 0.81, 1.0 - 1e-3, 1.4] {
+                points.push(vec![size, n, frac * e.torque_max(map, n)]);
+            }
+        }
+        pairs(
+            &ctx,
+            &k,
+            TestFn::EngineEfficiency,
+            &points,
+            |a| vec![EngineSize { k: a[0] }.efficiency(map, a[1], a[2])],
+            1e-5,
+            1e-6,
+        );
+        let mut fuel: Vec<Vec<f64>> = points
+            .iter()
+            .map(|p| vec![p[0], 43.0, p[1], p[2]])
+            .collect();
+        fuel.push(vec![size, 43.0, 0.0, 300.0]);
+        pairs(
+            &ctx,
+            &k,
+            TestFn::FuelAtPoint,
+            &fuel,
+            |a| {
+                vec![fuel_at_point_kg_s(
+                    map,
+                    &EngineSize { k: a[0] },
+                    a[2],
+                    a[3],
+                    a[1],
+                )]
+            },
+            2e-5,
+            1e-9,
+        );
+        let mut cases = Vec::new();
+        for &p in &[0.0, 5e3, 40e3, 110e3, 150e3, 4e5] {
+            for &(lo, hi) in &[
+                (0.0, f64::INFINITY),
+                (1210.0, 1630.0),
+                (2500.0, 3000.0),
+                (0.0, 500.0),
+                (1501.0, 1502.0),
+            ] {
+                cases.push(vec![size, idle, rated, p, lo, hi]);
+            }
+        }
+        let input: Vec<[f32; TEST_INPUTS]> = cases.iter().map(|c| case(c)).collect();
+        let out = k
+            .run(&ctx, TestFn::BestOperatingPointWithin, &input)
+            .unwrap();
+        for (c, o) in cases.iter().zip(&out) {
+            let want = best_operating_point_within(
+                map,
+                &EngineSize { k: r(c[0]) },
+                r(c[3]),
+                r(c[4]),
+                r(c[5]),
+            );
+            // An argmax over grid speeds: on a near-tie f32 may pick a
+            // neighbour of equal efficiency; η, power and the flag must agree.
+            let what = format!("k {size} {c:?}: GPU {o:?} vs CPU {want:?}");
+            assert_eq!(o[4] == 1.0, want.clamped, "{what}");
+            assert!((f64::from(o[3]) - want.eta).abs() <= 1e-5, "{what}");
+            assert!(
+                (f64::from(o[2]) - want.power_w).abs() <= 2e-5 * want.power_w + 1e-3,
+                "{what}"
+            );
+            if f64::from(o[0]) == want.speed_rpm {
+                assert!(
+                    (f64::from(o[1]) - want.torque_nm).abs() <= 2e-5 * want.torque_nm + 1e-3,
+                    "{what}"
+                );
+            }
+        }
+    }
+}

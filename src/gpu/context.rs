@@ -331,12 +331,12 @@ impl GpuContext {
         need(
             "max_texture_array_layers",
             limits.max_texture_array_layers.into(),
-            (2 * super::layout::LAYERS_PER_MACHINE).into(),
+            (super::layout::MAP_SETS as u32 * super::layout::LAYERS_PER_MACHINE).into(),
         )?;
         need(
             "max_uniform_buffer_binding_size",
             limits.max_uniform_buffer_binding_size,
-            256,
+            std::mem::size_of::<super::layout::GpuGlobals>() as u64,
         )?;
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("tractor-sweep"),

@@ -197,15 +197,31 @@ fn machine_grid(m: &MachineMaps, t: MachineType) -> Result<GpuGrid> {
 
 /// The maps as one Rgba32Float 2-D array texture (see `layout::LAYER_*`): one
 /// fetch reads the four maps of a machine at a grid point.
+fn engine_grid(e: &crate::maps::engine::EngineMap) -> Result<GpuGrid> {
+    let g = e.grid;
+    if g.n_speed < 2 || g.n_torque < 2 {
+        return Err(Error::Gpu(format!(
+            "engine map grid {g:?} has fewer than 2 points"
+        )));
+    }
+    Ok(GpuGrid {
+        n_speed: g.n_speed as u32,
+        n_torque: g.n_torque as u32,
+        speed_step_rpm: g.speed_step_rpm as f32,
+        torque_step_nm: g.torque_step_nm as f32,
+    })
+}
+
 fn maps_texture_view(
     device: &wgpu::Device,
     queue: &wgpu::Queue,
     lib: &Library,
     limits: &wgpu::Limits,
-) -> Result<(wgpu::TextureView, [GpuGrid; 2])> {
+) -> Result<(wgpu::TextureView, [GpuGrid; layout::MAP_SETS])> {
     let grids = [
         machine_grid(&lib.psm, MachineType::Psm)?,
         machine_grid(&lib.im, MachineType::Im)?,
+        engine_grid(&lib.engine)?,
     ];
     let width = grids.iter().map(|g| g.n_speed).max().unwrap_or(2);
     let height = grids.iter().map(|g| g.n_torque).max().unwrap_or(2);
@@ -215,7 +231,7 @@ fn maps_texture_view(
             limits.max_texture_dimension_2d
         )));
     }
-    let layers = 2 * layout::LAYERS_PER_MACHINE;
+    let layers = layout::MAP_SETS as u32 * layout::LAYERS_PER_MACHINE;
     let size = wgpu::Extent3d {
         width,
         height,
@@ -255,6 +271,20 @@ fn maps_texture_view(
         for (i, &t) in m.motor.torque_max_nm.iter().enumerate() {
             plane[i][0] = t as f32;
         }
+    }
+    // The engine map: η_d in channel 0 of its maps layer, its full load in its envelope layer.
+    let e = &lib.engine;
+    let base = layout::ENGINE_MAP as usize * layout::LAYERS_PER_MACHINE as usize;
+    let plane = &mut texels[(base + layout::LAYER_MAPS as usize) * w * h..][..w * h];
+    let n = e.grid.n_speed;
+    for j in 0..e.grid.n_torque {
+        for i in 0..n {
+            plane[j * w + i][0] = e.eta[j * n + i] as f32;
+        }
+    }
+    let plane = &mut texels[(base + layout::LAYER_ENVELOPE as usize) * w * h..][..w * h];
+    for (i, &t) in e.torque_max_nm.iter().enumerate() {
+        plane[i][0] = t as f32;
     }
     queue.write_texture(
         wgpu::TexelCopyTextureInfo {
@@ -679,10 +709,14 @@ pub enum TestFn {
     MachineEta = 53,
     GeneratorElectric = 54,
     MotorTorqueForWheel = 55,
+    EngineTorqueMax = 56,
+    EngineEfficiency = 57,
+    FuelAtPoint = 58,
+    BestOperatingPointWithin = 59,
 }
 
 impl TestFn {
-    pub const ALL: [TestFn; 56] = [
+    pub const ALL: [TestFn; 60] = [
         TestFn::MobilityNumber,
         TestFn::MultipassConeIndex,
         TestFn::TractionAmplitude,
@@ -739,6 +773,10 @@ impl TestFn {
         TestFn::MachineEta,
         TestFn::GeneratorElectric,
         TestFn::MotorTorqueForWheel,
+        TestFn::EngineTorqueMax,
+        TestFn::EngineEfficiency,
+        TestFn::FuelAtPoint,
+        TestFn::BestOperatingPointWithin,
     ];
     /// The WGSL constant naming it.
     pub fn wgsl_name(self) -> &'static str {
@@ -799,6 +837,10 @@ impl TestFn {
             TestFn::MachineEta => "TF_MACHINE_ETA",
             TestFn::GeneratorElectric => "TF_GENERATOR_ELECTRIC",
             TestFn::MotorTorqueForWheel => "TF_MOTOR_TORQUE_FOR_WHEEL",
+            TestFn::EngineTorqueMax => "TF_ENGINE_TORQUE_MAX",
+            TestFn::EngineEfficiency => "TF_ENGINE_EFFICIENCY",
+            TestFn::FuelAtPoint => "TF_FUEL_AT_POINT",
+            TestFn::BestOperatingPointWithin => "TF_BEST_OPERATING_POINT_WITHIN",
         }
     }
 }

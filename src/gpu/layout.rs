@@ -23,6 +23,10 @@ use bytemuck::{Pod, Zeroable};
 /// texel (i, j) holds the η of the `CHANNEL_*` maps at grid point (i, j), and
 /// the envelope, whose row 0 channel 0 holds T_max at each speed grid point.
 pub const LAYERS_PER_MACHINE: u32 = 2;
+/// Map sets in the texture: the machine types (`MachineType::index()`), then the engine.
+pub const MAP_SETS: usize = 3;
+/// The engine map's set: η_d in `CHANNEL_MOTOR` of its maps layer, full load in its envelope layer.
+pub const ENGINE_MAP: u32 = 2;
 pub const LAYER_MAPS: u32 = 0;
 pub const LAYER_ENVELOPE: u32 = 1;
 pub const CHANNEL_MOTOR: u32 = 0;
@@ -189,8 +193,8 @@ gpu_struct! {
         tractor: GpuTractor,
         sim: GpuSim,
         control: GpuControl,
-        /// Indexed by `MachineType::index()`.
-        grids: [GpuGrid; 2],
+        /// Indexed by `MachineType::index()`, then `ENGINE_MAP`.
+        grids: [GpuGrid; MAP_SETS],
         g: f32,
         /// 1.0, opaque to shader compilers (see `kahan_add` in lane.wgsl).
         one: f32,
@@ -340,7 +344,7 @@ pub fn max_steps(c: &PreparedCycle, sim: &SimParams) -> u32 {
 }
 
 impl GpuGlobals {
-    pub fn new(vehicle: &Vehicle, sim: &SimParams, grids: [GpuGrid; 2]) -> Self {
+    pub fn new(vehicle: &Vehicle, sim: &SimParams, grids: [GpuGrid; MAP_SETS]) -> Self {
         Self {
             soil: GpuSoil::new(&vehicle.soil),
             tractor: GpuTractor::new(vehicle),

@@ -97,7 +97,8 @@ impl OperatingPoint {
 /// (on a tie the lowest speed). A fixed grid makes it deterministic and a
 /// bounded loop on the GPU: with the project's map 66 speeds, one envelope and
 /// one bilinear lookup each. P ≤ 0: the engine is off. P above the full-load
-/// power at every speed: full load at the speed of most power, `clamped`.
+/// power at every speed: full load at the lowest speed within 1e-6 of the
+/// most power, `clamped`.
 pub fn best_operating_point(map: &EngineMap, size: &EngineSize, power_w: f64) -> OperatingPoint {
     best_operating_point_within(
         map,
@@ -157,7 +158,9 @@ pub fn best_operating_point_within(
         }
         let w = n * PI / 30.0;
         let t_max = size.k * map.torque_max_nm[i];
-        if t_max * w > strongest.power_w {
+        // Above rated torque the full load is constant power: the lowest speed
+        // of that plateau, not a rounding-dependent one (the GPU twin agrees).
+        if t_max * w > strongest.power_w * (1.0 + 1e-6) {
             strongest = OperatingPoint {
                 speed_rpm: n,
                 torque_nm: t_max,
