@@ -395,3 +395,344 @@ fn motor_torque_for_wheel(force_n: f32, radius_m: f32, ratio: f32, eta_mech: f32
     }
     return tw * max(eta_mech, ETA_GENERATING_FLOOR) / ratio;
 }
+
+// ---- lane.rs: the hybrid lane ----------------------------------------------
+
+const HYBRID_SERIES_AMT: u32 = 0u;
+const HYBRID_SERIES_CVT: u32 = 1u;
+const RPM: f32 = 30.0 / PI;
+
+struct HybridTrain {      // GpuHybrid (HybridTrain), 208 bytes
+    kind: u32,
+    engine_k: f32,
+    tau_s: f32,
+    fuel_lhv_mj_kg: f32,
+    idle_rpm: f32,
+    rated_rpm: f32,
+    soc_initial: f32,
+    out_ratio: f32,
+    eta_axle: f32,
+    generator_max_rpm: f32,
+    motor_max_rpm: f32,
+    aux_w: f32,
+    generator: Generator,
+    pack: ShepherdPack,
+    supervisor: Supervisor,
+    amt: Amt,
+    cvt: Cvt,
+    planetary: PlanetarySet,
+}
+
+// Indexed by candidate, as `drivetrains`.
+@group(0) @binding(10) var<storage, read> hybrids: array<HybridTrain>;
+
+// HybridState and HybridSums (SOC and sums as Kahan pairs).
+struct HybridLaneState {
+    soc: vec2<f32>,
+    engine_speed: f32,
+    engine_torque: f32,
+    demand_w: f32,
+    out_torque: f32,
+    fuel: vec2<f32>,
+    e_engine: vec2<f32>,
+    e_generator: vec2<f32>,
+    e_ring: vec2<f32>,
+    e_set_loss: vec2<f32>,
+    e_bat_out: vec2<f32>,
+    e_bat_in: vec2<f32>,
+    e_bat_chem: vec2<f32>,
+    e_bat_loss: vec2<f32>,
+    e_motor_el_in: vec2<f32>,
+    e_motor_mech_out: vec2<f32>,
+    e_motor_mech_in: vec2<f32>,
+    e_motor_el_rec: vec2<f32>,
+    e_unserved: vec2<f32>,
+    e_dumped: vec2<f32>,
+    e_motor_el: vec2<f32>,
+    e_gen_loss: vec2<f32>,
+    e_trans_loss: vec2<f32>,
+    mode: u32,
+    gear: u32,
+    mode_steps: array<u32, 3>,
+}
+
+fn is_split(h: HybridTrain) -> bool {
+    return h.kind >= 2u;
+}
+
+// engine_stage: the supervisor's mode and power, the engine's point (in a
+// split within the speeds the sun's generator can turn at) and its lagged
+// torque; false when the engine is off.
+fn hybrid_engine(h: HybridTrain, hs: ptr<function, HybridLaneState>, ring_rpm: f32) -> bool {
+    let sup = h.supervisor;
+    let soc = (*hs).soc.x;
+    let mode = supervisor_mode(sup, soc, (*hs).demand_w, (*hs).mode);
+    (*hs).mode = mode;
+    let p_e = supervisor_generator_power(sup, mode, soc, (*hs).demand_w) / sup.eta_gen;
+    if mode == MODE_BATTERY || p_e <= 0.0 {
+        (*hs).engine_speed = 0.0;
+        (*hs).engine_torque = 0.0;
+        return false;
+    }
+    var lo = 0.0;
+    var hi = 3.0e38;
+    let kk = h.planetary.k;
+    if is_split(h) {
+        lo = (kk * ring_rpm - h.generator_max_rpm) / (1.0 + kk);
+        hi = (h.generator_max_rpm + kk * ring_rpm) / (1.0 + kk);
+    }
+    let op = best_operating_point_within(h.engine_k, h.idle_rpm, h.rated_rpm, p_e, lo, hi);
+    let n = op.speed_rpm;
+    var t_cap = engine_torque_max(h.engine_k, n);
+    if is_split(h) {
+        let n_sun = (1.0 + kk) * n - kk * ring_rpm;
+        let t_sun = h.generator.k * at_speed(h.generator.machine, abs(n_sun)).torque_max_ref_nm;
+        t_cap = min(t_cap, t_sun * (1.0 + kk));
+    } else {
+        t_cap = min(t_cap, generator_shaft_torque_max(h.generator, n));
+    }
+    (*hs).engine_speed = n;
+    (*hs).engine_torque = min(engine_torque_step((*hs).engine_torque, min(op.torque_nm, t_cap), globals.sim.dt_s, h.tau_s), t_cap);
+    return true;
+}
+
+// motor_ratio: the AMT's gear, the CVT's choice or the fixed ratio.
+fn hybrid_motor_ratio(h: HybridTrain, u: Unit, hs: ptr<function, HybridLaneState>, v_mps: f32, wheel_rpm: f32) -> f32 {
+    if h.kind == HYBRID_SERIES_AMT {
+        (*hs).gear = amt_gear(h.amt, v_mps, (*hs).gear);
+        return u.ratio[(*hs).gear];
+    }
+    if h.kind == HYBRID_SERIES_CVT {
+        let c = cvt_choose(h.cvt, u.machine, u.k, h.motor_max_rpm, wheel_rpm * h.out_ratio, (*hs).out_torque);
+        return c.ratio * h.out_ratio;
+    }
+    return u.ratio[0];
+}
+
+// The engine side's powers over the step: (engine shaft, generator electric,
+// ring) in W; adds the set's and generator's losses.
+fn hybrid_generation(h: HybridTrain, hs: ptr<function, HybridLaneState>, engine_on: bool, sp: SplitPoint, om_w: f32, w: f32) -> vec3<f32> {
+    if !engine_on {
+        return vec3<f32>(0.0);
+    }
+    let n_e = (*hs).engine_speed;
+    let t_e = (*hs).engine_torque;
+    let om_e = n_e / RPM;
+    if is_split(h) {
+        // the sun's speed at the mid-step ring speed, the torques of the step
+        let om_ring = om_w * h.out_ratio;
+        let om_sun = (1.0 + h.planetary.k) * om_e - h.planetary.k * om_ring;
+        let p_gen_mech = -sp.generator_torque_nm * om_sun;
+        let eta = machine_eta(h.generator.machine, h.generator.k, om_sun * RPM, sp.generator_torque_nm);
+        let p_ring = sp.ring_output_nm * om_ring;
+        let p_e = t_e * om_e;
+        let p_el = generator_electric(p_gen_mech, eta);
+        (*hs).e_set_loss = kahan_add((*hs).e_set_loss, (p_e - p_gen_mech - p_ring) * w);
+        (*hs).e_gen_loss = kahan_add((*hs).e_gen_loss, (p_gen_mech - p_el) * w);
+        return vec3<f32>(p_e, p_el, p_ring);
+    }
+    let g = generator_electric_power(h.generator, t_e, n_e);
+    // the shaft torque it takes is what it holds (its envelope clamps)
+    let p_in = g.torque_nm * h.generator.ratio * om_e;
+    (*hs).e_gen_loss = kahan_add((*hs).e_gen_loss, (p_in - g.electric_w) * w);
+    return vec3<f32>(p_in, g.electric_w, 0.0);
+}
+
+// One step of a hybrid lane: hybrid_step of lane.rs, stage for stage.
+fn hybrid_step(st: ptr<function, LaneState>, hs: ptr<function, HybridLaneState>, dt: Drivetrain, h: HybridTrain, cy: Cycle, shape_limit: f32, m_move: f32, inv_m_move: f32) {
+    let sim = globals.sim;
+    let unit = dt.units[0];
+    let r = unit.radius_m;
+    let inv_r = unit.inv_radius;
+    let d = demand(cy, *st);
+    let wl = wheel_loads(d, *st, cy);
+
+    // Transmission, motor limit, engine.
+    let wheel_rpm = (*st).group_speed[0] * inv_r * RPM;
+    let ratio = hybrid_motor_ratio(h, unit, hs, (*st).v, wheel_rpm);
+    let n_m = motor_speed_rpm((*st).group_speed[0], r, ratio);
+    let spd = at_speed(unit.machine, n_m);
+    let t_max = unit.k * spd.torque_max_ref_nm;
+    let ring_rpm = wheel_rpm * h.out_ratio;
+    let engine_on = hybrid_engine(h, hs, ring_rpm);
+    let n_e = (*hs).engine_speed;
+    let t_e = (*hs).engine_torque;
+    let split = is_split(h) && engine_on;
+    var sp = SplitPoint(0.0, 0.0, 0.0);
+    var f_eng = 0.0;
+    if split {
+        sp = single_split(h.planetary, n_e, t_e, ring_rpm);
+        f_eng = wheel_torque(sp.ring_output_nm, h.out_ratio, h.eta_axle) * inv_r;
+    }
+
+    // Driver: the motor makes up what the engine's force does not give.
+    (*st).integral = integrate_error((*st).integral, d.v_target_mps - (*st).v, sim.driver_ki, sim.dt_s, sim.driver_integral_max);
+    let a_cmd = preview_acceleration(d.v_preview_mps, (*st).v, sim.preview_s) + (*st).integral;
+    let f_need = m_move * a_cmd + d.draft_n + d.f_air_n + d.f_slope_n + (*st).f_roll;
+    let e_max = max(mechanical_efficiency_at(unit, spd, t_max), ETA_FLOOR);
+    let f_mot = t_max * ratio * e_max * inv_r;
+    let f_gen = t_max * ratio / e_max * inv_r;
+    let pf = throttle(f_need - f_eng, f_mot, f_gen);
+    let p = pf.x;
+    slip_control(dt, st);
+    let factor = (*st).control[0];
+    let tc = p * t_max * factor;
+    let e0 = chain_efficiency_at(unit, spd, tc);
+    var clamped = e0.clamped;
+    let tw = wheel_torque(tc, ratio, e0.eta.mechanical);
+    var control_loss = 0.0;
+    if factor < 1.0 && tc > 0.0 {
+        control_loss = tw * (1.0 - factor) / factor * inv_r;
+    }
+
+    // Tires: the group transmits motor and engine; a cut falls on the motor.
+    var cmd: array<UnitTorque, 4>;
+    cmd[0] = UnitTorque(tc, e0.eta, tw + f_eng * r);
+    var tr = tires(dt, cy, wl, &cmd, pf.y, shape_limit, (*st).v);
+    tr.control_loss_n = control_loss;
+    let want = tw * inv_r + f_eng;
+    let drive_n = tr.gross_n - tr.friction_n;
+    var t_m = tc;
+    var eta_m = e0.eta;
+    // (f32: a relative change above rounding, the CPU's 1e-9 in f64)
+    if abs(drive_n - want) > 1e-6 * max(abs(want), 1.0) {
+        t_m = motor_torque_for_wheel(drive_n - f_eng, r, ratio, e0.eta.mechanical);
+        let e1 = chain_efficiency_at(unit, spd, t_m);
+        clamped = clamped || e1.clamped;
+        eta_m = e1.eta;
+    }
+
+    let v = (*st).v;
+    let v_new = vehicle(dt, cy, wl, d, tr, st, inv_m_move);
+
+    // Energy at the mid-step speeds.
+    let v_mid = 0.5 * (v + v_new);
+    let dx = v_mid * sim.dt_s;
+    var frac = 1.0;
+    if (*st).x.x + dx > cy.distance_m && dx > 0.0 {
+        frac = (cy.distance_m - (*st).x.x) / dx;
+    }
+    let w = sim.dt_s * frac;
+    let vw_mid = max(wheel_speed_for_slip(tr.group_slip[0], v_mid, sim.v_min_mps), 0.0);
+    let om_w = vw_mid * inv_r;
+    let om_m = om_w * ratio;
+    let p_motor_mech = t_m * om_m;
+    let p_motor_el = battery_power(t_m, om_m, eta_m.electric);
+    let tw_m = wheel_torque(t_m, ratio, eta_m.mechanical);
+    let gen = hybrid_generation(h, hs, engine_on, sp, om_w, w);
+    let p_load = p_motor_el + d.pto_w + h.aux_w - gen.y;
+    let b = battery_current_for_power(h.pack, (*hs).soc.x, p_load);
+    let short = p_load - b.power_w;
+    let unserved = short > 1e-5 * max(abs(p_load), 1.0);
+    (*hs).soc = kahan_add((*hs).soc, -b.current_a * w / (3600.0 * h.pack.capacity_ah));
+    var fuel = 0.0;
+    if engine_on {
+        fuel = fuel_at_point(h.engine_k, h.fuel_lhv_mj_kg, n_e, max(t_e, 0.0));
+    }
+    (*hs).demand_w = p_motor_el + d.pto_w + h.aux_w + h.supervisor.eta_gen * gen.z;
+    (*hs).out_torque = stage_output_torque(t_m, ratio / h.out_ratio, h.cvt.eta);
+
+    (*hs).fuel = kahan_add((*hs).fuel, fuel * w);
+    (*hs).e_engine = kahan_add((*hs).e_engine, gen.x * w);
+    (*hs).e_generator = kahan_add((*hs).e_generator, gen.y * w);
+    (*hs).e_ring = kahan_add((*hs).e_ring, gen.z * w);
+    (*hs).e_bat_out = kahan_add((*hs).e_bat_out, max(b.power_w, 0.0) * w);
+    (*hs).e_bat_in = kahan_add((*hs).e_bat_in, max(-b.power_w, 0.0) * w);
+    (*hs).e_bat_chem = kahan_add((*hs).e_bat_chem, b.ocv_v * b.current_a * w);
+    (*hs).e_bat_loss = kahan_add((*hs).e_bat_loss, b.loss_w * w);
+    if p_motor_mech >= 0.0 {
+        (*hs).e_motor_el_in = kahan_add((*hs).e_motor_el_in, p_motor_el * w);
+        (*hs).e_motor_mech_out = kahan_add((*hs).e_motor_mech_out, p_motor_mech * w);
+    } else {
+        (*hs).e_motor_mech_in = kahan_add((*hs).e_motor_mech_in, -p_motor_mech * w);
+        (*hs).e_motor_el_rec = kahan_add((*hs).e_motor_el_rec, -p_motor_el * w);
+    }
+    if short > 0.0 {
+        (*hs).e_unserved = kahan_add((*hs).e_unserved, short * w);
+    } else {
+        (*hs).e_dumped = kahan_add((*hs).e_dumped, -short * w);
+    }
+    (*hs).mode_steps[(*hs).mode] += 1u;
+    (*hs).e_motor_el = kahan_add((*hs).e_motor_el, p_motor_el * w);
+    // motor path T·ω_m − T_w·ω_w; ring path T_R·ω_R·(1 − η_axle)
+    let p_wheel_eng = f_eng * r * om_w;
+    (*hs).e_trans_loss = kahan_add((*hs).e_trans_loss, (p_motor_mech - tw_m * om_w + gen.z - p_wheel_eng) * w);
+
+    let m = globals.tractor.mass_kg;
+    (*st).e_trac = kahan_add((*st).e_trac, p_motor_el * w);
+    (*st).e_regen = kahan_add((*st).e_regen, max(-p_motor_el, 0.0) * w);
+    (*st).e_pto = kahan_add((*st).e_pto, d.pto_w * w);
+    (*st).e_fric = kahan_add((*st).e_fric, -tr.friction_n * v_mid * w);
+    (*st).e_wheel = kahan_add((*st).e_wheel, (tw_m + f_eng * r) * om_w * w);
+    (*st).e_ctrl = kahan_add((*st).e_ctrl, tr.control_loss_n * v_mid * w);
+    (*st).e_prod = kahan_add(
+        (*st).e_prod,
+        (d.draft_n + d.f_slope_n + d.f_air_n) * v_mid * w + (m + cy.towed_mass_kg) * (v_new - v) * v_mid * frac,
+    );
+    (*st).last_frac = frac;
+    (*st).x = kahan_add((*st).x, dx);
+
+    (*st).clamps += select(0u, 1u, clamped);
+    (*st).throttle_sum = kahan_add((*st).throttle_sum, max(p, 0.0));
+    (*st).full_steps += select(0u, 1u, p >= sim.full_throttle || unserved);
+    (*st).stall_steps += select(0u, 1u, v_new < sim.v_min_mps && d.v_target_mps > sim.v_min_mps);
+    (*st).err2 = kahan_add((*st).err2, (d.v_target_mps - v_new) * (d.v_target_mps - v_new));
+    (*st).control_steps += select(0u, 1u, factor < 1.0);
+    for (var wh = 0u; wh < 4u; wh++) {
+        (*st).slip_sum[wh] = kahan_add((*st).slip_sum[wh], tr.wheel_slip[wh]);
+    }
+    (*st).group_slip = tr.group_slip;
+    (*st).v = v_new;
+    (*st).steps += 1u;
+}
+
+// HybridState::initial.
+fn hybrid_initial(h: HybridTrain) -> HybridLaneState {
+    var hs: HybridLaneState;
+    hs.soc = vec2<f32>(h.soc_initial, 0.0);
+    hs.mode = MODE_BATTERY;
+    return hs;
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn hybrid_init(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let l = gid.x;
+    if l >= batch.n_lanes {
+        return;
+    }
+    let ids = lanes[l];
+    store_state(l, initial_state(cycles[ids.y]));
+    store_hybrid_state(l, hybrid_initial(hybrids[ids.x]));
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn hybrid_main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let l = gid.x;
+    if l >= batch.n_lanes {
+        return;
+    }
+    let ids = lanes[l];
+    let dt = drivetrains[ids.x];
+    let h = hybrids[ids.x];
+    let cy = cycles[ids.y];
+    var st = load_state(l);
+    let shape_limit = 1.0 - exp(-globals.soil.gt_c * globals.sim.slip_limit);
+    let m_move = globals.tractor.mass_eff_kg + cy.towed_mass_kg;
+    let inv_m_move = 1.0 / m_move;
+    if !running(st, cy) {
+        atomicAdd(&done_count, 1u);
+        return;
+    }
+    var hs = load_hybrid_state(l);
+    for (var k = 0u; k < batch.steps; k++) {
+        if !running(st, cy) {
+            break;
+        }
+        hybrid_step(&st, &hs, dt, h, cy, shape_limit, m_move, inv_m_move);
+    }
+    store_state(l, st);
+    store_hybrid_state(l, hs);
+    if !running(st, cy) {
+        atomicAdd(&done_count, 1u);
+    }
+}

@@ -156,13 +156,8 @@ pub fn designs(cfg: &Config) -> Vec<Candidate> {
 
 /// Runs every design over the stand-in cycle.
 pub fn run(cfg: &Config, lib: &Library) -> Result<Vec<(Candidate, LaneMetrics)>> {
-    let rec = recording(cfg)?;
-    let d = crate::cycle::preprocess(&rec, &cfg.tractor, &cfg.sim, &cfg.preprocess)?;
-    let veh = Vehicle::new(&cfg.tractor, &cfg.sim).with_hybrid(&cfg.hybrid);
-    // No PTO in Z2P: any drive will do.
-    let pto = PtoDrive::new(lib.machine(MachineType::Psm), 1.0);
-    let cycle = PreparedCycle::new(&d, &pto, &cfg.sim);
-    Ok(designs(cfg)
+    let (veh, cycle, designs) = prepared(cfg, lib)?;
+    Ok(designs
         .into_iter()
         .map(|c| {
             let train = c.drivetrain(lib, &veh);
@@ -170,6 +165,17 @@ pub fn run(cfg: &Config, lib: &Library) -> Result<Vec<(Candidate, LaneMetrics)>>
             (c, m)
         })
         .collect())
+}
+
+/// The scenario's vehicle, its prepared Z2P cycle and the four designs.
+pub fn prepared(cfg: &Config, lib: &Library) -> Result<(Vehicle, PreparedCycle, Vec<Candidate>)> {
+    let rec = recording(cfg)?;
+    let d = crate::cycle::preprocess(&rec, &cfg.tractor, &cfg.sim, &cfg.preprocess)?;
+    let veh = Vehicle::new(&cfg.tractor, &cfg.sim).with_hybrid(&cfg.hybrid);
+    // No PTO in Z2P: any drive will do.
+    let pto = PtoDrive::new(lib.machine(MachineType::Psm), 1.0);
+    let cycle = PreparedCycle::new(&d, &pto, &cfg.sim);
+    Ok((veh, cycle, designs(cfg)))
 }
 
 /// Table 2 of the paper beside this model's figures, improvements relative to

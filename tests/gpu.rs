@@ -1917,3 +1917,65 @@ fn engine_functions_match_their_rust_twins() {
         }
     }
 }
+
+/// The hybrid paper's four designs over the Z2P stand-in (960 s) on the
+/// device against the CPU: totals within the check tolerance, the hybrid
+/// figures (fuel, SOC, motor loss, time per mode) close.
+#[test]
+fn hybrid_lanes_match_the_cpu() {
+    use tractor_sweep::hybrid_scenario as hs;
+    let Some(ctx) = context() else { return };
+    let cfg = hs::config().unwrap();
+    let lib = Library::embedded().unwrap();
+    let (vehicle, cycle, designs) = hs::prepared(&cfg, &lib).unwrap();
+    let cycles = [cycle];
+    let job = SweepJob {
+        candidates: &designs,
+        cycles: &cycles,
+        lib: &lib,
+        vehicle,
+        sim: cfg.sim.clone(),
+    };
+    let lanes: Vec<usize> = (0..job.n_lanes()).collect();
+    let gpu = ctx.run_lanes(&job, &lanes, &|_| {}).unwrap();
+    let cpu = job.run_cpu(&lanes, &|_| {});
+    for ((c, g), w) in designs.iter().zip(&gpu).zip(&cpu) {
+        let t = c.topology;
+        eprintln!(
+            "{t}: energy {:.4} vs {:.4} kWh, fuel {:.4} vs {:.4} kg, SOC {:.4} vs {:.4}, motor loss {:.4} vs {:.4} kWh, modes {:?} vs {:?}",
+            g.energy_kwh,
+            w.energy_kwh,
+            g.hybrid.fuel_kg,
+            w.hybrid.fuel_kg,
+            g.hybrid.soc_final,
+            w.hybrid.soc_final,
+            g.hybrid.motor_loss_kwh,
+            w.hybrid.motor_loss_kwh,
+            g.hybrid.mode_s,
+            w.hybrid.mode_s
+        );
+        let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-12);
+        assert_eq!(g.completed, w.completed, "{t}");
+        assert!(rel(g.energy_kwh, w.energy_kwh) <= 2e-3, "{t}: energy");
+        assert!(rel(g.hybrid.fuel_kg, w.hybrid.fuel_kg) <= 3e-3, "{t}: fuel");
+        assert!(
+            (g.hybrid.soc_final - w.hybrid.soc_final).abs() <= 2e-3,
+            "{t}: SOC"
+        );
+        assert!(
+            rel(g.hybrid.motor_loss_kwh, w.hybrid.motor_loss_kwh) <= 1e-2,
+            "{t}: motor loss"
+        );
+        assert!(
+            rel(g.hybrid.engine_kwh, w.hybrid.engine_kwh) <= 3e-3,
+            "{t}: engine"
+        );
+        for m in 0..3 {
+            assert!(
+                (g.hybrid.mode_s[m] - w.hybrid.mode_s[m]).abs() <= 5.0,
+                "{t}: mode {m} time"
+            );
+        }
+        assert!((g.time_s - w.time_s).abs() <= 0.1, "{t}: time");
+    }
+}

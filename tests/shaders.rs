@@ -141,6 +141,16 @@ fn generated_lane_state_is_current() {
         .map(|f| f.0)
         .collect();
     assert_eq!(names, table, "LaneState members vs src/gpu/state.rs FIELDS");
+    let (m, _) = members(&module, "HybridLaneState");
+    let names: Vec<&str> = m.iter().map(|(n, _)| n.as_str()).collect();
+    let table: Vec<&str> = tractor_sweep::gpu::state::HYBRID_FIELDS
+        .iter()
+        .map(|f| f.0)
+        .collect();
+    assert_eq!(
+        names, table,
+        "HybridLaneState members vs src/gpu/state.rs HYBRID_FIELDS"
+    );
 }
 
 /// `const NAME: T = VALUE;` of a WGSL source, as text.

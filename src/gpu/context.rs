@@ -94,6 +94,9 @@ pub struct GpuContext {
     pub(crate) layout: wgpu::BindGroupLayout,
     pub(crate) init_pipeline: wgpu::ComputePipeline,
     pub(crate) main_pipeline: wgpu::ComputePipeline,
+    /// The hybrid lanes' entry points (shaders/hybrid.wgsl).
+    pub(crate) hybrid_init_pipeline: wgpu::ComputePipeline,
+    pub(crate) hybrid_main_pipeline: wgpu::ComputePipeline,
     pub(crate) errors: Arc<ErrorSink>,
     /// Lane-state and staging buffers of the last batch capacity, reused.
     pub(crate) state: Mutex<Option<super::dispatch::StateBuffers>>,
@@ -316,7 +319,7 @@ impl GpuContext {
         need(
             "max_storage_buffers_per_shader_stage",
             limits.max_storage_buffers_per_shader_stage.into(),
-            7,
+            8,
         )?;
         need(
             "max_compute_workgroup_size_x",
@@ -399,6 +402,8 @@ impl GpuContext {
         };
         let init_pipeline = pipeline("lane_init");
         let main_pipeline = pipeline("lane_main");
+        let hybrid_init_pipeline = pipeline("hybrid_init");
+        let hybrid_main_pipeline = pipeline("hybrid_main");
         device
             .poll(wgpu::PollType::wait_indefinitely())
             .map_err(|e| Error::Gpu(format!("poll: {e}")))?;
@@ -414,6 +419,8 @@ impl GpuContext {
             layout,
             init_pipeline,
             main_pipeline,
+            hybrid_init_pipeline,
+            hybrid_main_pipeline,
             errors,
             state: Mutex::new(None),
         })

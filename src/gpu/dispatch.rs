@@ -8,10 +8,11 @@
 //! read the same cycle and finish at about the same time.
 
 use super::context::GpuContext;
-use super::layout::{self, GpuBatch, GpuCycle, GpuDrivetrain, GpuGlobals, GpuGrid};
+use super::layout::{self, GpuBatch, GpuCycle, GpuDrivetrain, GpuGlobals, GpuGrid, GpuHybrid};
 use super::state::{self, ReadBack};
 use crate::error::{Error, Result};
 use crate::maps::{Library, MachineMaps, MachineType};
+use crate::model::hybrid::lane::finish_hybrid;
 use crate::model::lane::Vehicle;
 use crate::model::metrics::LaneMetrics;
 use crate::params::SimParams;
@@ -92,6 +93,7 @@ pub(crate) fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout 
             storage(7, false),
             storage(8, false),
             storage(9, false),
+            storage(10, true),
         ],
     })
 }
@@ -157,6 +159,10 @@ impl StateBuffers {
 struct JobBuffers {
     globals: wgpu::Buffer,
     candidates: wgpu::Buffer,
+    /// `GpuHybrid` per candidate (zeros for battery-electric ones).
+    hybrids: wgpu::Buffer,
+    /// Each candidate's hybrid train, for finishing its lanes in f64.
+    trains: Vec<Option<crate::model::hybrid::lane::HybridTrain>>,
     cycles: wgpu::Buffer,
     points: wgpu::Buffer,
     maps_view: wgpu::TextureView,
@@ -349,11 +355,22 @@ impl GpuContext {
 
     fn job_buffers(&self, job: &SweepJob) -> Result<JobBuffers> {
         let (globals, maps_view) = constants(self, job.lib, &job.vehicle, &job.sim)?;
-        let cands: Vec<GpuDrivetrain> = job
+        let trains: Vec<_> = job
             .candidates
             .iter()
-            .map(|c| GpuDrivetrain::new(&c.drivetrain(job.lib, &job.vehicle)))
+            .map(|c| c.drivetrain(job.lib, &job.vehicle))
             .collect();
+        let cands: Vec<GpuDrivetrain> = trains.iter().map(GpuDrivetrain::new).collect();
+        let mut hybrids: Vec<GpuHybrid> = trains
+            .iter()
+            .map(|t| match &t.hybrid {
+                Some(h) => GpuHybrid::new(t, h, job.lib, job.sim.aux_electric_kw),
+                None => bytemuck::Zeroable::zeroed(),
+            })
+            .collect();
+        if hybrids.is_empty() {
+            hybrids.push(bytemuck::Zeroable::zeroed());
+        }
         let mut offset = 0u32;
         let mut cycle_params = Vec::with_capacity(job.cycles.len());
         let mut points: Vec<[f32; 4]> = Vec::new();
@@ -372,6 +389,7 @@ impl GpuContext {
         let max_binding = self.limits.max_storage_buffer_binding_size;
         for (what, bytes) in [
             ("candidates", std::mem::size_of_val(cands.as_slice())),
+            ("hybrid trains", std::mem::size_of_val(hybrids.as_slice())),
             ("cycle points", std::mem::size_of_val(points.as_slice())),
         ] {
             if bytes as u64 > max_binding {
@@ -384,6 +402,8 @@ impl GpuContext {
         Ok(JobBuffers {
             globals,
             candidates: self.upload("candidates", bytemuck::cast_slice(&cands), U::STORAGE),
+            hybrids: self.upload("hybrids", bytemuck::cast_slice(&hybrids), U::STORAGE),
+            trains: trains.into_iter().map(|t| t.hybrid).collect(),
             cycles: self.upload("cycles", bytemuck::cast_slice(&cycle_params), U::STORAGE),
             points: self.upload("points", bytemuck::cast_slice(&points), U::STORAGE),
             maps_view,
@@ -480,13 +500,22 @@ impl GpuContext {
                 entry(7, &sb.state_f),
                 entry(8, &sb.state_u),
                 entry(9, &sb.done),
+                entry(10, &jb.hybrids),
             ],
         });
         if let Err(e) = self.check_errors() {
             return Err(fail(done, e));
         }
         let mut results = vec![LaneMetrics::default(); lanes.len()];
-        for chunk in order.chunks(capacity) {
+        // Hybrid lanes run their own entry points: batches hold one kind only.
+        let (hybrid, electric): (Vec<usize>, Vec<usize>) = order
+            .iter()
+            .partition(|&&k| jb.trains[job.lane(lanes[k]).0].is_some());
+        let chunks = electric
+            .chunks(capacity)
+            .map(|c| (c, false))
+            .chain(hybrid.chunks(capacity).map(|c| (c, true)));
+        for (chunk, is_hybrid) in chunks {
             let ids: Vec<[u32; 2]> = chunk
                 .iter()
                 .map(|&k| {
@@ -494,7 +523,7 @@ impl GpuContext {
                     [c as u32, y as u32]
                 })
                 .collect();
-            match self.run_batch(sb, &bind_group, &jb, &ids, progress) {
+            match self.run_batch(sb, &bind_group, &jb, &ids, is_hybrid, progress) {
                 Ok(metrics) => {
                     for (&k, m) in chunk.iter().zip(metrics) {
                         results[k] = m;
@@ -513,6 +542,7 @@ impl GpuContext {
         bind_group: &wgpu::BindGroup,
         jb: &JobBuffers,
         ids: &[[u32; 2]],
+        hybrid: bool,
         progress: &(dyn Fn(usize) + Sync),
     ) -> Result<Vec<LaneMetrics>> {
         let n = ids.len() as u32;
@@ -523,12 +553,22 @@ impl GpuContext {
             let c = &jb.cycle_params[id[1] as usize];
             c.tire_model == 2 || (c.tire_model == 1 && c.tire.e != 1.0)
         });
-        let steps = if iterative {
+        // A hybrid step searches the engine's speed grid and the CVT's ratios.
+        let steps = if hybrid {
+            self.params
+                .steps_per_dispatch
+                .min(HYBRID_STEPS_PER_DISPATCH)
+        } else if iterative {
             self.params
                 .steps_per_dispatch
                 .min(ITERATIVE_TIRE_STEPS_PER_DISPATCH)
         } else {
             self.params.steps_per_dispatch
+        };
+        let (init, main) = if hybrid {
+            (&self.hybrid_init_pipeline, &self.hybrid_main_pipeline)
+        } else {
+            (&self.init_pipeline, &self.main_pipeline)
         };
         self.queue
             .write_buffer(&sb.lanes, 0, bytemuck::cast_slice(ids));
@@ -561,7 +601,7 @@ impl GpuContext {
                     label: Some("lane_init"),
                     timestamp_writes: None,
                 });
-                pass.set_pipeline(&self.init_pipeline);
+                pass.set_pipeline(init);
                 pass.set_bind_group(0, bind_group, &[]);
                 pass.dispatch_workgroups(groups, 1, 1);
                 first = false;
@@ -572,7 +612,7 @@ impl GpuContext {
                     label: Some("lane_main"),
                     timestamp_writes: None,
                 });
-                pass.set_pipeline(&self.main_pipeline);
+                pass.set_pipeline(main);
                 pass.set_bind_group(0, bind_group, &[]);
                 pass.dispatch_workgroups(groups, 1, 1);
                 dispatched += 1;
@@ -618,7 +658,14 @@ impl GpuContext {
         Ok(ids
             .iter()
             .enumerate()
-            .map(|(l, id)| finish_lane(&rb, l, id[1] as usize, jb))
+            .map(|(l, id)| {
+                let mut m = finish_lane(&rb, l, id[1] as usize, jb);
+                if let Some(h) = &jb.trains[id[0] as usize] {
+                    let (hs, sums) = rb.hybrid(l);
+                    finish_hybrid(&mut m, &sums, &hs, h, jb.dt_s);
+                }
+                m
+            })
             .collect())
     }
 }
@@ -859,6 +906,10 @@ pub struct TestKernel {
 /// Inputs and outputs per test case.
 /// Steps per dispatch for lanes with an iterative tire inverse (see `run_batch`).
 pub const ITERATIVE_TIRE_STEPS_PER_DISPATCH: u32 = 500;
+/// Steps per dispatch for hybrid lanes: each step loops over the engine map's
+/// speeds (101), the CVT's ratios (32) and maybe a tire inverse, within
+/// llvmpipe's 65,535 iterations per invocation.
+pub const HYBRID_STEPS_PER_DISPATCH: u32 = 250;
 
 pub const TEST_INPUTS: usize = 16;
 pub const TEST_OUTPUTS: usize = 8;

@@ -7,10 +7,12 @@
 //! offset); tests/shaders.rs compares every WGSL member with it in both
 //! directions, so a field added, dropped or moved on one side fails the tests.
 
+use crate::maps::Library;
 use crate::maps::MachineType;
 use crate::model::drivetrain::{Drivetrain, GearboxMap, MAX_UNITS, MAX_WHEELS};
 use crate::model::hybrid::battery::ShepherdPack;
 use crate::model::hybrid::generator::Generator;
+use crate::model::hybrid::lane::HybridTrain;
 use crate::model::hybrid::planetary::PlanetarySet;
 use crate::model::hybrid::supervisor::Supervisor;
 use crate::model::hybrid::transmission::{Amt, Cvt};
@@ -484,6 +486,48 @@ impl GpuGenerator {
     }
 }
 
+gpu_struct! {
+    /// One hybrid drivetrain (`HybridTrain`), indexed by candidate (zeros for
+    /// battery-electric candidates).
+    GpuHybrid as "HybridTrain" {
+        /// `HybridKind`: 0 series AMT, 1 series CVT, 2 split 1PG, 3 split 2PG.
+        kind: u32, engine_k: f32, tau_s: f32, fuel_lhv_mj_kg: f32,
+        idle_rpm: f32, rated_rpm: f32, soc_initial: f32, out_ratio: f32,
+        eta_axle: f32, generator_max_rpm: f32, motor_max_rpm: f32, aux_w: f32,
+        generator: GpuGenerator,
+        pack: GpuShepherdPack,
+        supervisor: GpuSupervisor,
+        amt: GpuAmt,
+        cvt: GpuCvt,
+        planetary: GpuPlanetarySet,
+    }
+}
+
+impl GpuHybrid {
+    pub fn new(train: &Drivetrain, h: &HybridTrain, lib: &Library, aux_electric_kw: f64) -> Self {
+        Self {
+            kind: h.kind as u32,
+            engine_k: h.engine.k as f32,
+            tau_s: h.tau_s as f32,
+            fuel_lhv_mj_kg: h.fuel_lhv_mj_kg as f32,
+            idle_rpm: lib.engine.meta.idle_speed_rpm as f32,
+            rated_rpm: lib.engine.meta.rated_speed_rpm as f32,
+            soc_initial: h.soc_initial as f32,
+            out_ratio: h.out_ratio as f32,
+            eta_axle: h.eta_axle as f32,
+            generator_max_rpm: lib.machine(h.generator_machine).motor.meta.max_speed_rpm as f32,
+            motor_max_rpm: lib.machine(train.units[0].machine).motor.meta.max_speed_rpm as f32,
+            aux_w: (aux_electric_kw * 1e3) as f32,
+            generator: GpuGenerator::new(&h.generator, h.generator_machine),
+            pack: GpuShepherdPack::new(&h.pack),
+            supervisor: GpuSupervisor::new(&h.supervisor),
+            amt: GpuAmt::new(&h.amt),
+            cvt: GpuCvt::new(&h.cvt),
+            planetary: GpuPlanetarySet::new(&h.set),
+        }
+    }
+}
+
 /// Every block with its table, for the layout test.
 pub fn all_layouts() -> Vec<LayoutEntry> {
     fn one<T: GpuLayout>() -> LayoutEntry {
@@ -508,6 +552,7 @@ pub fn all_layouts() -> Vec<LayoutEntry> {
         one::<GpuCvt>(),
         one::<GpuPlanetarySet>(),
         one::<GpuGenerator>(),
+        one::<GpuHybrid>(),
     ]
 }
 

@@ -47,11 +47,6 @@ impl SweepJob<'_> {
         lanes.iter().map(|&l| per_cycle[self.lane(l).1]).sum()
     }
 
-    /// Whether a lane is a hybrid's (the CPU runs those).
-    pub fn is_hybrid_lane(&self, l: usize) -> bool {
-        self.candidates[self.lane(l).0].topology.is_hybrid()
-    }
-
     /// Runs one lane on the CPU.
     pub fn run_lane_cpu(&self, l: usize) -> LaneMetrics {
         let (ci, yi) = self.lane(l);

@@ -152,24 +152,7 @@ impl Backend {
                 gpu_error: None,
                 finished_on_cpu: 0,
             },
-            Backend::Gpu(ctx) => {
-                if !lanes.iter().any(|&l| job.is_hybrid_lane(l)) {
-                    return run_gpu(ctx, job, lanes, progress);
-                }
-                // The kernel has no hybrid stages yet: those lanes run on the CPU.
-                let (hy, ev): (Vec<usize>, Vec<usize>) =
-                    lanes.iter().partition(|&&l| job.is_hybrid_lane(l));
-                let gpu = run_gpu(ctx, job, &ev, progress);
-                let cpu = job.run_cpu(&hy, progress);
-                let mut by_lane: std::collections::HashMap<usize, LaneMetrics> =
-                    ev.iter().copied().zip(gpu.metrics).collect();
-                by_lane.extend(hy.iter().copied().zip(cpu));
-                RunOutcome {
-                    metrics: lanes.iter().map(|l| by_lane[l]).collect(),
-                    gpu_error: gpu.gpu_error,
-                    finished_on_cpu: gpu.finished_on_cpu,
-                }
-            }
+            Backend::Gpu(ctx) => run_gpu(ctx, job, lanes, progress),
         }
     }
 }
