@@ -78,6 +78,7 @@ impl Config {
         validate_space(&c, &self.space)?;
         validate_preprocess_params(source, &self.preprocess)?;
         validate_hybrid(&c, &self.hybrid)?;
+        validate_hybrid_space(&c, &self.space, &self.hybrid)?;
         self.gpu.validate().map_err(|e| match e {
             Error::Config {
                 field,
@@ -729,6 +730,38 @@ fn validate_hybrid(c: &Check, h: &HybridParams) -> Result<()> {
     Ok(())
 }
 
+/// Every hybrid size of the space can run max mode: the weakest pack (its
+/// discharge power scales with its energy) and generator still carry the
+/// strongest motor.
+fn validate_hybrid_space(c: &Check, s: &SpaceConfig, h: &HybridParams) -> Result<()> {
+    if !s.topologies.iter().any(|t| t.is_hybrid()) {
+        return Ok(());
+    }
+    let l = crate::space::HybridLevels::new(s, h);
+    let lo = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let (b_min, g_min, m_max) = (lo(&l.battery_kwh), lo(&l.generator_kw), hi(&l.motor_kw));
+    let bp = &h.battery;
+    let discharge = bp.discharge_power_kw * b_min / bp.pack_energy_kwh;
+    if discharge + g_min < m_max {
+        let (field, value) = if s.hybrid_motor_kw.is_some() {
+            ("space.hybrid_motor_kw.max_kw", m_max)
+        } else if s.battery_kwh.is_some() {
+            ("space.battery_kwh.min", b_min)
+        } else {
+            ("space.generator_kw.min_kw", g_min)
+        };
+        return Err(c.fail(
+            field,
+            fmt_num(value),
+            format!(
+                "gives a design whose pack ({b_min} kWh, {discharge:.1} kW discharge) and generator ({g_min} kW) cannot carry its {m_max} kW motor (max mode)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 fn f_b(x: &str) -> String {
     format!("hybrid.battery.{x}")
 }
@@ -905,6 +938,32 @@ mod tests {
             |c| c.hybrid.planetary.second_ring_sun_ratio = 0.8,
             "hybrid.planetary.second_ring_sun_ratio",
             "0.8",
+        );
+        // a space whose smallest pack and generator cannot carry its largest motor:
+        // 158·5/15 + 141 = 193.7 < 264
+        refused(
+            |c| {
+                c.space.topologies = vec![crate::space::Topology::SeriesAmt];
+                c.space.battery_kwh = Some(crate::space::StepRange {
+                    min: 5.0,
+                    max: 15.0,
+                    step: 5.0,
+                });
+            },
+            "space.battery_kwh.min",
+            "5",
+        );
+        refused(
+            |c| {
+                c.space.topologies = vec![crate::space::Topology::PowerSplit1pg];
+                c.space.hybrid_motor_kw = Some(crate::space::PowerRange {
+                    min_kw: 200.0,
+                    max_kw: 320.0,
+                    step_kw: 60.0,
+                });
+            },
+            "space.hybrid_motor_kw.max_kw",
+            "320",
         );
         // a battery that with the generator cannot carry the motor: 100 + 141 < 264
         refused(

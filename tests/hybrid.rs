@@ -148,14 +148,14 @@ fn hybrid_lanes_are_bit_identical_run_to_run() {
     assert_eq!(results(), results());
 }
 
-#[test]
-fn a_hybrid_sweep_writes_the_hybrid_columns() {
+/// The fuel column of a hybrid sweep on one backend (its CSVs checked).
+fn hybrid_sweep_fuel(backend: &str) -> Vec<f64> {
     let exe = env!("CARGO_BIN_EXE_tractor-sweep");
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let out = std::env::temp_dir().join(format!("ts-hybrid-{}", std::process::id()));
+    let out = std::env::temp_dir().join(format!("ts-hybrid-{backend}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let st = std::process::Command::new(exe)
-        .args(["sweep", "--backend", "cpu", "--config"])
+        .args(["sweep", "--backend", backend, "--config"])
         .arg(root.join("cycles/hybrid/config.toml"))
         .arg("--cycles")
         .arg(root.join("cycles/hybrid/z2p_ploughing.csv"))
@@ -165,9 +165,12 @@ fn a_hybrid_sweep_writes_the_hybrid_columns() {
         .unwrap();
     assert!(
         st.status.success(),
-        "{}",
+        "{backend}: {}",
         String::from_utf8_lossy(&st.stderr)
     );
+    for f in ["pareto.csv", "best.csv"] {
+        assert!(out.join(f).is_file(), "{backend}: {f} missing");
+    }
     let text = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
     let mut lines = text.lines();
     let head: Vec<&str> = lines.next().unwrap().split(',').collect();
@@ -179,7 +182,7 @@ fn a_hybrid_sweep_writes_the_hybrid_columns() {
         "z2p_ploughing_motor_mean_efficiency",
         "z2p_ploughing_hybrid_mode_s",
     ] {
-        assert!(head.contains(&col), "{col} missing");
+        assert!(head.contains(&col), "{backend}: {col} missing");
     }
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), 4);
@@ -187,9 +190,26 @@ fn a_hybrid_sweep_writes_the_hybrid_columns() {
         .iter()
         .position(|c| *c == "z2p_ploughing_fuel_kg")
         .unwrap();
-    for r in rows {
-        let f: f64 = r.split(',').nth(fuel).unwrap().parse().unwrap();
-        assert!(f > 3.0, "{r}");
-    }
     let _ = std::fs::remove_dir_all(&out);
+    rows.iter()
+        .map(|r| r.split(',').nth(fuel).unwrap().parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn a_hybrid_sweep_writes_the_hybrid_columns_on_both_backends() {
+    let cpu = hybrid_sweep_fuel("cpu");
+    assert!(cpu.iter().all(|&f| f > 3.0), "{cpu:?}");
+    if tractor_sweep::gpu::context::adapters().is_empty() {
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "CI=true and no GPU adapter"
+        );
+        eprintln!("!!!!!!!! GPU HYBRID SWEEP SKIPPED: no GPU adapter !!!!!!!!");
+        return;
+    }
+    let gpu = hybrid_sweep_fuel("gpu");
+    for (g, c) in gpu.iter().zip(&cpu) {
+        assert!((g - c).abs() <= 3e-3 * c, "fuel GPU {g} vs CPU {c}");
+    }
 }

@@ -149,6 +149,21 @@ pub fn check(a: CheckArgs) -> Result<ExitCode> {
         let title = "four_wheel_individual designs (not in the config's space)";
         passed &= extra_sample(&ctx, &fjob, title, extra, a.seed + 2, &infos, &tol)?;
     }
+    // The hybrid designs when the config's space has none.
+    if !job.candidates.iter().any(|c| c.topology.is_hybrid()) {
+        let mut space = inputs.config.space.clone();
+        space.topologies = Topology::HYBRIDS.to_vec();
+        let cands = tractor_sweep::space::enumerate_with(&space, &inputs.config.hybrid);
+        let hjob = SweepJob {
+            candidates: &cands,
+            vehicle: job.vehicle.clone(),
+            sim: job.sim.clone(),
+            ..job
+        };
+        let title = "hybrid designs (not in the config's space)";
+        let all = cands.len() * n_cycles;
+        passed &= extra_sample(&ctx, &hjob, title, extra.max(all), a.seed + 3, &infos, &tol)?;
+    }
     Ok(if passed {
         ExitCode::SUCCESS
     } else {

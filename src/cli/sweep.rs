@@ -921,6 +921,81 @@ pub struct BenchArgs {
     /// Run even when the workload exceeds the documented size (see `sweep`).
     #[arg(long)]
     pub allow_large: bool,
+    /// One workload per topology family (axle-individual, central motor, 4WID,
+    /// series and power-split hybrids; `--candidates` of each, from the
+    /// config's ranges), each on the chosen backends, as a Markdown table.
+    #[arg(long)]
+    pub by_family: bool,
+}
+
+/// The topology families `bench --by-family` times one by one.
+pub const FAMILIES: [(&str, &[Topology]); 5] = [
+    ("axle-individual", &[Topology::AxleIndividual]),
+    ("central motor", &[Topology::CentralMotor]),
+    ("four-wheel-individual", &[Topology::FourWheelIndividual]),
+    ("series hybrid", &[Topology::SeriesAmt, Topology::SeriesCvt]),
+    (
+        "power-split hybrid",
+        &[Topology::PowerSplit1pg, Topology::PowerSplit2pg],
+    ),
+];
+
+/// `bench --by-family`: lane-steps per second of each family on each backend.
+fn bench_by_family(
+    a: &BenchArgs,
+    inputs: &Inputs,
+    prepared: &tractor_sweep::sweep::Prepared,
+) -> Result<()> {
+    let ctx = if a.backend == BenchBackend::Cpu {
+        None
+    } else {
+        let c = tractor_sweep::gpu::GpuContext::new(a.adapter.as_deref(), &inputs.config.gpu)
+            .context("the GPU bench needs an adapter (WGPU_BACKEND=gl selects llvmpipe)")?;
+        println!("adapter: {}", c.adapter);
+        Some(c)
+    };
+    let cpu = a.backend != BenchBackend::Gpu;
+    println!(
+        "dt = {} s, {} CPU threads, up to {} candidates per family × {} cycles\n",
+        inputs.config.sim.dt_s,
+        rayon::current_num_threads(),
+        a.candidates,
+        prepared.cycles.len()
+    );
+    println!("| family | candidates | lanes | lane-steps | CPU lane-steps/s | GPU lane-steps/s | GPU/CPU |");
+    println!("|---|---|---|---|---|---|---|");
+    for (name, topologies) in FAMILIES {
+        let mut space = inputs.config.space.clone();
+        space.topologies = topologies.to_vec();
+        let all = tractor_sweep::space::enumerate_with(&space, &inputs.config.hybrid);
+        let cands = spread_candidates(&all, a.candidates);
+        let job = inputs.job(&cands, prepared);
+        let lanes: Vec<usize> = (0..job.n_lanes()).collect();
+        super::estimate::guard("bench", job.estimated_lane_steps(&lanes), a.allow_large)?;
+        let c = cpu.then(|| tractor_sweep::gpu::time_cpu(&job, &lanes).0);
+        let g = match &ctx {
+            Some(ctx) => Some(tractor_sweep::gpu::time_gpu(ctx, &job, &lanes)?.0),
+            None => None,
+        };
+        let steps = c.as_ref().or(g.as_ref()).map_or(0, |t| t.lane_steps);
+        let rate = |t: &Option<tractor_sweep::gpu::Throughput>| {
+            t.as_ref().map_or("–".to_string(), |t| {
+                format!("{:.3e}", t.lane_steps_per_s())
+            })
+        };
+        let ratio = match (&c, &g) {
+            (Some(c), Some(g)) => format!("{:.2}", g.lane_steps_per_s() / c.lane_steps_per_s()),
+            _ => "–".to_string(),
+        };
+        println!(
+            "| {name} | {} | {} | {steps:.3e} | {} | {} | {ratio} |",
+            cands.len(),
+            lanes.len(),
+            rate(&c),
+            rate(&g)
+        );
+    }
+    Ok(())
 }
 
 /// Every k-th candidate so that `n` are taken (the bench's documented workload).
@@ -935,6 +1010,9 @@ pub fn bench(a: BenchArgs) -> Result<()> {
     set_threads(a.threads)?;
     let inputs = a.inputs.load()?;
     let prepared = inputs.prepare();
+    if a.by_family {
+        return bench_by_family(&a, &inputs, &prepared);
+    }
     let cands = if a.full {
         inputs.candidates.clone()
     } else {
