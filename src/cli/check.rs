@@ -161,8 +161,9 @@ pub fn check(a: CheckArgs) -> Result<ExitCode> {
             ..job
         };
         let title = "hybrid designs (not in the config's space)";
-        let all = cands.len() * n_cycles;
-        passed &= extra_sample(&ctx, &hjob, title, extra.max(all), a.seed + 3, &infos, &tol)?;
+        // at least one design of each hybrid topology (one stratum each)
+        let n = extra.max(Topology::HYBRIDS.len() * n_cycles);
+        passed &= extra_sample(&ctx, &hjob, title, n, a.seed + 3, &infos, &tol)?;
     }
     Ok(if passed {
         ExitCode::SUCCESS
