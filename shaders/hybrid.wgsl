@@ -538,34 +538,23 @@ fn hybrid_generation(h: HybridTrain, hs: ptr<function, HybridLaneState>, engine_
     return vec3<f32>(p_in, g.electric_w, 0.0);
 }
 
-// One step of a hybrid lane: hybrid_step of lane.rs, stage for stage.
-fn hybrid_step(st: ptr<function, LaneState>, hs: ptr<function, HybridLaneState>, dt: Drivetrain, h: HybridTrain, cy: Cycle, shape_limit: f32, m_move: f32, inv_m_move: f32) {
+struct HybridDrive {
+    p: f32,
+    factor: f32,
+    t_m: f32,
+    eta_m: ChainEta,
+    clamped: bool,
+    tr: TireForces,
+}
+
+// hybrid_drive: driver, slip control and tires; the motor makes up what the
+// engine's force f_eng does not give, a cut falls on the motor.
+fn hybrid_drive(dt: Drivetrain, cy: Cycle, d: DemandAt, wl: WheelLoads, spd: SpeedPoint, ratio: f32, f_eng: f32, shape_limit: f32, m_move: f32, st: ptr<function, LaneState>) -> HybridDrive {
     let sim = globals.sim;
     let unit = dt.units[0];
     let r = unit.radius_m;
     let inv_r = unit.inv_radius;
-    let d = demand(cy, *st);
-    let wl = wheel_loads(d, *st, cy);
-
-    // Transmission, motor limit, engine.
-    let wheel_rpm = (*st).group_speed[0] * inv_r * RPM;
-    let ratio = hybrid_motor_ratio(h, unit, hs, (*st).v, wheel_rpm);
-    let n_m = motor_speed_rpm((*st).group_speed[0], r, ratio);
-    let spd = at_speed(unit.machine, n_m);
     let t_max = unit.k * spd.torque_max_ref_nm;
-    let ring_rpm = wheel_rpm * h.out_ratio;
-    let engine_on = hybrid_engine(h, hs, ring_rpm);
-    let n_e = (*hs).engine_speed;
-    let t_e = (*hs).engine_torque;
-    let split = is_split(h) && engine_on;
-    var sp = SplitPoint(0.0, 0.0, 0.0);
-    var f_eng = 0.0;
-    if split {
-        sp = single_split(h.planetary, n_e, t_e, ring_rpm);
-        f_eng = wheel_torque(sp.ring_output_nm, h.out_ratio, h.eta_axle) * inv_r;
-    }
-
-    // Driver: the motor makes up what the engine's force does not give.
     (*st).integral = integrate_error((*st).integral, d.v_target_mps - (*st).v, sim.driver_ki, sim.dt_s, sim.driver_integral_max);
     let a_cmd = preview_acceleration(d.v_preview_mps, (*st).v, sim.preview_s) + (*st).integral;
     let f_need = m_move * a_cmd + d.draft_n + d.f_air_n + d.f_slope_n + (*st).f_roll;
@@ -584,8 +573,6 @@ fn hybrid_step(st: ptr<function, LaneState>, hs: ptr<function, HybridLaneState>,
     if factor < 1.0 && tc > 0.0 {
         control_loss = tw * (1.0 - factor) / factor * inv_r;
     }
-
-    // Tires: the group transmits motor and engine; a cut falls on the motor.
     var cmd: array<UnitTorque, 4>;
     cmd[0] = UnitTorque(tc, e0.eta, tw + f_eng * r);
     var tr = tires(dt, cy, wl, &cmd, pf.y, shape_limit, (*st).v);
@@ -601,37 +588,23 @@ fn hybrid_step(st: ptr<function, LaneState>, hs: ptr<function, HybridLaneState>,
         clamped = clamped || e1.clamped;
         eta_m = e1.eta;
     }
+    return HybridDrive(p, factor, t_m, eta_m, clamped, tr);
+}
 
-    let v = (*st).v;
-    let v_new = vehicle(dt, cy, wl, d, tr, st, inv_m_move);
-
-    // Energy at the mid-step speeds.
-    let v_mid = 0.5 * (v + v_new);
-    let dx = v_mid * sim.dt_s;
-    var frac = 1.0;
-    if (*st).x.x + dx > cy.distance_m && dx > 0.0 {
-        frac = (cy.distance_m - (*st).x.x) / dx;
-    }
-    let w = sim.dt_s * frac;
-    let vw_mid = max(wheel_speed_for_slip(tr.group_slip[0], v_mid, sim.v_min_mps), 0.0);
-    let om_w = vw_mid * inv_r;
-    let om_m = om_w * ratio;
-    let p_motor_mech = t_m * om_m;
-    let p_motor_el = battery_power(t_m, om_m, eta_m.electric);
-    let tw_m = wheel_torque(t_m, ratio, eta_m.mechanical);
-    let gen = hybrid_generation(h, hs, engine_on, sp, om_w, w);
-    let p_load = p_motor_el + d.pto_w + h.aux_w - gen.y;
+// hybrid_bus: P_bat = P_motor + P_PTO + P_aux − P_gen through the pack (SOC),
+// fuel, the supervisor's next demand and the hybrid sums; (pack power,
+// unserved ? 1 : 0).
+fn hybrid_bus(h: HybridTrain, d: DemandAt, motor_mech_w: f32, motor_el_w: f32, gen: vec3<f32>, engine_on: bool, w: f32, hs: ptr<function, HybridLaneState>) -> vec2<f32> {
+    let p_load = motor_el_w + d.pto_w + h.aux_w - gen.y;
     let b = battery_current_for_power(h.pack, (*hs).soc.x, p_load);
     let short = p_load - b.power_w;
     let unserved = short > 1e-5 * max(abs(p_load), 1.0);
     (*hs).soc = kahan_add((*hs).soc, -b.current_a * w / (3600.0 * h.pack.capacity_ah));
     var fuel = 0.0;
     if engine_on {
-        fuel = fuel_at_point(h.engine_k, h.fuel_lhv_mj_kg, n_e, max(t_e, 0.0));
+        fuel = fuel_at_point(h.engine_k, h.fuel_lhv_mj_kg, (*hs).engine_speed, max((*hs).engine_torque, 0.0));
     }
-    (*hs).demand_w = p_motor_el + d.pto_w + h.aux_w + h.supervisor.eta_gen * gen.z;
-    (*hs).out_torque = stage_output_torque(t_m, ratio / h.out_ratio, h.cvt.eta);
-
+    (*hs).demand_w = motor_el_w + d.pto_w + h.aux_w + h.supervisor.eta_gen * gen.z;
     (*hs).fuel = kahan_add((*hs).fuel, fuel * w);
     (*hs).e_engine = kahan_add((*hs).e_engine, gen.x * w);
     (*hs).e_generator = kahan_add((*hs).e_generator, gen.y * w);
@@ -640,12 +613,12 @@ fn hybrid_step(st: ptr<function, LaneState>, hs: ptr<function, HybridLaneState>,
     (*hs).e_bat_in = kahan_add((*hs).e_bat_in, max(-b.power_w, 0.0) * w);
     (*hs).e_bat_chem = kahan_add((*hs).e_bat_chem, b.ocv_v * b.current_a * w);
     (*hs).e_bat_loss = kahan_add((*hs).e_bat_loss, b.loss_w * w);
-    if p_motor_mech >= 0.0 {
-        (*hs).e_motor_el_in = kahan_add((*hs).e_motor_el_in, p_motor_el * w);
-        (*hs).e_motor_mech_out = kahan_add((*hs).e_motor_mech_out, p_motor_mech * w);
+    if motor_mech_w >= 0.0 {
+        (*hs).e_motor_el_in = kahan_add((*hs).e_motor_el_in, motor_el_w * w);
+        (*hs).e_motor_mech_out = kahan_add((*hs).e_motor_mech_out, motor_mech_w * w);
     } else {
-        (*hs).e_motor_mech_in = kahan_add((*hs).e_motor_mech_in, -p_motor_mech * w);
-        (*hs).e_motor_el_rec = kahan_add((*hs).e_motor_el_rec, -p_motor_el * w);
+        (*hs).e_motor_mech_in = kahan_add((*hs).e_motor_mech_in, -motor_mech_w * w);
+        (*hs).e_motor_el_rec = kahan_add((*hs).e_motor_el_rec, -motor_el_w * w);
     }
     if short > 0.0 {
         (*hs).e_unserved = kahan_add((*hs).e_unserved, short * w);
@@ -653,35 +626,52 @@ fn hybrid_step(st: ptr<function, LaneState>, hs: ptr<function, HybridLaneState>,
         (*hs).e_dumped = kahan_add((*hs).e_dumped, -short * w);
     }
     (*hs).mode_steps[(*hs).mode] += 1u;
-    (*hs).e_motor_el = kahan_add((*hs).e_motor_el, p_motor_el * w);
+    (*hs).e_motor_el = kahan_add((*hs).e_motor_el, motor_el_w * w);
+    return vec2<f32>(b.power_w, select(0.0, 1.0, unserved));
+}
+
+// One step of a hybrid lane: hybrid_step of lane.rs, stage for stage.
+fn hybrid_step(st: ptr<function, LaneState>, hs: ptr<function, HybridLaneState>, dt: Drivetrain, h: HybridTrain, cy: Cycle, shape_limit: f32, m_move: f32, inv_m_move: f32) {
+    let sim = globals.sim;
+    let unit = dt.units[0];
+    let r = unit.radius_m;
+    let inv_r = unit.inv_radius;
+    let d = demand(cy, *st);
+    let wl = wheel_loads(d, *st, cy);
+
+    // Transmission, motor limit, engine; a split's ring force at the wheels.
+    let wheel_rpm = (*st).group_speed[0] * inv_r * RPM;
+    let ratio = hybrid_motor_ratio(h, unit, hs, (*st).v, wheel_rpm);
+    let spd = at_speed(unit.machine, motor_speed_rpm((*st).group_speed[0], r, ratio));
+    let ring_rpm = wheel_rpm * h.out_ratio;
+    let engine_on = hybrid_engine(h, hs, ring_rpm);
+    var sp = SplitPoint(0.0, 0.0, 0.0);
+    var f_eng = 0.0;
+    if is_split(h) && engine_on {
+        sp = single_split(h.planetary, (*hs).engine_speed, (*hs).engine_torque, ring_rpm);
+        f_eng = wheel_torque(sp.ring_output_nm, h.out_ratio, h.eta_axle) * inv_r;
+    }
+
+    let dr = hybrid_drive(dt, cy, d, wl, spd, ratio, f_eng, shape_limit, m_move, st);
+    let v = (*st).v;
+    let v_new = vehicle(dt, cy, wl, d, dr.tr, st, inv_m_move);
+
+    // Energy at the mid-step speeds.
+    let span = step_span((*st).x.x, v, v_new, cy.distance_m);
+    let vw_mid = max(wheel_speed_for_slip(dr.tr.group_slip[0], span.v_mid, sim.v_min_mps), 0.0);
+    let om_w = vw_mid * inv_r;
+    let om_m = om_w * ratio;
+    let motor_mech = dr.t_m * om_m;
+    let motor_el = battery_power(dr.t_m, om_m, dr.eta_m.electric);
+    let tw_m = wheel_torque(dr.t_m, ratio, dr.eta_m.mechanical);
+    let gen = hybrid_generation(h, hs, engine_on, sp, om_w, span.w);
+    let bus = hybrid_bus(h, d, motor_mech, motor_el, gen, engine_on, span.w, hs);
+    (*hs).out_torque = stage_output_torque(dr.t_m, ratio / h.out_ratio, h.cvt.eta);
     // motor path T·ω_m − T_w·ω_w; ring path T_R·ω_R·(1 − η_axle)
     let p_wheel_eng = f_eng * r * om_w;
-    (*hs).e_trans_loss = kahan_add((*hs).e_trans_loss, (p_motor_mech - tw_m * om_w + gen.z - p_wheel_eng) * w);
-
-    let m = globals.tractor.mass_kg;
-    (*st).e_trac = kahan_add((*st).e_trac, p_motor_el * w);
-    (*st).e_regen = kahan_add((*st).e_regen, max(-p_motor_el, 0.0) * w);
-    (*st).e_pto = kahan_add((*st).e_pto, d.pto_w * w);
-    (*st).e_fric = kahan_add((*st).e_fric, -tr.friction_n * v_mid * w);
-    (*st).e_wheel = kahan_add((*st).e_wheel, (tw_m + f_eng * r) * om_w * w);
-    (*st).e_ctrl = kahan_add((*st).e_ctrl, tr.control_loss_n * v_mid * w);
-    (*st).e_prod = kahan_add(
-        (*st).e_prod,
-        (d.draft_n + d.f_slope_n + d.f_air_n) * v_mid * w + (m + cy.towed_mass_kg) * (v_new - v) * v_mid * frac,
-    );
-    (*st).last_frac = frac;
-    (*st).x = kahan_add((*st).x, dx);
-
-    (*st).clamps += select(0u, 1u, clamped);
-    (*st).throttle_sum = kahan_add((*st).throttle_sum, max(p, 0.0));
-    (*st).full_steps += select(0u, 1u, p >= sim.full_throttle || unserved);
-    (*st).stall_steps += select(0u, 1u, v_new < sim.v_min_mps && d.v_target_mps > sim.v_min_mps);
-    (*st).err2 = kahan_add((*st).err2, (d.v_target_mps - v_new) * (d.v_target_mps - v_new));
-    (*st).control_steps += select(0u, 1u, factor < 1.0);
-    for (var wh = 0u; wh < 4u; wh++) {
-        (*st).slip_sum[wh] = kahan_add((*st).slip_sum[wh], tr.wheel_slip[wh]);
-    }
-    (*st).group_slip = tr.group_slip;
+    (*hs).e_trans_loss = kahan_add((*hs).e_trans_loss, (motor_mech - tw_m * om_w + gen.z - p_wheel_eng) * span.w);
+    vehicle_sums(span, dr.tr, d, v, v_new, motor_el, (tw_m + f_eng * r) * om_w, cy, st);
+    step_counters(st, d, dr.tr, dr.p, dr.p >= sim.full_throttle || bus.y > 0.0, dr.clamped, dr.factor < 1.0, v_new);
     (*st).v = v_new;
     (*st).steps += 1u;
 }

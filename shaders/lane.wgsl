@@ -889,6 +889,46 @@ fn vehicle(dt: Drivetrain, cy: Cycle, wl: WheelLoads, d: DemandAt, tr: TireForce
     return v_new;
 }
 
+// The step's mid-step speed, advance and weight (cut at the end of the cycle).
+struct StepSpan {
+    v_mid: f32,
+    dx: f32,
+    frac: f32,
+    w: f32,
+}
+
+fn step_span(x_m: f32, v: f32, v_new: f32, distance_m: f32) -> StepSpan {
+    let dt = globals.sim.dt_s;
+    let v_mid = 0.5 * (v + v_new);
+    let dx = v_mid * dt;
+    var frac = 1.0;
+    if x_m + dx > distance_m && dx > 0.0 {
+        frac = (distance_m - x_m) / dx;
+    }
+    return StepSpan(v_mid, dx, frac, dt * frac);
+}
+
+// The lane's energy sums for a step drawing p_bat for traction and giving
+// p_wheel at the wheels; advances x.
+fn vehicle_sums(span: StepSpan, tr: TireForces, d: DemandAt, v: f32, v_new: f32, p_bat: f32, p_wheel: f32, cy: Cycle, st: ptr<function, LaneState>) {
+    let m = globals.tractor.mass_kg;
+    let v_mid = span.v_mid;
+    let w = span.w;
+    (*st).e_trac = kahan_add((*st).e_trac, p_bat * w);
+    (*st).e_regen = kahan_add((*st).e_regen, max(-p_bat, 0.0) * w);
+    (*st).e_pto = kahan_add((*st).e_pto, d.pto_w * w);
+    (*st).e_fric = kahan_add((*st).e_fric, -tr.friction_n * v_mid * w);
+    (*st).e_wheel = kahan_add((*st).e_wheel, p_wheel * w);
+    (*st).e_ctrl = kahan_add((*st).e_ctrl, tr.control_loss_n * v_mid * w);
+    // draft includes the trailer's inertia, F_acc the tractor's
+    (*st).e_prod = kahan_add(
+        (*st).e_prod,
+        (d.draft_n + d.f_slope_n + d.f_air_n) * v_mid * w + (m + cy.towed_mass_kg) * (v_new - v) * v_mid * span.frac,
+    );
+    (*st).last_frac = span.frac;
+    (*st).x = kahan_add((*st).x, span.dx);
+}
+
 // Powers over the step at the mid-step speed, the step cut at the end of the
 // cycle; returns the battery's traction power.
 fn energy(
@@ -902,19 +942,11 @@ fn energy(
     cy: Cycle,
     st: ptr<function, LaneState>,
 ) -> f32 {
-    let sim = globals.sim;
-    let m = globals.tractor.mass_kg;
-    let v_mid = 0.5 * (v + v_new);
-    let dx = v_mid * sim.dt_s;
-    var frac = 1.0;
-    if (*st).x.x + dx > cy.distance_m && dx > 0.0 {
-        frac = (cy.distance_m - (*st).x.x) / dx;
-    }
-    let w = sim.dt_s * frac;
+    let span = step_span((*st).x.x, v, v_new, cy.distance_m);
     var vw_mid = vec4<f32>(0.0);
     for (var g = 0u; g < MAX_GROUPS; g++) {
         if g < dt.n_groups {
-            vw_mid[g] = max(wheel_speed_for_slip(tr.group_slip[g], v_mid, sim.v_min_mps), 0.0);
+            vw_mid[g] = max(wheel_speed_for_slip(tr.group_slip[g], span.v_mid, globals.sim.v_min_mps), 0.0);
         }
     }
     var p_bat = 0.0;
@@ -929,20 +961,23 @@ fn energy(
             p_wheel += wheel_torque(t.torque_nm, l.ratio, t.eta.mechanical) * om;
         }
     }
-    (*st).e_trac = kahan_add((*st).e_trac, p_bat * w);
-    (*st).e_regen = kahan_add((*st).e_regen, max(-p_bat, 0.0) * w);
-    (*st).e_pto = kahan_add((*st).e_pto, d.pto_w * w);
-    (*st).e_fric = kahan_add((*st).e_fric, -tr.friction_n * v_mid * w);
-    (*st).e_wheel = kahan_add((*st).e_wheel, p_wheel * w);
-    (*st).e_ctrl = kahan_add((*st).e_ctrl, tr.control_loss_n * v_mid * w);
-    // draft includes the trailer's inertia, F_acc the tractor's
-    (*st).e_prod = kahan_add(
-        (*st).e_prod,
-        (d.draft_n + d.f_slope_n + d.f_air_n) * v_mid * w + (m + cy.towed_mass_kg) * (v_new - v) * v_mid * frac,
-    );
-    (*st).last_frac = frac;
-    (*st).x = kahan_add((*st).x, dx);
+    vehicle_sums(span, tr, d, v, v_new, p_bat, p_wheel, cy, st);
     return p_bat;
+}
+
+// The per-step counters (full: the drive gave less than asked).
+fn step_counters(st: ptr<function, LaneState>, d: DemandAt, tr: TireForces, p: f32, full: bool, clamped: bool, in_control: bool, v_new: f32) {
+    let sim = globals.sim;
+    (*st).clamps += select(0u, 1u, clamped);
+    (*st).throttle_sum = kahan_add((*st).throttle_sum, max(p, 0.0));
+    (*st).full_steps += select(0u, 1u, full);
+    (*st).stall_steps += select(0u, 1u, v_new < sim.v_min_mps && d.v_target_mps > sim.v_min_mps);
+    (*st).err2 = kahan_add((*st).err2, (d.v_target_mps - v_new) * (d.v_target_mps - v_new));
+    (*st).control_steps += select(0u, 1u, in_control);
+    for (var w = 0u; w < 4u; w++) {
+        (*st).slip_sum[w] = kahan_add((*st).slip_sum[w], tr.wheel_slip[w]);
+    }
+    (*st).group_slip = tr.group_slip;
 }
 
 // One step of the lane: the stages in the order of step.rs::lane_step.
@@ -982,21 +1017,11 @@ fn lane_step(st: ptr<function, LaneState>, dt: Drivetrain, cy: Cycle, shape_limi
     let v = (*st).v;
     let v_new = vehicle(dt, cy, wl, d, tr, st, inv_m_move);
     energy(dt, &lim, &cmd, tr, d, v, v_new, cy, st);
-
-    (*st).clamps += select(0u, 1u, clamped);
-    (*st).throttle_sum = kahan_add((*st).throttle_sum, max(p, 0.0));
-    (*st).full_steps += select(0u, 1u, p >= sim.full_throttle);
-    (*st).stall_steps += select(0u, 1u, v_new < sim.v_min_mps && d.v_target_mps > sim.v_min_mps);
-    (*st).err2 = kahan_add((*st).err2, (d.v_target_mps - v_new) * (d.v_target_mps - v_new));
     var any_control = false;
     for (var u = 0u; u < MAX_UNITS; u++) {
         any_control = any_control || (u < dt.n_units && (*st).control[u] < 1.0);
     }
-    (*st).control_steps += select(0u, 1u, any_control);
-    for (var w = 0u; w < 4u; w++) {
-        (*st).slip_sum[w] = kahan_add((*st).slip_sum[w], tr.wheel_slip[w]);
-    }
-    (*st).group_slip = tr.group_slip;
+    step_counters(st, d, tr, p, p >= sim.full_throttle, clamped, any_control, v_new);
     (*st).v = v_new;
     (*st).steps += 1u;
 }

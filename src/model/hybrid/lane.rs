@@ -9,19 +9,23 @@
 //! hysteresis, CVT ratio chosen for the motor's efficiency, or fixed), and
 //! whether the engine's torque also reaches the wheels through a planetary set.
 //!
-//! Per step, in this order:
-//! 1. supervisor: mode and engine power from the SOC and the last step's bus
-//!    demand P_d (motor electric + PTO + aux, plus η_g·ring power in a split:
-//!    what the drive would ask of an engine–generator);
+//! Per step, in this order (each stage a function with a WGSL twin in
+//! shaders/hybrid.wgsl; the vehicle's stages and the shared `step_span`,
+//! `vehicle_sums` and `step_counters` are the battery-electric lane's):
+//! 1. `engine_stage` (supervisor): mode and engine power from the SOC and the
+//!    last step's bus demand P_d (motor electric + PTO + aux, plus η_g·ring
+//!    power in a split: what the drive would ask of an engine–generator);
 //! 2. engine: the best operating point for that power (in a split, within the
 //!    speeds the generator on the sun can turn at), its torque following the
 //!    command with the first-order lag τ; off in battery mode;
 //! 3. split only: the ring's torque on the output shaft gives a wheel force
 //!    F_eng, which the driver takes as given: the motor makes up the rest;
-//! 4. driver, slip control, tires and vehicle as in the battery-electric lane
-//!    (the group transmits motor + engine; a cut falls on the motor);
-//! 5. energy at the mid-step speeds: motor electric power, generator electric
-//!    power (series: engine shaft through the generator; split: the sun's),
+//! 4. `hybrid_drive`: driver, slip control and tires as in the battery-electric
+//!    lane (the group transmits motor + engine; a cut falls on the motor),
+//!    then `vehicle`;
+//! 5. `hybrid_generation` and `hybrid_bus`, energy at the mid-step speeds:
+//!    motor electric power, generator electric power (series: engine shaft
+//!    through the generator; split: the sun's),
 //!    bus balance P_bat = P_motor + P_PTO + P_aux − P_gen, the Shepherd pack's
 //!    current, Coulomb-counted SOC, fuel at the engine's point.
 //!
@@ -32,7 +36,7 @@
 use super::battery::ShepherdPack;
 use super::engine::{best_operating_point_within, fuel_at_point_kg_s, torque_step, EngineSize};
 use super::generator::Generator;
-use super::planetary::{single_split, PlanetarySet};
+use super::planetary::{single_split, PlanetarySet, SplitPoint};
 use super::supervisor::{Mode, Supervisor};
 use super::transmission::{stage_output_torque, Amt, Cvt};
 use crate::maps::grid::{grid_cell, Cell};
@@ -40,10 +44,12 @@ use crate::maps::{Library, MachineMaps, MachineType};
 use crate::model::driver::{integrate_error, preview_acceleration, throttle};
 use crate::model::drivetrain::{
     at_speed, battery_power, motor_speed_rpm, wheel_torque, Drivetrain, ETA_FLOOR,
-    ETA_GENERATING_FLOOR, MAX_UNITS, MAX_WHEELS,
+    ETA_GENERATING_FLOOR, MAX_UNITS,
 };
+use crate::model::drivetrain::{ChainEta, SpeedPoint};
 use crate::model::lane::step::{
-    demand, slip_control, tires, vehicle, wheel_loads, LaneConstants, StepLimits, UnitTorque,
+    demand, slip_control, step_counters, step_span, tires, vehicle, vehicle_sums, wheel_loads,
+    DemandAt, LaneConstants, StepLimits, TireForces, UnitTorque, WheelLoads,
 };
 use crate::model::lane::{running, LaneState, Observer, PreparedCycle, StepRecord, Vehicle};
 use crate::model::metrics::{HybridMetrics, LaneMetrics};
@@ -261,42 +267,36 @@ pub fn motor_torque_for_wheel(force_n: f64, radius_m: f64, ratio: f64, eta_mech:
     }
 }
 
-/// One step of a hybrid lane (module doc).
+/// What the drive did in a step: the driver's throttle and the slip
+/// controller's factor, the motor's torque and efficiency after the tires,
+/// the tires' forces.
+struct HybridDrive {
+    p: f64,
+    factor: f64,
+    t_m: f64,
+    eta_m: ChainEta,
+    clamped: bool,
+    tr: TireForces,
+}
+
+/// Driver, slip control and tires: the motor makes up what the engine's
+/// force `f_eng` does not give; the group transmits both, a cut falls on the motor.
 #[allow(clippy::too_many_arguments)]
-pub fn hybrid_step<O: Observer>(
-    st: &mut LaneState,
-    hs: &mut HybridState,
-    hsum: &mut HybridSums,
+fn hybrid_drive(
     train: &Drivetrain,
-    h: &HybridTrain,
     k: &LaneConstants,
-    cycle: &PreparedCycle,
-    lib: &Library,
-    obs: &mut O,
-) {
+    maps: &MachineMaps,
+    d: &DemandAt,
+    wl: &WheelLoads,
+    sp: &SpeedPoint,
+    ratio: f64,
+    f_eng: f64,
+    st: &mut LaneState,
+) -> HybridDrive {
     let unit = &train.units[0];
-    let maps = lib.machine(unit.machine);
     let r = unit.radius_m;
     let inv_r = k.inv_radius[0];
-    let d = demand(k, cycle, st);
-    let wl = wheel_loads(k, &d, st, cycle.cone_index_pa);
-
-    // Transmission, motor limit, engine.
-    let wheel_rpm = st.group_speed_mps[0] * inv_r * RPM;
-    let ratio = motor_ratio(h, train, maps, hs, st.v_mps, wheel_rpm);
-    let n_m = motor_speed_rpm(st.group_speed_mps[0], r, ratio);
-    let sp = at_speed(maps, n_m);
     let t_max = unit.k * sp.torque_max_ref_nm;
-    let ring_rpm = wheel_rpm * h.out_ratio;
-    let engine_on = engine_stage(h, k, lib, hs, ring_rpm);
-    let n_e = hs.engine_speed_rpm;
-    let t_e = hs.engine_torque_nm;
-    let split = (h.kind.is_split() && engine_on).then(|| single_split(&h.set, n_e, t_e, ring_rpm));
-    let f_eng = split.map_or(0.0, |s| {
-        wheel_torque(s.ring_output_nm, h.out_ratio, h.eta_axle) * inv_r
-    });
-
-    // Driver: the motor makes up what the engine's force does not give.
     st.integral = integrate_error(
         st.integral,
         d.v_target_mps - st.v_mps,
@@ -307,7 +307,7 @@ pub fn hybrid_step<O: Observer>(
     let a_cmd = preview_acceleration(d.v_preview_mps, st.v_mps, k.preview_s) + st.integral;
     let f_need = k.mass_moving_kg * a_cmd + d.draft_n + d.f_air_n + d.f_slope_n + st.f_roll_n;
     let e_max = unit
-        .mechanical_efficiency_at(maps, &sp, t_max)
+        .mechanical_efficiency_at(maps, sp, t_max)
         .max(ETA_FLOOR);
     let f_mot = t_max * ratio * e_max * inv_r;
     let f_gen = t_max * ratio / e_max * inv_r;
@@ -315,57 +315,58 @@ pub fn hybrid_step<O: Observer>(
     slip_control(train, k, st);
     let factor = st.control[0];
     let tc = p * t_max * factor;
-    let (eta0, mut clamped) = unit.chain_efficiency_at(maps, &sp, tc);
+    let (eta0, mut clamped) = unit.chain_efficiency_at(maps, sp, tc);
     let tw = wheel_torque(tc, ratio, eta0.mechanical);
     let control_loss = if factor < 1.0 && tc > 0.0 {
         tw * (1.0 - factor) / factor * inv_r
     } else {
         0.0
     };
-
-    // Tires: the group transmits motor and engine; a cut falls on the motor.
     let mut cmd = [UnitTorque::default(); MAX_UNITS];
     cmd[0] = UnitTorque {
         torque_nm: tc,
         eta: eta0,
         wheel_torque_nm: tw + f_eng * r,
     };
-    let mut tr = tires(train, k, &wl, &mut cmd, f_fric, st.v_mps);
+    let mut tr = tires(train, k, wl, &mut cmd, f_fric, st.v_mps);
     tr.control_loss_n = control_loss;
     let want = tw * inv_r + f_eng;
     let drive_n = tr.gross_n - tr.friction_n;
     let (t_m, eta_m) = if (drive_n - want).abs() > 1e-9 * want.abs().max(1.0) {
         let t = motor_torque_for_wheel(drive_n - f_eng, r, ratio, eta0.mechanical);
-        let (e, c) = unit.chain_efficiency_at(maps, &sp, t);
+        let (e, c) = unit.chain_efficiency_at(maps, sp, t);
         clamped |= c;
         (t, e)
     } else {
         (tc, eta0)
     };
+    HybridDrive {
+        p,
+        factor,
+        t_m,
+        eta_m,
+        clamped,
+        tr,
+    }
+}
 
-    let v = st.v_mps;
-    let x = st.x_m;
-    let v_new = vehicle(train, k, &wl, &d, &tr, st);
-
-    // Energy at the mid-step speeds (as lane::step::energy).
-    let dt = k.dt_s;
-    let v_mid = 0.5 * (v + v_new);
-    let dx = v_mid * dt;
-    let frac = if st.x_m + dx > cycle.distance_m && dx > 0.0 {
-        (cycle.distance_m - st.x_m) / dx
-    } else {
-        1.0
-    };
-    let w = dt * frac;
-    let vw_mid = wheel_speed_for_slip(tr.group_slip[0], v_mid, k.v_min_mps).max(0.0);
-    let om_w = vw_mid * inv_r;
-    let om_m = om_w * ratio;
-    let p_motor_mech = t_m * om_m;
-    let p_motor_el = battery_power(t_m, om_m, eta_m.electric);
-    let tw_m = wheel_torque(t_m, ratio, eta_m.mechanical);
+/// The engine side's powers over the step (engine shaft, generator electric,
+/// ring; W) at the mid-step ring speed; adds the set's and generator's losses.
+#[allow(clippy::too_many_arguments)]
+fn hybrid_generation(
+    h: &HybridTrain,
+    lib: &Library,
+    hs: &HybridState,
+    split: Option<&SplitPoint>,
+    engine_on: bool,
+    om_w: f64,
+    w: f64,
+    hsum: &mut HybridSums,
+) -> (f64, f64, f64) {
+    let (n_e, t_e) = (hs.engine_speed_rpm, hs.engine_torque_nm);
     let om_e = n_e / RPM;
     let gen_maps = lib.machine(h.generator_machine);
-    let (p_engine, p_gen_el, p_ring) = match split {
+    match split {
         Some(s) => {
             // Sun speed at the mid-step ring speed, the torques of the step.
             let om_ring = om_w * h.out_ratio;
@@ -387,7 +388,34 @@ pub fn hybrid_step<O: Observer>(
             (p_in, g.electric_w, 0.0)
         }
         None => (0.0, 0.0, 0.0),
-    };
+    }
+}
+
+/// The motor's mechanical and electric power and its wheel torque over the step.
+struct MotorPower {
+    mech_w: f64,
+    electric_w: f64,
+    wheel_torque_nm: f64,
+}
+
+/// The bus over the step: P_bat = P_motor + P_PTO + P_aux − P_gen through the
+/// Shepherd pack (SOC, current), fuel, the supervisor's next demand and every
+/// hybrid sum. Returns the pack's power and whether demand went unserved.
+#[allow(clippy::too_many_arguments)]
+fn hybrid_bus(
+    h: &HybridTrain,
+    k: &LaneConstants,
+    lib: &Library,
+    d: &DemandAt,
+    motor: &MotorPower,
+    gen: (f64, f64, f64),
+    engine_on: bool,
+    w: f64,
+    hs: &mut HybridState,
+    hm: &mut HybridSums,
+) -> (f64, bool) {
+    let (p_engine, p_gen_el, p_ring) = gen;
+    let p_motor_el = motor.electric_w;
     let aux_w = k.aux_electric_kw * 1e3;
     let p_load = p_motor_el + d.pto_w + aux_w - p_gen_el;
     let b = h.pack.current_for_power(hs.soc, p_load);
@@ -395,14 +423,12 @@ pub fn hybrid_step<O: Observer>(
     let unserved = short > 1e-6 * p_load.abs().max(1.0);
     hs.soc = h.pack.soc_step(hs.soc, b.current_a, w);
     let fuel = if engine_on {
+        let (n_e, t_e) = (hs.engine_speed_rpm, hs.engine_torque_nm);
         fuel_at_point_kg_s(&lib.engine, &h.engine, n_e, t_e.max(0.0), h.fuel_lhv_mj_kg)
     } else {
         0.0
     };
     hs.demand_w = p_motor_el + d.pto_w + aux_w + h.supervisor.eta_gen * p_ring;
-    hs.out_torque_nm = stage_output_torque(t_m, ratio / h.out_ratio, h.cvt.eta);
-
-    let hm = hsum;
     hm.fuel_kg += fuel * w;
     hm.e_engine_j += p_engine * w;
     hm.e_generator_j += p_gen_el * w;
@@ -411,11 +437,11 @@ pub fn hybrid_step<O: Observer>(
     hm.e_bat_in_j += (-b.power_w).max(0.0) * w;
     hm.e_bat_chem_j += b.ocv_v * b.current_a * w;
     hm.e_bat_loss_j += b.loss_w * w;
-    if p_motor_mech >= 0.0 {
+    if motor.mech_w >= 0.0 {
         hm.e_motor_el_in_j += p_motor_el * w;
-        hm.e_motor_mech_out_j += p_motor_mech * w;
+        hm.e_motor_mech_out_j += motor.mech_w * w;
     } else {
-        hm.e_motor_mech_in_j += -p_motor_mech * w;
+        hm.e_motor_mech_in_j += -motor.mech_w * w;
         hm.e_motor_el_rec_j += -p_motor_el * w;
     }
     if short > 0.0 {
@@ -425,48 +451,104 @@ pub fn hybrid_step<O: Observer>(
     }
     hm.mode_steps[hs.mode as usize] += 1;
     hm.e_motor_el_j += p_motor_el * w;
+    (b.power_w, unserved)
+}
+
+/// One step of a hybrid lane (module doc).
+#[allow(clippy::too_many_arguments)]
+pub fn hybrid_step<O: Observer>(
+    st: &mut LaneState,
+    hs: &mut HybridState,
+    hsum: &mut HybridSums,
+    train: &Drivetrain,
+    h: &HybridTrain,
+    k: &LaneConstants,
+    cycle: &PreparedCycle,
+    lib: &Library,
+    obs: &mut O,
+) {
+    let unit = &train.units[0];
+    let maps = lib.machine(unit.machine);
+    let r = unit.radius_m;
+    let inv_r = k.inv_radius[0];
+    let d = demand(k, cycle, st);
+    let wl = wheel_loads(k, &d, st, cycle.cone_index_pa);
+
+    // Transmission, motor limit, engine; a split's ring force at the wheels.
+    let wheel_rpm = st.group_speed_mps[0] * inv_r * RPM;
+    let ratio = motor_ratio(h, train, maps, hs, st.v_mps, wheel_rpm);
+    let n_m = motor_speed_rpm(st.group_speed_mps[0], r, ratio);
+    let sp = at_speed(maps, n_m);
+    let ring_rpm = wheel_rpm * h.out_ratio;
+    let engine_on = engine_stage(h, k, lib, hs, ring_rpm);
+    let (n_e, t_e) = (hs.engine_speed_rpm, hs.engine_torque_nm);
+    let split = (h.kind.is_split() && engine_on).then(|| single_split(&h.set, n_e, t_e, ring_rpm));
+    let f_eng = split.map_or(0.0, |s| {
+        wheel_torque(s.ring_output_nm, h.out_ratio, h.eta_axle) * inv_r
+    });
+
+    let dr = hybrid_drive(train, k, maps, &d, &wl, &sp, ratio, f_eng, st);
+    let v = st.v_mps;
+    let x = st.x_m;
+    let v_new = vehicle(train, k, &wl, &d, &dr.tr, st);
+
+    // Energy at the mid-step speeds (as lane::step::energy).
+    let span = step_span(k, st.x_m, v, v_new, cycle.distance_m);
+    let w = span.w;
+    let vw_mid = wheel_speed_for_slip(dr.tr.group_slip[0], span.v_mid, k.v_min_mps).max(0.0);
+    let om_w = vw_mid * inv_r;
+    let om_m = om_w * ratio;
+    let motor = MotorPower {
+        mech_w: dr.t_m * om_m,
+        electric_w: battery_power(dr.t_m, om_m, dr.eta_m.electric),
+        wheel_torque_nm: wheel_torque(dr.t_m, ratio, dr.eta_m.mechanical),
+    };
+    let gen = hybrid_generation(h, lib, hs, split.as_ref(), engine_on, om_w, w, hsum);
+    let (p_bat, unserved) = hybrid_bus(h, k, lib, &d, &motor, gen, engine_on, w, hs, hsum);
+    hs.out_torque_nm = stage_output_torque(dr.t_m, ratio / h.out_ratio, h.cvt.eta);
     // Motor path: T·ω_m − T_w·ω_w; ring path: T_R·ω_R·(1 − η_axle) forward.
     let p_wheel_eng = f_eng * r * om_w;
-    hm.e_trans_loss_j += (p_motor_mech - tw_m * om_w + p_ring - p_wheel_eng) * w;
-
-    let s = &mut st.sums;
-    s.e_traction_j += p_motor_el * w;
-    s.e_regen_j += (-p_motor_el).max(0.0) * w;
-    s.e_pto_j += d.pto_w * w;
-    s.e_friction_j += -tr.friction_n * v_mid * w;
-    s.e_wheel_j += (tw_m + f_eng * r) * om_w * w;
-    s.e_slip_control_j += tr.control_loss_n * v_mid * w;
-    s.e_productive_j += (d.draft_n + d.f_slope_n + d.f_air_n) * v_mid * w
-        + (k.mass_kg + k.towed_mass_kg) * (v_new - v) * v_mid * frac;
-    st.last_frac = frac;
-    st.x_m += dx;
-
-    s.clamps += u64::from(clamped);
-    s.throttle_sum += p.max(0.0);
-    s.full_steps += u64::from(p >= k.full_throttle || unserved);
-    s.stall_steps += u64::from(v_new < k.v_min_mps && d.v_target_mps > k.v_min_mps);
-    s.speed_error2_sum += (d.v_target_mps - v_new) * (d.v_target_mps - v_new);
-    s.slip_control_steps += u64::from(factor < 1.0);
-    for wh in 0..MAX_WHEELS {
-        s.slip_sum[wh] += tr.wheel_slip[wh];
-    }
-    st.group_slip = tr.group_slip;
+    hsum.e_trans_loss_j += (motor.mech_w - motor.wheel_torque_nm * om_w + gen.2 - p_wheel_eng) * w;
+    let p_wheel = (motor.wheel_torque_nm + f_eng * r) * om_w;
+    vehicle_sums(
+        k,
+        &span,
+        &dr.tr,
+        &d,
+        v,
+        v_new,
+        motor.electric_w,
+        p_wheel,
+        st,
+    );
+    let full = dr.p >= k.full_throttle || unserved;
+    step_counters(
+        k,
+        st,
+        &d,
+        &dr.tr,
+        dr.p,
+        full,
+        dr.clamped,
+        dr.factor < 1.0,
+        v_new,
+    );
     if O::ACTIVE {
         let mut rec = StepRecord {
-            time_s: s.steps as f64 * k.dt_s,
+            time_s: st.sums.steps as f64 * k.dt_s,
             distance_m: x,
             v_target_mps: d.v_target_mps,
             v_mps: v_new,
-            throttle: p,
+            throttle: dr.p,
             gear: hs.gear as u32 + 1,
-            slip: tr.wheel_slip,
-            battery_power_kw: b.power_w / 1e3,
+            slip: dr.tr.wheel_slip,
+            battery_power_kw: p_bat / 1e3,
             ..StepRecord::default()
         };
         rec.motor_speed_rpm[0] = n_m;
-        rec.motor_torque_nm[0] = t_m;
-        rec.eta_chain[0] = eta_m.chain();
-        rec.control[0] = factor;
+        rec.motor_torque_nm[0] = dr.t_m;
+        rec.eta_chain[0] = dr.eta_m.chain();
+        rec.control[0] = dr.factor;
         // The engine as the second "unit" of the trace.
         rec.motor_speed_rpm[1] = n_e;
         rec.motor_torque_nm[1] = t_e;

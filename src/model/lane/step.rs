@@ -519,6 +519,64 @@ pub fn vehicle(
     v_new
 }
 
+/// The step's mid-step speed, advance and weight: cut at the end of the cycle
+/// (frac < 1), the powers of the step count for w = dt·frac.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepSpan {
+    pub v_mid: f64,
+    pub dx: f64,
+    pub frac: f64,
+    pub w: f64,
+}
+
+#[inline(always)]
+pub fn step_span(k: &LaneConstants, x_m: f64, v: f64, v_new: f64, distance_m: f64) -> StepSpan {
+    let dt = k.dt_s;
+    let v_mid = 0.5 * (v + v_new);
+    let dx = v_mid * dt;
+    let frac = if x_m + dx > distance_m && dx > 0.0 {
+        (distance_m - x_m) / dx
+    } else {
+        1.0
+    };
+    StepSpan {
+        v_mid,
+        dx,
+        frac,
+        w: dt * frac,
+    }
+}
+
+/// The lane's energy sums for a step whose drive draws `p_bat` from the bus
+/// for traction and gives `p_wheel` at the wheels; advances x.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn vehicle_sums(
+    k: &LaneConstants,
+    span: &StepSpan,
+    tr: &TireForces,
+    d: &DemandAt,
+    v: f64,
+    v_new: f64,
+    p_bat: f64,
+    p_wheel: f64,
+    st: &mut LaneState,
+) {
+    let StepSpan { v_mid, dx, frac, w } = *span;
+    let s = &mut st.sums;
+    s.e_traction_j += p_bat * w;
+    s.e_regen_j += (-p_bat).max(0.0) * w;
+    s.e_pto_j += d.pto_w * w;
+    s.e_friction_j += -tr.friction_n * v_mid * w;
+    s.e_wheel_j += p_wheel * w;
+    s.e_slip_control_j += tr.control_loss_n * v_mid * w;
+    // Draft includes the trailer's inertia, F_acc the tractor's.
+    s.e_productive_j += (d.draft_n + d.f_slope_n + d.f_air_n) * v_mid * w
+        + (k.mass_kg + k.towed_mass_kg) * (v_new - v) * v_mid * frac;
+    st.last_frac = frac;
+    st.x_m += dx;
+}
+
 /// Powers over the step at the mid-step speed, the step cut at the end of the
 /// cycle; with x advanced by the mean speed the work of every force is F·Δx and
 /// the kinetic part telescopes to Δ(½·m·v²). Returns the battery's traction power.
@@ -536,18 +594,10 @@ pub fn energy(
     distance_m: f64,
     st: &mut LaneState,
 ) -> f64 {
-    let dt = k.dt_s;
-    let v_mid = 0.5 * (v + v_new);
-    let dx = v_mid * dt;
-    let frac = if st.x_m + dx > distance_m && dx > 0.0 {
-        (distance_m - st.x_m) / dx
-    } else {
-        1.0
-    };
-    let w = dt * frac;
+    let span = step_span(k, st.x_m, v, v_new, distance_m);
     let mut vw_mid = [0.0; MAX_GROUPS];
     for g in 0..train.n_groups {
-        vw_mid[g] = wheel_speed_for_slip(tr.group_slip[g], v_mid, k.v_min_mps).max(0.0);
+        vw_mid[g] = wheel_speed_for_slip(tr.group_slip[g], span.v_mid, k.v_min_mps).max(0.0);
     }
     let (mut p_bat, mut p_wheel) = (0.0, 0.0);
     for (u, unit) in train.units().iter().enumerate() {
@@ -557,19 +607,36 @@ pub fn energy(
         p_bat += battery_power(t.torque_nm, om * l.ratio, t.eta.electric);
         p_wheel += wheel_torque(t.torque_nm, l.ratio, t.eta.mechanical) * om;
     }
-    let s = &mut st.sums;
-    s.e_traction_j += p_bat * w;
-    s.e_regen_j += (-p_bat).max(0.0) * w;
-    s.e_pto_j += d.pto_w * w;
-    s.e_friction_j += -tr.friction_n * v_mid * w;
-    s.e_wheel_j += p_wheel * w;
-    s.e_slip_control_j += tr.control_loss_n * v_mid * w;
-    // Draft includes the trailer's inertia, F_acc the tractor's.
-    s.e_productive_j += (d.draft_n + d.f_slope_n + d.f_air_n) * v_mid * w
-        + (k.mass_kg + k.towed_mass_kg) * (v_new - v) * v_mid * frac;
-    st.last_frac = frac;
-    st.x_m += dx;
+    vehicle_sums(k, &span, tr, d, v, v_new, p_bat, p_wheel, st);
     p_bat
+}
+
+/// The per-step counters: clamps, throttle, full-throttle (`full`: the drive
+/// gave less than asked), stall, speed error, slip control, slips.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn step_counters(
+    k: &LaneConstants,
+    st: &mut LaneState,
+    d: &DemandAt,
+    tr: &TireForces,
+    p: f64,
+    full: bool,
+    clamped: bool,
+    in_control: bool,
+    v_new: f64,
+) {
+    let s = &mut st.sums;
+    s.clamps += u64::from(clamped);
+    s.throttle_sum += p.max(0.0);
+    s.full_steps += u64::from(full);
+    s.stall_steps += u64::from(v_new < k.v_min_mps && d.v_target_mps > k.v_min_mps);
+    s.speed_error2_sum += (d.v_target_mps - v_new) * (d.v_target_mps - v_new);
+    s.slip_control_steps += u64::from(in_control);
+    for w in 0..MAX_WHEELS {
+        s.slip_sum[w] += tr.wheel_slip[w];
+    }
+    st.group_slip = tr.group_slip;
 }
 
 /// One step of the lane: the stages above in docs/model.md §6 order, then the
@@ -607,20 +674,21 @@ pub fn lane_step<O: Observer>(
         st,
     );
 
-    let s = &mut st.sums;
-    s.clamps += u64::from(clamped);
-    s.throttle_sum += p.max(0.0);
-    s.full_steps += u64::from(p >= k.full_throttle);
-    s.stall_steps += u64::from(v_new < k.v_min_mps && d.v_target_mps > k.v_min_mps);
-    s.speed_error2_sum += (d.v_target_mps - v_new) * (d.v_target_mps - v_new);
-    s.slip_control_steps += u64::from(st.control[..train.n_units].iter().any(|&f| f < 1.0));
-    for w in 0..MAX_WHEELS {
-        s.slip_sum[w] += tr.wheel_slip[w];
-    }
-    st.group_slip = tr.group_slip;
+    let in_control = st.control[..train.n_units].iter().any(|&f| f < 1.0);
+    step_counters(
+        k,
+        st,
+        &d,
+        &tr,
+        p,
+        p >= k.full_throttle,
+        clamped,
+        in_control,
+        v_new,
+    );
     if O::ACTIVE {
         let mut r = StepRecord {
-            time_s: s.steps as f64 * k.dt_s,
+            time_s: st.sums.steps as f64 * k.dt_s,
             distance_m: x,
             v_target_mps: d.v_target_mps,
             v_mps: v_new,
