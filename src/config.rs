@@ -11,6 +11,7 @@ use crate::cycle::PreprocessParams;
 use crate::error::{fmt_num, Error, Result};
 use crate::gpu::GpuParams;
 use crate::model::hybrid::HybridParams;
+use crate::objectives::ObjectivesConfig;
 use crate::params::{SimParams, SoilCoefficients, Tire, Tractor};
 use crate::space::SpaceConfig;
 use serde::{Deserialize, Serialize};
@@ -36,6 +37,8 @@ pub struct Config {
     pub gpu: GpuParams,
     #[serde(default)]
     pub hybrid: HybridParams,
+    #[serde(default)]
+    pub objectives: ObjectivesConfig,
 }
 
 impl Default for Config {
@@ -79,6 +82,9 @@ impl Config {
         validate_preprocess_params(source, &self.preprocess)?;
         validate_hybrid(&c, &self.hybrid)?;
         validate_hybrid_space(&c, &self.space, &self.hybrid)?;
+        if let Some((field, value, reason)) = self.objectives.structure_error() {
+            return Err(c.fail(&field, value, reason));
+        }
         self.gpu.validate().map_err(|e| match e {
             Error::Config {
                 field,

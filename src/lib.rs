@@ -17,6 +17,7 @@ pub mod lanes;
 pub mod manifest;
 pub mod maps;
 pub mod model;
+pub mod objectives;
 pub mod outset;
 pub mod paper;
 pub mod params;

@@ -148,35 +148,7 @@ pub struct CandidateResult {
     pub per_cycle: Vec<LaneMetrics>,
 }
 
-/// A Pareto objective (all minimised).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Objective {
-    /// Reference-mix battery energy per hour, kWh/h.
-    MixEnergy,
-    /// Sum of the traction motors' rated powers, kW.
-    InstalledPower,
-    /// Number of gears.
-    Gears,
-}
-
-impl Objective {
-    /// The objectives of the method paper.
-    pub const DEFAULT: [Objective; 2] = [Objective::MixEnergy, Objective::InstalledPower];
-    pub fn column(self) -> &'static str {
-        match self {
-            Objective::MixEnergy => "mix_energy_kwh_per_h",
-            Objective::InstalledPower => "installed_power_kw",
-            Objective::Gears => "gears",
-        }
-    }
-    fn value(self, row: &Row) -> f64 {
-        match self {
-            Objective::MixEnergy => row.mix.energy_kwh_per_h,
-            Objective::InstalledPower => row.candidate.installed_power_kw(),
-            Objective::Gears => row.candidate.gears as f64,
-        }
-    }
-}
+pub use crate::objectives::Objective;
 
 /// One row of the result table.
 #[derive(Debug, Clone, PartialEq)]
@@ -200,6 +172,9 @@ pub struct Table {
     pub feasibility: Feasibility,
     pub battery_kwh: f64,
     pub objectives: Vec<Objective>,
+    /// Normalised hypervolume of the feasible designs on the objectives
+    /// (`objectives::normalised_hypervolume`); None when none is feasible.
+    pub hypervolume: Option<f64>,
     /// Index into `rows` of the best feasible design (lowest mix energy, then
     /// lowest installed power, then lowest id) of every topology × gear count
     /// present; None where no design of that group is feasible.
@@ -208,20 +183,23 @@ pub struct Table {
 
 /// `build_table_with` on the default objectives (mix kWh/h, installed kW).
 pub fn build_table(results: Vec<CandidateResult>, cycles: &[CycleInfo], sim: &SimParams) -> Table {
-    build_table_with(results, cycles, sim, &Objective::DEFAULT)
+    build_table_with(results, cycles, sim, &Objective::defaults())
+        .expect("the default objectives are columns of every table")
 }
 
 /// Feasibility, mix, Pareto rank and crowding (over the feasible candidates,
-/// on `objectives`) and the best design per topology × gear count.
+/// on `objectives`, sweep.csv columns read back from their exact text) and
+/// the best design per topology × gear count. An objective that is not a
+/// numeric column is refused.
 pub fn build_table_with(
     mut results: Vec<CandidateResult>,
     cycles: &[CycleInfo],
     sim: &SimParams,
     objectives: &[Objective],
-) -> Table {
+) -> Result<Table> {
     results.sort_by_key(|r| r.candidate.id);
     let feas = Feasibility::from_sim(sim);
-    let mut rows: Vec<Row> = results
+    let rows: Vec<Row> = results
         .into_iter()
         .map(|r| {
             let (feasible, infeasible_reason) = feasibility(&r.per_cycle, cycles, &feas);
@@ -238,18 +216,39 @@ pub fn build_table_with(
         })
         .collect();
 
-    let feasible: Vec<usize> = (0..rows.len()).filter(|&i| rows[i].feasible).collect();
+    let hybrids = rows.iter().any(|r| r.candidate.topology.is_hybrid());
+    let columns = crate::objectives::resolve(objectives, &header_for(cycles, hybrids), "config")?;
+    let mut table = Table {
+        cycles: cycles.to_vec(),
+        rows,
+        feasibility: feas,
+        battery_kwh: sim.battery_kwh,
+        objectives: objectives.to_vec(),
+        hypervolume: None,
+        best: BTreeMap::new(),
+    };
+    let feasible: Vec<usize> = (0..table.rows.len())
+        .filter(|&i| table.rows[i].feasible)
+        .collect();
     let points: Vec<Vec<f64>> = feasible
         .iter()
-        .map(|&i| objectives.iter().map(|o| o.value(&rows[i])).collect())
+        .map(|&i| {
+            let rec = table.record(&table.rows[i]);
+            let values: Vec<f64> = columns
+                .iter()
+                .map(|&k| rec[k].parse().unwrap_or(f64::NAN))
+                .collect();
+            crate::objectives::ranked(objectives, &values)
+        })
         .collect();
+    table.hypervolume = crate::objectives::normalised_hypervolume(&points);
+    let Table { rows, best, .. } = &mut table;
     let (rank, crowd) = crate::pareto::rank_and_crowding(&points);
     for (k, &i) in feasible.iter().enumerate() {
         rows[i].pareto_rank = Some(rank[k]);
         rows[i].crowding = Some(crowd[k]);
     }
 
-    let mut best: BTreeMap<(Topology, u32), Option<usize>> = BTreeMap::new();
     for (i, r) in rows.iter().enumerate() {
         let slot = best
             .entry((r.candidate.topology, r.candidate.gears))
@@ -258,15 +257,7 @@ pub fn build_table_with(
             *slot = Some(i);
         }
     }
-
-    Table {
-        cycles: cycles.to_vec(),
-        rows,
-        feasibility: feas,
-        battery_kwh: sim.battery_kwh,
-        objectives: objectives.to_vec(),
-        best,
-    }
+    Ok(table)
 }
 
 fn better_design(a: &Row, b: &Row) -> Ordering {
@@ -301,25 +292,7 @@ impl Table {
 
     /// The header of every CSV file.
     pub fn header(&self) -> Vec<String> {
-        let mut h: Vec<String> = CANDIDATE_COLUMNS
-            .iter()
-            .map(|(c, _)| c.to_string())
-            .collect();
-        if self.has_hybrids() {
-            h.extend(HYBRID_CANDIDATE_COLUMNS.iter().map(|(c, _)| c.to_string()));
-        }
-        for c in &self.cycles {
-            h.extend(CYCLE_COLUMNS.iter().map(|(s, _)| format!("{}_{s}", c.name)));
-            if self.has_hybrids() {
-                h.extend(
-                    crate::model::metrics::HybridMetrics::default()
-                        .fields()
-                        .iter()
-                        .map(|(s, _)| format!("{}_{s}", c.name)),
-                );
-            }
-        }
-        h
+        header_for(&self.cycles, self.has_hybrids())
     }
 
     /// Whether some row is a hybrid: then the CSVs carry the hybrid columns.
@@ -396,6 +369,45 @@ impl Table {
         }
         v
     }
+}
+
+/// The hypervolume of the feasible designs, with what it means.
+pub fn hypervolume_line(t: &Table) -> String {
+    let labels: Vec<String> = t.objectives.iter().map(Objective::label).collect();
+    match t.hypervolume {
+        Some(hv) => format!(
+            "hypervolume {hv:.6} on ({}): the share of [0, {r}]^{m} that the front dominates, each objective \
+             normalised to [0, 1] over the feasible designs (0 the best), reference point {r} in each",
+            labels.join(", "),
+            r = crate::objectives::HV_REFERENCE,
+            m = t.objectives.len()
+        ),
+        None => "hypervolume: no feasible design".into(),
+    }
+}
+
+/// The CSV header of a table over these cycles, with the hybrid columns when
+/// some design is a hybrid (known before any lane runs).
+pub fn header_for(cycles: &[CycleInfo], hybrids: bool) -> Vec<String> {
+    let mut h: Vec<String> = CANDIDATE_COLUMNS
+        .iter()
+        .map(|(c, _)| c.to_string())
+        .collect();
+    if hybrids {
+        h.extend(HYBRID_CANDIDATE_COLUMNS.iter().map(|(c, _)| c.to_string()));
+    }
+    for c in cycles {
+        h.extend(CYCLE_COLUMNS.iter().map(|(s, _)| format!("{}_{s}", c.name)));
+        if hybrids {
+            h.extend(
+                crate::model::metrics::HybridMetrics::default()
+                    .fields()
+                    .iter()
+                    .map(|(s, _)| format!("{}_{s}", c.name)),
+            );
+        }
+    }
+    h
 }
 
 /// Colour of a (topology, gear count) series in pareto.svg.
@@ -681,7 +693,7 @@ fn write_csv(table: &Table, path: &Path, rows: &[&Row]) -> Result<()> {
 
 fn readme(t: &Table) -> String {
     let mut s = String::new();
-    let objectives: Vec<&str> = t.objectives.iter().map(|o| o.column()).collect();
+    let objectives: Vec<String> = t.objectives.iter().map(Objective::label).collect();
     let _ = writeln!(s, "# Sweep results\n");
     let _ = writeln!(
         s,
@@ -699,9 +711,11 @@ fn readme(t: &Table) -> String {
     );
     let _ = writeln!(
         s,
-        "Every objective is minimised. The Pareto front is taken over the feasible candidates on ({}).\n",
+        "The Pareto front is taken over the feasible candidates on ({}) (config `[objectives]`; a maximised \
+         column is ranked as its negative).\n",
         objectives.join(", ")
     );
+    let _ = writeln!(s, "{}\n", hypervolume_line(t));
     let _ = writeln!(
         s,
         "A candidate is feasible when, in every cycle, the lane completed, full-throttle time ≤ {} s and stalled time ≤ {} s. \
@@ -771,6 +785,7 @@ pub fn summary(table: &Table, battery_kwh: f64) -> String {
     for (k, c) in reasons.iter().take(5) {
         let _ = writeln!(s, "  {c:>7} × {k}");
     }
+    let _ = writeln!(s, "{}", hypervolume_line(table));
     let _ = writeln!(
         s,
         "\nbest design per topology × gears (lowest mix energy among feasible):"

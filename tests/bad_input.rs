@@ -1716,3 +1716,66 @@ fn non_physical_tire_sets_are_refused_with_field_and_value() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Objectives that cannot rank (not a column, non-numeric, too few, twice) are
+/// refused with the field and value, before any lane runs; nothing is written.
+#[test]
+fn bad_objectives_are_refused_before_simulating() {
+    let dir = scratch("objectives");
+    let out = earlier_results(&dir);
+    let cases = [
+        (
+            "minimise = [\"mix_energy_kwh_per_h\", \"kwh_per_ha\"]\n",
+            "objectives.minimise",
+            "kwh_per_ha",
+            "similar: tillage_kwh_per_ha",
+        ),
+        (
+            "minimise = [\"mix_energy_kwh_per_h\"]\nmaximise = [\"topology\"]\n",
+            "objectives.maximise",
+            "topology",
+            "not a numeric design measure",
+        ),
+        (
+            "minimise = []\n",
+            "objectives",
+            "0 objectives",
+            "give 2 to 4 objectives",
+        ),
+        (
+            "minimise = [\"gears\", \"gears\"]\n",
+            "objectives.minimise",
+            "gears",
+            "listed twice",
+        ),
+        (
+            "minimise = [\"mix_energy_kwh_per_h\"]\nmaximise = [\"tillage_completed\"]\n",
+            "objectives.maximise",
+            "tillage_completed",
+            "not a numeric design measure",
+        ),
+    ];
+    for (objectives, field, value, reason) in cases {
+        let cfg = dir.join("c.toml");
+        std::fs::write(&cfg, format!("{ONE_CANDIDATE}[objectives]\n{objectives}")).unwrap();
+        let (code, err, _) = cli(
+            &dir,
+            &[
+                "sweep",
+                "--backend",
+                "cpu",
+                "--config",
+                "c.toml",
+                "--out",
+                "out",
+            ],
+            &[],
+        );
+        assert_ne!(code, 0, "{objectives}");
+        for part in [field, value, reason] {
+            assert!(err.contains(part), "{objectives}: '{part}' not in {err}");
+        }
+        assert!(!err.contains("simulation"), "ran before refusing: {err}");
+        untouched(&out);
+    }
+}

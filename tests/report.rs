@@ -6,7 +6,8 @@ use tractor_sweep::maps::MachineType;
 use tractor_sweep::model::metrics::LaneMetrics;
 use tractor_sweep::params::SimParams;
 use tractor_sweep::report::{
-    build_table, feasibility, mix, summary, write_outputs, CandidateResult, CycleInfo, Feasibility,
+    build_table, build_table_with, feasibility, mix, summary, write_outputs, CandidateResult,
+    CycleInfo, Feasibility, Objective,
 };
 use tractor_sweep::space::{Candidate, Topology};
 
@@ -179,6 +180,65 @@ fn synthetic() -> Vec<CandidateResult> {
     // out of order on purpose: the table sorts by id
     r.swap(0, 5);
     r
+}
+
+/// The hypervolume of the synthetic front by hand. Normalised (mix 15..30,
+/// power 80..200): front (1, 0), (1/3, 1/3), (0, 1); slabs in power:
+/// [0, 1/3)·(1.1 − 1) + [1/3, 1)·(1.1 − 1/3) + [1, 1.1)·1.1, over 1.1².
+#[test]
+fn the_default_objectives_hypervolume_by_hand() {
+    let t = build_table(synthetic(), &cycles(), &SimParams::default());
+    let want = (0.1 / 3.0 + (1.1 - 1.0 / 3.0) * (2.0 / 3.0) + 1.1 * 0.1) / 1.21;
+    let hv = t.hypervolume.unwrap();
+    assert!((hv - want).abs() < 1e-12, "{hv} vs {want}");
+    assert!(tractor_sweep::report::hypervolume_line(&t).contains("hypervolume 0.540"));
+}
+
+/// Objectives from the config rank on any numeric column, maximised ones too:
+/// more power and less energy. (power, mix) feasible: 0 (80, 30), 1 (120, 20),
+/// 2 (150, 25), 3 (200, 15), 5 (160, 22). 3 dominates all; then 1 and 5;
+/// then 2 (dominated by 5); then 0 (dominated by 2).
+#[test]
+fn objectives_from_the_config_rank_any_numeric_column() {
+    let objectives = [
+        Objective {
+            column: "mix_energy_kwh_per_h".into(),
+            maximise: false,
+        },
+        Objective {
+            column: "installed_power_kw".into(),
+            maximise: true,
+        },
+    ];
+    let t = build_table_with(synthetic(), &cycles(), &SimParams::default(), &objectives).unwrap();
+    let rank: Vec<Option<usize>> = t.rows.iter().map(|r| r.pareto_rank).collect();
+    assert_eq!(
+        rank,
+        vec![Some(3), Some(1), Some(2), Some(0), None, Some(1)]
+    );
+    // a single design on the front at both ideals: the whole box
+    assert!((t.hypervolume.unwrap() - 1.0).abs() < 1e-12);
+    // a per-cycle column works as well; a missing one is refused by name
+    let per_cycle = [
+        Objective {
+            column: "tillage_kwh_per_ha".into(),
+            maximise: false,
+        },
+        Objective {
+            column: "gears".into(),
+            maximise: false,
+        },
+    ];
+    assert!(build_table_with(synthetic(), &cycles(), &SimParams::default(), &per_cycle).is_ok());
+    let missing = [
+        Objective {
+            column: "mowing_kwh_per_ha".into(),
+            maximise: false,
+        },
+        per_cycle[1].clone(),
+    ];
+    let e = build_table_with(synthetic(), &cycles(), &SimParams::default(), &missing).unwrap_err();
+    assert!(e.to_string().contains("mowing_kwh_per_ha"), "{e}");
 }
 
 #[test]
@@ -368,9 +428,10 @@ fn csv_files_parse_back_with_the_exact_header() {
         ]
     );
 
-    // the README explains every column and says objectives are minimised
+    // the README explains every column, names the objectives and the hypervolume
     let readme = std::fs::read_to_string(dir.join("README.md")).unwrap();
-    assert!(readme.contains("Every objective is minimised"));
+    assert!(readme.contains("(min mix_energy_kwh_per_h, min installed_power_kw)"));
+    assert!(readme.contains("hypervolume 0.540"), "{readme}");
     for c in CANDIDATE_HEADER {
         assert!(readme.contains(&format!("`{c}`")), "README lacks {c}");
     }

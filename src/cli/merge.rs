@@ -275,7 +275,12 @@ pub fn merge(a: MergeArgs) -> Result<()> {
             time_share: c.time_share,
         })
         .collect();
-    let table = tractor_sweep::report::build_table(results, &cycles, &config.sim);
+    let table = tractor_sweep::report::build_table_with(
+        results,
+        &cycles,
+        &config.sim,
+        &config.objectives.list(),
+    )?;
 
     let set =
         OutSet::open(&a.out, 200_000 + n as u64 * 4000).context("checking the output folder")?;

@@ -175,6 +175,15 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
     a.out = shard_out(&a.out, shard)?;
     let src = a.inputs.sources();
     let inputs = Inputs::load(&src)?;
+    // Objectives that are not columns of this sweep are refused before any lane runs.
+    let hybrids = inputs.candidates.iter().any(|c| c.topology.is_hybrid());
+    tractor_sweep::objectives::resolve(
+        &inputs.config.objectives.list(),
+        &tractor_sweep::report::header_for(&inputs.cycle_infos(), hybrids),
+        &src.config
+            .as_ref()
+            .map_or("default.toml".into(), |p| p.display().to_string()),
+    )?;
     let prepared = inputs.prepare();
     if let Some(c) = prepared
         .cycles
@@ -413,8 +422,12 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
         None
     } else {
         let cycles = inputs.cycle_infos();
-        let table =
-            tractor_sweep::report::build_table(collect_results(&job, metrics), &cycles, &job.sim);
+        let table = tractor_sweep::report::build_table_with(
+            collect_results(&job, metrics),
+            &cycles,
+            &job.sim,
+            &inputs.config.objectives.list(),
+        )?;
         tractor_sweep::report::write_outputs(&table, &staging)
             .with_context(|| format!("writing results to {}", a.out.display()))?;
         names.extend([
