@@ -22,6 +22,7 @@ pub mod outset;
 pub mod paper;
 pub mod params;
 pub mod pareto;
+pub mod pso;
 pub mod report;
 pub mod rng;
 pub mod scenario;

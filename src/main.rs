@@ -43,6 +43,9 @@ enum Command {
     Paper(cli::paper::PaperArgs),
     /// Measure time-step convergence on a sample of lanes (how the default dt is chosen).
     Converge(cli::converge::ConvergeArgs),
+    /// Search the design space with the method paper's particle swarm, and
+    /// with `--compare-seeds N` rank its results against the exhaustive sweep.
+    Optimize(cli::optimize::OptimizeArgs),
     /// Run a published test as a scenario and compare with the paper (`scenario 4wid`).
     Scenario(cli::scenario::ScenarioArgs),
 }
@@ -75,6 +78,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Converge(a) => cli::converge::converge(a)?,
         Command::Scenario(a) => cli::scenario::scenario(a)?,
         Command::Paper(a) => cli::paper::paper(a)?,
+        Command::Optimize(a) => cli::optimize::optimize(a)?,
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -8,6 +8,7 @@ pub mod estimate;
 pub mod flags;
 pub mod maps;
 pub mod merge;
+pub mod optimize;
 pub mod paper;
 pub mod scenario;
 pub mod space;
