@@ -482,6 +482,22 @@ fn validate_space(c: &Check, s: &SpaceConfig) -> Result<()> {
         g.max,
         g.step,
     )?;
+    c.non_empty("space.speed_factors", &s.speed_factors)?;
+    for (k, &f) in s.speed_factors.iter().enumerate() {
+        c.above_to("space.speed_factors", f, 0.0, 3.0, "")?;
+        if s.speed_factors[..k].contains(&f) {
+            return Err(c.fail("space.speed_factors", fmt_num(f), "is listed twice"));
+        }
+    }
+    for (op, &r) in &s.draft_c_over_a {
+        c.within(
+            &format!("space.draft_c_over_a.{op}"),
+            r,
+            0.0,
+            1.0,
+            "per (km/h)²",
+        )?;
+    }
     validate_space_size(c, s)
 }
 
@@ -944,6 +960,34 @@ mod tests {
             |c| c.hybrid.planetary.second_ring_sun_ratio = 0.8,
             "hybrid.planetary.second_ring_sun_ratio",
             "0.8",
+        );
+        // speed factors ≤ 0, above 3, twice; a negative draft coefficient
+        refused(
+            |c| c.space.speed_factors = vec![1.0, 0.0],
+            "space.speed_factors",
+            "0",
+        );
+        refused(
+            |c| c.space.speed_factors = vec![3.5],
+            "space.speed_factors",
+            "3.5",
+        );
+        refused(
+            |c| c.space.speed_factors = vec![0.9, 0.9],
+            "space.speed_factors",
+            "0.9",
+        );
+        refused(
+            |c| c.space.speed_factors.clear(),
+            "space.speed_factors",
+            "[]",
+        );
+        refused(
+            |c| {
+                c.space.draft_c_over_a.insert("tillage".into(), -0.1);
+            },
+            "space.draft_c_over_a.tillage",
+            "-0.1",
         );
         // a space whose smallest pack and generator cannot carry its largest motor:
         // 158·5/15 + 141 = 193.7 < 264

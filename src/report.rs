@@ -111,6 +111,11 @@ pub struct MixMetrics {
     pub eta_drivetrain: f64,
     pub eta_tractive: f64,
     pub eta_power_delivery: f64,
+    /// Hectares per hour of the mix: Σ wᵢ·(worked area / time)ᵢ over the
+    /// operations with a width (transport works none).
+    pub area_ha_per_h: f64,
+    /// Mix energy per mix hectare, energy_kwh_per_h / area_ha_per_h.
+    pub kwh_per_ha: f64,
 }
 
 /// The reference mix weighted by time share (normalised by the sum of the
@@ -119,6 +124,7 @@ pub fn mix(per_cycle: &[LaneMetrics], cycles: &[CycleInfo], battery_kwh: f64) ->
     assert_eq!(per_cycle.len(), cycles.len(), "one LaneMetrics per cycle");
     let total: f64 = cycles.iter().map(|c| c.time_share).sum();
     let (mut kwh_h, mut wheel, mut traction, mut productive) = (0.0, 0.0, 0.0, 0.0);
+    let mut ha_h = 0.0;
     for (m, c) in per_cycle.iter().zip(cycles) {
         let w = c.time_share / total;
         if w == 0.0 {
@@ -129,6 +135,9 @@ pub fn mix(per_cycle: &[LaneMetrics], cycles: &[CycleInfo], battery_kwh: f64) ->
         wheel += w * m.wheel_kwh / h;
         traction += w * m.traction_kwh / h;
         productive += w * m.productive_kwh / h;
+        if let Some(width) = c.width_m {
+            ha_h += w * m.distance_m * width / 1e4 / h;
+        }
     }
     let eta_drivetrain = wheel / traction;
     let eta_tractive = productive / wheel;
@@ -138,6 +147,8 @@ pub fn mix(per_cycle: &[LaneMetrics], cycles: &[CycleInfo], battery_kwh: f64) ->
         eta_drivetrain,
         eta_tractive,
         eta_power_delivery: eta_drivetrain * eta_tractive,
+        area_ha_per_h: ha_h,
+        kwh_per_ha: kwh_h / ha_h,
     }
 }
 
@@ -145,6 +156,8 @@ pub fn mix(per_cycle: &[LaneMetrics], cycles: &[CycleInfo], battery_kwh: f64) ->
 #[derive(Debug, Clone, PartialEq)]
 pub struct CandidateResult {
     pub candidate: Candidate,
+    /// The cycles' target speed multiple it ran at (`[space] speed_factors`).
+    pub speed_factor: f64,
     pub per_cycle: Vec<LaneMetrics>,
 }
 
@@ -154,6 +167,7 @@ pub use crate::objectives::Objective;
 #[derive(Debug, Clone, PartialEq)]
 pub struct Row {
     pub candidate: Candidate,
+    pub speed_factor: f64,
     pub per_cycle: Vec<LaneMetrics>,
     pub feasible: bool,
     /// Empty when feasible.
@@ -172,6 +186,9 @@ pub struct Table {
     pub feasibility: Feasibility,
     pub battery_kwh: f64,
     pub objectives: Vec<Objective>,
+    /// Some row is a hybrid / ran at a speed factor ≠ 1 (cached: every record asks).
+    pub hybrid_rows: bool,
+    pub speed_rows: bool,
     /// Normalised hypervolume of the feasible designs on the objectives
     /// (`objectives::normalised_hypervolume`); None when none is feasible.
     pub hypervolume: Option<f64>,
@@ -197,7 +214,12 @@ pub fn build_table_with(
     sim: &SimParams,
     objectives: &[Objective],
 ) -> Result<Table> {
-    results.sort_by_key(|r| r.candidate.id);
+    results.sort_by(|a, b| {
+        a.candidate
+            .id
+            .cmp(&b.candidate.id)
+            .then(a.speed_factor.total_cmp(&b.speed_factor))
+    });
     let feas = Feasibility::from_sim(sim);
     let rows: Vec<Row> = results
         .into_iter()
@@ -206,6 +228,7 @@ pub fn build_table_with(
             let mix = mix(&r.per_cycle, cycles, sim.battery_kwh);
             Row {
                 candidate: r.candidate,
+                speed_factor: r.speed_factor,
                 per_cycle: r.per_cycle,
                 feasible,
                 infeasible_reason,
@@ -217,13 +240,17 @@ pub fn build_table_with(
         .collect();
 
     let hybrids = rows.iter().any(|r| r.candidate.topology.is_hybrid());
-    let columns = crate::objectives::resolve(objectives, &header_for(cycles, hybrids), "config")?;
+    let speeds = rows.iter().any(|r| r.speed_factor != 1.0);
+    let columns =
+        crate::objectives::resolve(objectives, &header_for(cycles, hybrids, speeds), "config")?;
     let mut table = Table {
         cycles: cycles.to_vec(),
         rows,
         feasibility: feas,
         battery_kwh: sim.battery_kwh,
         objectives: objectives.to_vec(),
+        hybrid_rows: hybrids,
+        speed_rows: speeds,
         hypervolume: None,
         best: BTreeMap::new(),
     };
@@ -292,12 +319,18 @@ impl Table {
 
     /// The header of every CSV file.
     pub fn header(&self) -> Vec<String> {
-        header_for(&self.cycles, self.has_hybrids())
+        header_for(&self.cycles, self.has_hybrids(), self.has_speed_factors())
+    }
+
+    /// Whether some row ran at a speed factor other than 1: then the CSVs
+    /// carry the speed columns.
+    pub fn has_speed_factors(&self) -> bool {
+        self.speed_rows
     }
 
     /// Whether some row is a hybrid: then the CSVs carry the hybrid columns.
     pub fn has_hybrids(&self) -> bool {
-        self.rows.iter().any(|r| r.candidate.topology.is_hybrid())
+        self.hybrid_rows
     }
 
     fn record(&self, r: &Row) -> Vec<String> {
@@ -330,6 +363,13 @@ impl Table {
                 num(c.power_engine_kw),
                 num(c.power_generator_kw),
                 num(c.battery_kwh),
+            ]);
+        }
+        if self.has_speed_factors() {
+            v.extend([
+                num(r.speed_factor),
+                num(r.mix.area_ha_per_h),
+                num(r.mix.kwh_per_ha),
             ]);
         }
         for (m, cy) in r.per_cycle.iter().zip(&self.cycles) {
@@ -388,13 +428,16 @@ pub fn hypervolume_line(t: &Table) -> String {
 
 /// The CSV header of a table over these cycles, with the hybrid columns when
 /// some design is a hybrid (known before any lane runs).
-pub fn header_for(cycles: &[CycleInfo], hybrids: bool) -> Vec<String> {
+pub fn header_for(cycles: &[CycleInfo], hybrids: bool, speeds: bool) -> Vec<String> {
     let mut h: Vec<String> = CANDIDATE_COLUMNS
         .iter()
         .map(|(c, _)| c.to_string())
         .collect();
     if hybrids {
         h.extend(HYBRID_CANDIDATE_COLUMNS.iter().map(|(c, _)| c.to_string()));
+    }
+    if speeds {
+        h.extend(SPEED_COLUMNS.iter().map(|(c, _)| c.to_string()));
     }
     for c in cycles {
         h.extend(CYCLE_COLUMNS.iter().map(|(s, _)| format!("{}_{s}", c.name)));
@@ -460,6 +503,13 @@ pub const HYBRID_CANDIDATE_COLUMNS: [(&str, &str); 3] = [
     ("power_engine_kw", "hybrids: the diesel's rated power, kW (0 for battery-electric designs; the traction motor is power_central_kw)"),
     ("power_generator_kw", "hybrids: the generator's rated power, kW"),
     ("battery_kwh", "hybrids: nominal energy of the Shepherd pack, kWh"),
+];
+
+/// Columns of a sweep with speed factors, after the hybrid candidate columns.
+pub const SPEED_COLUMNS: [(&str, &str); 3] = [
+    ("speed_factor", "the cycles' target speed multiple this row ran at (`[space] speed_factors`; draft and PTO scaled, README \"Speed factors\")"),
+    ("mix_area_ha_per_h", "area capacity of the mix: Σ wᵢ·(distance × width / time)ᵢ over the operations with a width, ha per mix hour"),
+    ("mix_kwh_per_ha", "mix energy per mix hectare, mix_energy_kwh_per_h / mix_area_ha_per_h, kWh/ha"),
 ];
 
 /// Per-cycle hybrid column suffixes with their meaning (after [`CYCLE_COLUMNS`] of each cycle).
@@ -745,6 +795,11 @@ fn readme(t: &Table) -> String {
     }
     if t.has_hybrids() {
         for (c, m) in HYBRID_CANDIDATE_COLUMNS {
+            let _ = writeln!(s, "| `{c}` | {m} |");
+        }
+    }
+    if t.has_speed_factors() {
+        for (c, m) in SPEED_COLUMNS {
             let _ = writeln!(s, "| `{c}` | {m} |");
         }
     }

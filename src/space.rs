@@ -472,7 +472,16 @@ pub struct SpaceConfig {
     pub engine_kw: Option<PowerRange>,
     pub generator_kw: Option<PowerRange>,
     pub battery_kwh: Option<StepRange>,
+    /// Each design at these multiples of the cycles' target speed
+    /// (`cycle::scale_demand`): one result row per design × factor.
+    pub speed_factors: Vec<f64>,
+    /// Speed dependence of the draft per operation, C/A of ASABE D497's
+    /// F ∝ A + C·S² (S in km/h); operations not listed keep their draft.
+    pub draft_c_over_a: BTreeMap<String, f64>,
 }
+
+/// C/A of ASABE D497.7 for a tandem disk harrow (A 309, C 16 N per m, S in km/h).
+pub const TILLAGE_DRAFT_C_OVER_A: f64 = 16.0 / 309.0;
 
 /// A range table of `[space]` whose every field is optional: missing ones
 /// are the default range's (`ai_rear_kw = { step_kw = 2.5 }` keeps 50–150 kW).
@@ -564,6 +573,8 @@ impl Default for SpaceConfig {
             engine_kw: None,
             generator_kw: None,
             battery_kwh: None,
+            speed_factors: vec![1.0],
+            draft_c_over_a: BTreeMap::from([("tillage".to_string(), TILLAGE_DRAFT_C_OVER_A)]),
         }
     }
 }

@@ -156,6 +156,7 @@ fn cm(id: usize, power: f64) -> Candidate {
 fn result(c: Candidate, e: f64) -> CandidateResult {
     CandidateResult {
         candidate: c,
+        speed_factor: 1.0,
         per_cycle: vec![lane(e, 3600.0), lane(e, 3600.0)],
     }
 }
@@ -533,4 +534,68 @@ fn summary_names_groups_without_a_feasible_design() {
     let (_, best) = read(&dir.join("best.csv"));
     assert_eq!(best.len(), 2);
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A sweep with speed factors: one row per design × factor with the speed
+/// columns; faster work gives more hectares per hour; the documented study's
+/// objectives rank on them; shards are refused.
+#[test]
+fn speed_factors_give_a_row_per_design_and_factor() {
+    let exe = env!("CARGO_BIN_EXE_tractor-sweep");
+    let dir = out_dir("speed-factors");
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("c.toml");
+    std::fs::write(
+        &cfg,
+        "[space]\ntopologies = [\"central_motor\"]\nmachine_types = [\"psm\"]\ngears = [1]\n\
+         central_kw = { min_kw = 150.0, max_kw = 200.0, step_kw = 50.0 }\n\
+         speed_factors = [0.9, 1.0, 1.1]\n\
+         [objectives]\nminimise = [\"mix_kwh_per_ha\"]\nmaximise = [\"mix_area_ha_per_h\"]\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let st = std::process::Command::new(exe)
+        .args(["sweep", "--backend", "cpu", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let (head, rows) = read(&out.join("sweep.csv"));
+    let col = |n: &str| {
+        head.iter()
+            .position(|h| h == n)
+            .unwrap_or_else(|| panic!("{n}"))
+    };
+    let (f, ha, id) = (
+        col("speed_factor"),
+        col("mix_area_ha_per_h"),
+        col("candidate_id"),
+    );
+    col("mix_kwh_per_ha");
+    assert_eq!(rows.len(), 6);
+    for pair in rows.chunks(3) {
+        let factors: Vec<f64> = pair.iter().map(|r| r[f].parse().unwrap()).collect();
+        assert_eq!(factors, vec![0.9, 1.0, 1.1]);
+        assert!(pair.iter().all(|r| r[id] == pair[0][id]));
+        let area: Vec<f64> = pair.iter().map(|r| r[ha].parse().unwrap()).collect();
+        assert!(area[0] < area[1] && area[1] < area[2], "{area:?}");
+    }
+    let readme = std::fs::read_to_string(out.join("README.md")).unwrap();
+    assert!(readme.contains("`speed_factor`") && readme.contains("max mix_area_ha_per_h"));
+    let st = std::process::Command::new(exe)
+        .args(["sweep", "--backend", "cpu", "--shard", "1/2", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(dir.join("shard"))
+        .output()
+        .unwrap();
+    assert!(!st.status.success());
+    assert!(String::from_utf8_lossy(&st.stderr).contains("speed_factors"));
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -261,6 +261,7 @@ pub fn merge(a: MergeArgs) -> Result<()> {
         .zip(metrics)
         .map(|(c, m)| CandidateResult {
             candidate: *c,
+            speed_factor: 1.0,
             per_cycle: m.into_iter().map(|x| x.expect("covered")).collect(),
         })
         .collect();

@@ -22,7 +22,7 @@ use tractor_sweep::params::TireModelKind;
 use tractor_sweep::shard::{compact_ids, Shard};
 use tractor_sweep::space::{Candidate, Topology};
 use tractor_sweep::sweep::run::{select, Backend};
-use tractor_sweep::sweep::{collect_results, Inputs, Sources, SweepJob};
+use tractor_sweep::sweep::{collect_factor_results, Inputs, Sources, SweepJob};
 
 /// Where the inputs come from (embedded defaults when absent).
 #[derive(Args, Clone, Default)]
@@ -177,14 +177,22 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
     let inputs = Inputs::load(&src)?;
     // Objectives that are not columns of this sweep are refused before any lane runs.
     let hybrids = inputs.candidates.iter().any(|c| c.topology.is_hybrid());
+    let factors = inputs.config.space.speed_factors.clone();
+    let speeds = factors != [1.0];
+    if speeds && shard.is_some() {
+        bail!(
+            "[space] speed_factors {factors:?}: shards and merge do not carry speed factors yet; \
+             run the sweep unsharded (or one config per factor)"
+        );
+    }
     tractor_sweep::objectives::resolve(
         &inputs.config.objectives.list(),
-        &tractor_sweep::report::header_for(&inputs.cycle_infos(), hybrids),
+        &tractor_sweep::report::header_for(&inputs.cycle_infos(), hybrids, speeds),
         &src.config
             .as_ref()
             .map_or("default.toml".into(), |p| p.display().to_string()),
     )?;
-    let prepared = inputs.prepare();
+    let prepared = inputs.prepare_speed_factors();
     if let Some(c) = prepared
         .cycles
         .iter()
@@ -423,7 +431,7 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
     } else {
         let cycles = inputs.cycle_infos();
         let table = tractor_sweep::report::build_table_with(
-            collect_results(&job, metrics),
+            collect_factor_results(&job, metrics, &factors),
             &cycles,
             &job.sim,
             &inputs.config.objectives.list(),

@@ -15,7 +15,7 @@ pub mod reference;
 pub mod stats;
 pub mod synth;
 
-pub use demand::{validate_mix, validate_time_shares, Demand, DemandPoint};
+pub use demand::{scale_demand, validate_mix, validate_time_shares, Demand, DemandPoint};
 pub use limits::{Limits, LIMITS};
 pub use preprocess::{preprocess, PreprocessParams};
 pub use recording::{load, load_from_bytes, load_from_str, CycleMeta, Recording, Sample};

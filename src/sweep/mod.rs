@@ -189,6 +189,44 @@ impl Inputs {
         }
     }
 
+    /// The cycles at every `[space] speed_factors` (factor-major: cycle
+    /// f·n + i is cycle i at factor f; `cycle::scale_demand`), with the PTO
+    /// drive sized over all of them. The space's factors [1] give `prepare()`.
+    pub fn prepare_speed_factors(&self) -> Prepared {
+        let space = &self.config.space;
+        if space.speed_factors == [1.0] {
+            return self.prepare();
+        }
+        let v_min = self.config.sim.v_min_mps;
+        let scaled: Vec<crate::cycle::Demand> = space
+            .speed_factors
+            .iter()
+            .flat_map(|&f| {
+                self.demands.iter().map(move |d| {
+                    let r = space.draft_c_over_a.get(&d.name).copied().unwrap_or(0.0);
+                    crate::cycle::scale_demand(d, f, r, v_min)
+                })
+            })
+            .collect();
+        let (pto_machine, pto_rated_kw, pto) = crate::model::lane::choose_pto(&self.lib, &scaled);
+        Prepared {
+            pto_machine,
+            pto_rated_kw,
+            pto_mean_efficiency: crate::model::lane::pto_mean_efficiency(&pto, &scaled),
+            // "tillage@0.8": lane keys (checkpoints) stay unique per factor
+            cycles: scaled
+                .iter()
+                .enumerate()
+                .map(|(k, d)| {
+                    let mut c = PreparedCycle::new(d, &pto, &self.config.sim);
+                    let f = space.speed_factors[k / self.demands.len()];
+                    c.name = format!("{}@{f}", c.name);
+                    c
+                })
+                .collect(),
+        }
+    }
+
     /// A job over `candidates` (a subset or all of `self.candidates`).
     pub fn job<'a>(&'a self, candidates: &'a [Candidate], prepared: &'a Prepared) -> SweepJob<'a> {
         SweepJob {
@@ -223,13 +261,29 @@ pub fn collect_results(
     job: &SweepJob,
     metrics: Vec<LaneMetrics>,
 ) -> Vec<crate::report::CandidateResult> {
-    let nc = job.cycles.len();
+    collect_factor_results(job, metrics, &[1.0])
+}
+
+/// As `collect_results` for a job over `prepare_speed_factors()` cycles: one
+/// result per candidate × factor, each with the base cycles' metrics.
+pub fn collect_factor_results(
+    job: &SweepJob,
+    metrics: Vec<LaneMetrics>,
+    factors: &[f64],
+) -> Vec<crate::report::CandidateResult> {
+    let nc = job.cycles.len() / factors.len().max(1);
     let mut it = metrics.into_iter();
     job.candidates
         .iter()
-        .map(|c| crate::report::CandidateResult {
-            candidate: *c,
-            per_cycle: it.by_ref().take(nc).collect(),
+        .flat_map(|c| {
+            factors
+                .iter()
+                .map(|&f| crate::report::CandidateResult {
+                    candidate: *c,
+                    speed_factor: f,
+                    per_cycle: it.by_ref().take(nc).collect(),
+                })
+                .collect::<Vec<_>>()
         })
         .collect()
 }
