@@ -22,12 +22,14 @@ pub mod outset;
 pub mod paper;
 pub mod params;
 pub mod pareto;
+pub mod plot;
 pub mod pso;
 pub mod report;
 pub mod rng;
 pub mod scenario;
 pub mod shard;
 pub mod space;
+pub mod study;
 pub mod sweep;
 
 pub use error::{Error, Result};

@@ -23,11 +23,13 @@ use std::path::{Path, PathBuf};
 
 /// The names a sweep, shard or merge writes (anything else in the target is
 /// the user's and is carried over).
-pub const OUTPUT_NAMES: [&str; 8] = [
+pub const OUTPUT_NAMES: [&str; 10] = [
     "sweep.csv",
     "pareto.csv",
     "best.csv",
     "pareto.svg",
+    "efficiency.svg",
+    "report.html",
     "README.md",
     "lanes.csv",
     crate::manifest::FILE_NAME,

@@ -333,7 +333,8 @@ impl Table {
         self.hybrid_rows
     }
 
-    fn record(&self, r: &Row) -> Vec<String> {
+    /// A row as its CSV fields (the header's order).
+    pub fn record(&self, r: &Row) -> Vec<String> {
         let c = &r.candidate;
         let mut v = vec![
             c.id.to_string(),
@@ -409,6 +410,29 @@ impl Table {
         }
         v
     }
+}
+
+/// An axis label for a sweep.csv column: its name with the unit spelled out.
+fn axis_label(column: &str) -> String {
+    let units = [
+        ("_kwh_per_h", " (kWh/h)"),
+        ("_kwh_per_ha", " (kWh/ha)"),
+        ("_ha_per_h", " (ha/h)"),
+        ("_kwh", " (kWh)"),
+        ("_kw", " (kW)"),
+        ("_pct", " (%)"),
+        ("_s", " (s)"),
+        ("_h", " (h)"),
+        ("_kmh", " (km/h)"),
+        ("_kg", " (kg)"),
+        ("_m", " (m)"),
+    ];
+    for (suffix, unit) in units {
+        if let Some(stem) = column.strip_suffix(suffix) {
+            return format!("{}{unit}", stem.replace('_', " "));
+        }
+    }
+    column.replace('_', " ")
 }
 
 /// The hypervolume of the feasible designs, with what it means.
@@ -574,9 +598,15 @@ pub const CYCLE_COLUMNS: [(&str, &str); 28] = [
     ("completed", "true when the lane reached the end of the cycle within the time limit"),
 ];
 
-/// Writes `sweep.csv`, `pareto.csv`, `best.csv` and `README.md` into `out_dir`,
-/// each atomically.
+/// Writes `sweep.csv`, `pareto.csv`, `best.csv`, `pareto.svg`,
+/// `efficiency.svg`, `report.html` and `README.md` into `out_dir`, each
+/// atomically (report.html without the config text).
 pub fn write_outputs(table: &Table, out_dir: &Path) -> Result<()> {
+    write_outputs_with(table, out_dir, None)
+}
+
+/// `write_outputs` with the effective config shown in report.html.
+pub fn write_outputs_with(table: &Table, out_dir: &Path, config_toml: Option<&str>) -> Result<()> {
     let mut names = BTreeSet::new();
     for c in &table.cycles {
         if c.name.is_empty() || !names.insert(c.name.as_str()) {
@@ -601,6 +631,14 @@ pub fn write_outputs(table: &Table, out_dir: &Path) -> Result<()> {
     write_csv(table, &out_dir.join("best.csv"), &best)?;
     let svg = pareto_svg(table);
     crate::io::write_atomic(&out_dir.join("pareto.svg"), |w| w.write_all(svg.as_bytes()))?;
+    let eff = crate::study::efficiency_svg(table);
+    crate::io::write_atomic(&out_dir.join("efficiency.svg"), |w| {
+        w.write_all(eff.as_bytes())
+    })?;
+    let html = crate::study::report_html(table, config_toml);
+    crate::io::write_atomic(&out_dir.join("report.html"), |w| {
+        w.write_all(html.as_bytes())
+    })?;
     let readme = readme(table);
     crate::io::write_atomic(&out_dir.join("README.md"), |w| {
         w.write_all(readme.as_bytes())
@@ -608,15 +646,26 @@ pub fn write_outputs(table: &Table, out_dir: &Path) -> Result<()> {
 }
 
 /// The trade-off for a person to look at: every feasible design as a dot at
-/// (installed power, mix energy), the Pareto front as a line, and the best
-/// design per topology × gears labelled.
+/// (second objective, first objective), by default (installed power, mix
+/// energy), coloured by topology × gears, and the Pareto front as a line (on
+/// more than two objectives its members ringed in that projection).
 pub fn pareto_svg(table: &Table) -> String {
     let (w, h, ml, mr, mt, mb) = (860.0, 520.0, 70.0, 20.0, 40.0, 55.0);
+    // x: the second objective, y: the first (by default installed kW and mix kWh/h).
+    let (oy, ox) = (&table.objectives[0], &table.objectives[1]);
+    let header = table.header();
+    let at = |c: &str| header.iter().position(|h| h == c);
+    let (ky, kx) = (at(&oy.column), at(&ox.column));
+    let value = |r: &Row, k: Option<usize>| -> f64 {
+        k.and_then(|k| table.record(r)[k].parse().ok())
+            .unwrap_or(f64::NAN)
+    };
     let pts: Vec<(f64, f64, &Row)> = table
         .rows
         .iter()
-        .filter(|r| r.feasible && r.mix.energy_kwh_per_h.is_finite())
-        .map(|r| (r.candidate.installed_power_kw(), r.mix.energy_kwh_per_h, r))
+        .filter(|r| r.feasible)
+        .map(|r| (value(r, kx), value(r, ky), r))
+        .filter(|p| p.0.is_finite() && p.1.is_finite())
         .collect();
     let mut out = String::new();
     let _ = writeln!(
@@ -626,8 +675,10 @@ pub fn pareto_svg(table: &Table) -> String {
     let _ = writeln!(out, "<rect width=\"{w}\" height=\"{h}\" fill=\"white\"/>");
     let _ = writeln!(
         out,
-        "<text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">Feasible designs: reference-mix energy vs installed motor power ({} of {} feasible; both minimised)</text>",
+        "<text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">Feasible designs: {} vs {} ({} of {} feasible)</text>",
         w / 2.0,
+        oy.label(),
+        ox.label(),
         pts.len(),
         table.rows.len()
     );
@@ -677,11 +728,17 @@ pub fn pareto_svg(table: &Table) -> String {
     }
     let _ = writeln!(
         out,
-        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">installed motor power (kW)</text>",
+        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
         (ml + w - mr) / 2.0,
-        h - 12.0
+        h - 12.0,
+        axis_label(&ox.column)
     );
-    let _ = writeln!(out, "<text transform=\"translate(18 {}) rotate(-90)\" text-anchor=\"middle\">mix energy (kWh/h)</text>", (mt + h - mb) / 2.0);
+    let _ = writeln!(
+        out,
+        "<text transform=\"translate(18 {}) rotate(-90)\" text-anchor=\"middle\">{}</text>",
+        (mt + h - mb) / 2.0,
+        axis_label(&oy.column)
+    );
     for (x, y, r) in &pts {
         let colour = series_colour(r.candidate.topology, r.candidate.gears);
         let _ = writeln!(
@@ -691,22 +748,33 @@ pub fn pareto_svg(table: &Table) -> String {
             py(*y)
         );
     }
-    let front: Vec<String> = table
-        .front()
+    // The front: a line through it on two objectives, rings on a projection of more.
+    let mut front: Vec<(f64, f64)> = pts
         .iter()
-        .map(|r| {
-            format!(
-                "{:.1},{:.1}",
-                px(r.candidate.installed_power_kw()),
-                py(r.mix.energy_kwh_per_h)
-            )
-        })
+        .filter(|p| p.2.pareto_rank == Some(0))
+        .map(|p| (p.0, p.1))
         .collect();
-    let _ = writeln!(
-        out,
-        "<polyline points=\"{}\" fill=\"none\" stroke=\"black\" stroke-width=\"1.5\"/>",
-        front.join(" ")
-    );
+    front.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    if table.objectives.len() == 2 {
+        let line: Vec<String> = front
+            .iter()
+            .map(|&(x, y)| format!("{:.1},{:.1}", px(x), py(y)))
+            .collect();
+        let _ = writeln!(
+            out,
+            "<polyline points=\"{}\" fill=\"none\" stroke=\"black\" stroke-width=\"1.5\"/>",
+            line.join(" ")
+        );
+    } else {
+        for (x, y) in &front {
+            let _ = writeln!(
+                out,
+                "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"4\" fill=\"none\" stroke=\"black\"/>",
+                px(*x),
+                py(*y)
+            );
+        }
+    }
     let mut legend: Vec<(String, &str)> = table
         .best
         .keys()
@@ -751,8 +819,11 @@ fn readme(t: &Table) -> String {
          - `pareto.csv`: the Pareto front (pareto_rank 0) of the feasible candidates, sorted by installed_power_kw.\n\
          - `best.csv`: per topology × gear count, the feasible design with the lowest mix_energy_kwh_per_h \
          (ties: lower installed power, then lower id); a group with no feasible design has no row.\n\
-         - `pareto.svg`: every feasible design at (installed_power_kw, mix_energy_kwh_per_h), coloured by \
-         topology and gear count, with the Pareto front as a line.\n\
+         - `pareto.svg`: every feasible design at (second objective, first objective), coloured by \
+         topology and gear count, with the Pareto front as a line (ringed on more than two objectives).\n\
+         - `efficiency.svg`: η_DE and η_TE per cycle and for the mix of each best design.\n\
+         - `report.html`: one self-contained page (offline) with the best designs, the front, both plots, \
+         the objectives and hypervolume, the effective configuration and the program version.\n\
          - `manifest.toml`: provenance — program version and commit, SHA-256 of the effective \
          configuration (`config.toml`, after defaults), the design space, every cycle and map, the \
          time step, backend and adapter, threads, start and end time, command line, and the rows and \

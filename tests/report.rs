@@ -461,8 +461,10 @@ fn atomic_writes_leave_no_partial_files() {
         [
             "README.md",
             "best.csv",
+            "efficiency.svg",
             "pareto.csv",
             "pareto.svg",
+            "report.html",
             "sweep.csv"
         ]
     );
@@ -598,4 +600,31 @@ fn speed_factors_give_a_row_per_design_and_factor() {
     assert!(!st.status.success());
     assert!(String::from_utf8_lossy(&st.stderr).contains("speed_factors"));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// efficiency.svg holds a bar per best design × (cycles + mix) × metric, and
+/// report.html is one offline page with both plots and the tables.
+#[test]
+fn the_study_plots_and_report_hold_their_series() {
+    let t = build_table(synthetic(), &cycles(), &SimParams::default());
+    let svg = tractor_sweep::study::efficiency_svg(&t);
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    let designs = t.best.values().flatten().count();
+    assert_eq!(designs, 3);
+    // 3 designs × (2 cycles + mix) × 2 metrics
+    assert_eq!(svg.matches("<rect data-design=").count(), 3 * 3 * 2);
+    for m in ["eta_drivetrain", "eta_tractive"] {
+        assert_eq!(svg.matches(&format!("data-metric=\"{m}\"")).count(), 9);
+    }
+    assert!(svg.contains("data-group=\"mix\"") && svg.contains("η_DE"));
+    let html = tractor_sweep::study::report_html(&t, Some("[sim]\ndt_s = 0.02\n"));
+    assert!(html.starts_with("<!DOCTYPE html>"));
+    assert_eq!(html.matches("<svg").count(), 2, "both plots inlined");
+    assert!(!html.contains("<script") && !html.contains("href="));
+    assert!(html.contains("Best design per topology") && html.contains("dt_s = 0.02"));
+    assert!(html.contains("hypervolume 0.540"));
+    // every best design appears in the best table
+    for i in t.best.values().flatten() {
+        assert!(html.contains(&format!("<td>{}</td>", t.rows[*i].candidate.id)));
+    }
 }

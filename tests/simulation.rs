@@ -363,3 +363,56 @@ fn physical_checks_on_a_reduced_grid() {
         small.infeasible_reason
     );
 }
+
+/// `simulate --plot`: an SVG with the speed, slip, throttle, gear and battery panels.
+#[test]
+fn simulate_plots_its_trace() {
+    let exe = env!("CARGO_BIN_EXE_tractor-sweep");
+    let dir = std::env::temp_dir().join(format!("ts-sim-plot-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let st = std::process::Command::new(exe)
+        .current_dir(&dir)
+        .args([
+            "simulate",
+            "--topology",
+            "central_motor",
+            "--power-central-kw",
+            "150",
+            "--cycle",
+            "tillage",
+            "--trace",
+            "t.csv",
+            "--plot",
+            "t.svg",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let svg = std::fs::read_to_string(dir.join("t.svg")).unwrap();
+    for label in [
+        "speed (km/h)",
+        "slip (%)",
+        "throttle (%)",
+        "gear",
+        "battery power (kW)",
+        "distance (m)",
+    ] {
+        assert!(svg.contains(label), "{label}");
+    }
+    for s in [
+        "target",
+        "actual",
+        "front left",
+        "rear right",
+        "throttle",
+        "battery",
+    ] {
+        assert!(svg.contains(&format!("data-series=\"{s}\"")), "{s}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -289,7 +289,7 @@ pub fn merge(a: MergeArgs) -> Result<()> {
         eprintln!("{note}");
     }
     let staging = set.staging()?;
-    tractor_sweep::report::write_outputs(&table, &staging)
+    tractor_sweep::report::write_outputs_with(&table, &staging, Some(&config.to_toml_string()))
         .with_context(|| format!("writing results to {}", a.out.display()))?;
     let mut sorted: Vec<&ShardDir> = shards.iter().collect();
     sorted.sort_by_key(|s| s.shard.index);
@@ -332,6 +332,8 @@ pub fn merge(a: MergeArgs) -> Result<()> {
             "pareto.csv",
             "best.csv",
             "pareto.svg",
+            "efficiency.svg",
+            "report.html",
             "README.md",
         ],
     )?;

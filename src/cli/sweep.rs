@@ -436,13 +436,16 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
             &job.sim,
             &inputs.config.objectives.list(),
         )?;
-        tractor_sweep::report::write_outputs(&table, &staging)
+        let config_text = inputs.config.to_toml_string();
+        tractor_sweep::report::write_outputs_with(&table, &staging, Some(&config_text))
             .with_context(|| format!("writing results to {}", a.out.display()))?;
         names.extend([
             "sweep.csv",
             "pareto.csv",
             "best.csv",
             "pareto.svg",
+            "efficiency.svg",
+            "report.html",
             "README.md",
         ]);
         Some(table)
@@ -493,7 +496,7 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
                 println!("limit relaxed in a cycle's sidecar: {l}");
             }
             println!(
-                "wrote {}/sweep.csv, pareto.csv, best.csv, pareto.svg, README.md, manifest.toml, config.toml",
+                "wrote {}/sweep.csv, pareto.csv, best.csv, pareto.svg, efficiency.svg, report.html, README.md, manifest.toml, config.toml",
                 a.out.display()
             );
         }
@@ -658,6 +661,10 @@ pub struct SimulateArgs {
     /// Trace sampling interval in s (rounded to whole time steps).
     #[arg(long, default_value_t = 0.1, value_parser = super::flags::every_s)]
     pub every_s: f64,
+    /// Also plot the trace over distance to this SVG: target and actual speed,
+    /// wheel slips, throttle, gear and battery power.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
 }
 
 /// Named as in the config (`axle_individual`, …).
@@ -798,6 +805,13 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
         &mut trace,
     );
     write_trace(&a.trace, &trace, train.n_units)?;
+    if let Some(path) = &a.plot {
+        let title = format!("{} on {}", cand.describe(), a.cycle);
+        let svg = trace_svg(&title, &trace);
+        tractor_sweep::io::write_atomic(path, |w| w.write_all(svg.as_bytes()))
+            .with_context(|| format!("writing plot {}", path.display()))?;
+        println!("plot: {}", path.display());
+    }
     let d = &inputs.demands[yi];
     println!(
         "candidate {}: {}",
@@ -890,6 +904,49 @@ const UNIT_COLUMNS: [UnitColumn; 4] = [
     ("eta_chain", |r, u| format!("{:.4}", r.eta_chain[u])),
     ("slip_control_factor", |r, u| format!("{:.4}", r.control[u])),
 ];
+
+/// The trace's panels over distance (the method paper's Figs. 10–11).
+fn trace_svg(title: &str, trace: &Trace) -> String {
+    use tractor_sweep::plot::{panels_svg, Panel, Series};
+    let x: Vec<f64> = trace.rows.iter().map(|r| r.distance_m).collect();
+    let col = |f: &dyn Fn(&StepRecord) -> f64| trace.rows.iter().map(f).collect::<Vec<f64>>();
+    let series = |name: &str, colour: &'static str, f: &dyn Fn(&StepRecord) -> f64| Series {
+        name: name.into(),
+        colour,
+        values: col(f),
+    };
+    let panels = [
+        Panel {
+            y_label: "speed (km/h)".into(),
+            series: vec![
+                series("target", "#222222", &|r| r.v_target_mps * 3.6),
+                series("actual", "#d62728", &|r| r.v_mps * 3.6),
+            ],
+        },
+        Panel {
+            y_label: "slip (%)".into(),
+            series: vec![
+                series("front left", "#1f77b4", &|r| 100.0 * r.slip[0]),
+                series("front right", "#aec7e8", &|r| 100.0 * r.slip[1]),
+                series("rear left", "#ff7f0e", &|r| 100.0 * r.slip[2]),
+                series("rear right", "#ffbb78", &|r| 100.0 * r.slip[3]),
+            ],
+        },
+        Panel {
+            y_label: "throttle (%)".into(),
+            series: vec![series("throttle", "#2ca02c", &|r| 100.0 * r.throttle)],
+        },
+        Panel {
+            y_label: "gear".into(),
+            series: vec![series("gear", "#9467bd", &|r| f64::from(r.gear))],
+        },
+        Panel {
+            y_label: "battery power (kW)".into(),
+            series: vec![series("battery", "#8c564b", &|r| r.battery_power_kw)],
+        },
+    ];
+    panels_svg(title, "distance (m)", &x, &panels)
+}
 
 fn write_trace(path: &std::path::Path, trace: &Trace, n_units: usize) -> Result<()> {
     tractor_sweep::io::write_atomic(path, |w| {

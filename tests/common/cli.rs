@@ -87,11 +87,13 @@ pub fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 
 /// The result files a single run and a merge write identically (the
 /// manifest differs in times, kind and shards).
-pub const RESULT_FILES: [&str; 6] = [
+pub const RESULT_FILES: [&str; 8] = [
     "sweep.csv",
     "pareto.csv",
     "best.csv",
     "pareto.svg",
+    "efficiency.svg",
+    "report.html",
     "README.md",
     "config.toml",
 ];
