@@ -416,3 +416,38 @@ fn simulate_plots_its_trace() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `maps plot --candidate N --cycle C`: the design's chain map with its lane's
+/// load points (the method paper's Fig. 9); a unit it does not have is refused.
+#[test]
+fn maps_plot_shows_a_lanes_load_points_on_its_chain_map() {
+    let exe = env!("CARGO_BIN_EXE_tractor-sweep");
+    let dir = std::env::temp_dir().join(format!("ts-fig9-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |args: &[&str]| {
+        std::process::Command::new(exe)
+            .current_dir(&dir)
+            .args(["maps", "plot"])
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let st = run(&["--candidate", "0", "--cycle", "tillage", "--out", "f.svg"]);
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let svg = std::fs::read_to_string(dir.join("f.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    assert!(svg.contains("chain (inverter·motor·gearbox·fixed)"));
+    assert!(svg.contains("motor speed n / rpm") && svg.contains("motor torque T / N·m"));
+    let motoring = svg.matches("class=\"load-motoring\"").count();
+    assert!(motoring > 50, "{motoring} motoring points");
+    assert!(svg.contains(&format!("{motoring} motoring (black)")));
+    let st = run(&["--candidate", "0", "--cycle", "tillage", "--unit", "7"]);
+    assert!(!st.status.success());
+    assert!(String::from_utf8_lossy(&st.stderr).contains("--unit: value '7'"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

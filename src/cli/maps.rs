@@ -29,11 +29,25 @@ pub enum MapsCmd {
     },
     /// Draw one map as an SVG heat image with contours, envelope and legend.
     Plot {
-        /// Map name (e.g. psm_motor) or path to a map's .csv.
-        map: String,
-        /// Output file (default: <name>.svg).
+        /// Map name (e.g. psm_motor) or path to a map's .csv (not with --candidate).
+        #[arg(required_unless_present = "candidate", conflicts_with = "candidate")]
+        map: Option<String>,
+        /// Output file (default: <name>.svg, or candidate-<N>-<cycle>.svg).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Instead: the accumulated chain efficiency (inverter·motor·gearbox·fixed
+        /// stages) of this design's unit, scaled to its size, with the load points
+        /// of its lane on `--cycle` (the method paper's Fig. 9).
+        #[arg(long, requires = "cycle")]
+        candidate: Option<usize>,
+        /// The cycle of the load points.
+        #[arg(long)]
+        cycle: Option<String>,
+        /// Which drive unit of the design (0: front or the one motor).
+        #[arg(long, default_value_t = 0)]
+        unit: usize,
+        #[command(flatten)]
+        inputs: super::sweep::InputArgs,
     },
 }
 
@@ -105,7 +119,22 @@ pub fn run(cmd: MapsCmd) -> anyhow::Result<()> {
                 md.fuel_lhv_mj_kg
             );
         }
-        MapsCmd::Plot { map, out } => {
+        MapsCmd::Plot {
+            candidate: Some(id),
+            cycle,
+            unit,
+            out,
+            inputs,
+            ..
+        } => {
+            let cycle = cycle.expect("clap requires --cycle with --candidate");
+            let (svg, name) = candidate_plot(&inputs, id, &cycle, unit)?;
+            let out = out.unwrap_or_else(|| PathBuf::from(format!("{name}.svg")));
+            tractor_sweep::io::write_atomic(&out, |w| w.write_all(svg.as_bytes()))?;
+            println!("wrote {}", out.display());
+        }
+        MapsCmd::Plot { map, out, .. } => {
+            let map = map.expect("clap requires a map without --candidate");
             let m = if map.ends_with(".csv") {
                 maps::load_map(std::path::Path::new(&map))?
             } else {
@@ -120,6 +149,83 @@ pub fn run(cmd: MapsCmd) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// The chain map of a design's unit scaled to its size, and its lane's load points.
+fn candidate_plot(
+    inputs: &super::sweep::InputArgs,
+    id: usize,
+    cycle: &str,
+    unit: usize,
+) -> anyhow::Result<(String, String)> {
+    use tractor_sweep::model::drivetrain::GearboxMap;
+    use tractor_sweep::model::lane::{simulate, Trace};
+    let inputs = inputs.load()?;
+    let n = inputs.candidates.len();
+    let Some(&cand) = inputs.candidates.get(id) else {
+        anyhow::bail!("--candidate: value '{id}': the design space has candidates 0..{n}");
+    };
+    let prepared = inputs.prepare();
+    let Some(yi) = prepared.cycles.iter().position(|c| c.name == cycle) else {
+        let names: Vec<&str> = prepared.cycles.iter().map(|c| c.name.as_str()).collect();
+        anyhow::bail!(
+            "--cycle: value '{cycle}': no such cycle (have {})",
+            names.join(", ")
+        );
+    };
+    let cands = [cand];
+    let job = inputs.job(&cands, &prepared);
+    let train = cand.drivetrain(job.lib, &job.vehicle);
+    if unit >= train.n_units {
+        anyhow::bail!(
+            "--unit: value '{unit}': candidate {id} has {} drive unit(s)",
+            train.n_units
+        );
+    }
+    let u = &train.units[unit];
+    let maps = job.lib.machine(u.machine);
+    // η_inverter·η_motor·η_gearbox·η_fixed per grid point, torque scaled by k.
+    let mut m: EffMap = maps.motor.clone();
+    for (k, e) in m.eta.iter_mut().enumerate() {
+        let gear = match u.gearbox {
+            GearboxMap::SingleSpeed => maps.gearbox[0].eta[k],
+            GearboxMap::TwoSpeed => maps.gearbox[1].eta[k],
+            GearboxMap::Constant => 1.0,
+        };
+        *e *= maps.inverter.eta[k] * gear * u.eta_fixed;
+    }
+    m.grid.torque_step_nm *= u.k;
+    for t in &mut m.torque_max_nm {
+        *t *= u.k;
+    }
+    m.meta.max_torque_nm *= u.k;
+    m.meta.reference_power_kw *= u.k;
+    m.meta.component = "chain (inverter·motor·gearbox·fixed)".into();
+    m.meta.name = format!("candidate {id} unit {unit}");
+    let every = ((0.5 / job.sim.dt_s).round() as usize).max(1);
+    let mut trace = Trace::new(every);
+    simulate(
+        &train,
+        &job.cycles[yi],
+        &job.vehicle,
+        job.lib,
+        &job.sim,
+        &mut trace,
+    );
+    let points: Vec<plot::LoadPoint> = trace
+        .rows
+        .iter()
+        .map(|r| plot::LoadPoint {
+            speed_rpm: r.motor_speed_rpm[unit].abs(),
+            torque_nm: r.motor_torque_nm[unit].abs(),
+            generating: r.motor_torque_nm[unit] < 0.0,
+        })
+        .collect();
+    let label = format!("{} on {cycle}, every 0.5 s", cand.describe());
+    Ok((
+        plot::svg_with_points(&m, &points, &label),
+        format!("candidate-{id}-{cycle}"),
+    ))
 }
 
 fn info(out: &mut impl std::io::Write, m: &EffMap) -> std::io::Result<()> {

@@ -349,6 +349,48 @@ fn fmt_pct(v: f64) -> String {
     }
 }
 
+/// A lane's operating point on a map: speed (rpm), torque magnitude (N·m),
+/// and whether the machine was generating.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoadPoint {
+    pub speed_rpm: f64,
+    pub torque_nm: f64,
+    pub generating: bool,
+}
+
+/// `svg(m)` with a lane's load points on it (the method paper's Fig. 9):
+/// motoring as black rings, generating as red ones, each a `<circle
+/// class="load-motoring|load-generating">`, and `label` under the title.
+pub fn svg_with_points(m: &EffMap, points: &[LoadPoint], label: &str) -> String {
+    let mut s = svg(m);
+    let end = s.rfind("</svg>").expect("svg() closes its element");
+    s.truncate(end);
+    let g = &m.grid;
+    let (sx, sy) = (PW / g.max_speed_rpm(), PH / g.max_torque_nm());
+    for p in points {
+        let (class, colour) = if p.generating {
+            ("load-generating", "#d62728")
+        } else {
+            ("load-motoring", "black")
+        };
+        let _ = writeln!(
+            s,
+            "<circle class=\"{class}\" cx=\"{:.1}\" cy=\"{:.1}\" r=\"2.5\" fill=\"none\" stroke=\"{colour}\" stroke-width=\"0.8\"/>",
+            X0 + p.speed_rpm.clamp(0.0, g.max_speed_rpm()) * sx,
+            Y0 + PH - p.torque_nm.clamp(0.0, g.max_torque_nm()) * sy
+        );
+    }
+    let motoring = points.iter().filter(|p| !p.generating).count();
+    let _ = writeln!(
+        s,
+        "<text x=\"{}\" y=\"44\" text-anchor=\"middle\" font-size=\"12\">{label}: {motoring} motoring (black), {} generating (red) load points</text>",
+        X0 + PW / 2.0,
+        points.len() - motoring
+    );
+    s.push_str("</svg>\n");
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
