@@ -584,18 +584,7 @@ pub fn sample_candidates(
         strata.entry(stratum(c)).or_default().push(i);
     }
     // corners of each stratum: every varied dimension at its min or max
-    let dims = |c: &Candidate| -> [f64; 8] {
-        [
-            c.power_front_kw,
-            c.power_rear_kw,
-            c.power_central_kw,
-            c.power_wheel_kw,
-            c.gear_step,
-            c.power_engine_kw,
-            c.power_generator_kw,
-            c.battery_kwh,
-        ]
-    };
+    let dims = Candidate::design_variables;
     let mut corners: Vec<Vec<usize>> = Vec::new();
     for members in strata.values() {
         let mut lo = [f64::INFINITY; 8];

@@ -18,10 +18,24 @@ pub struct Panel {
     pub series: Vec<Series>,
 }
 
-fn escape(s: &str) -> String {
+/// Text made safe for SVG and HTML content and attributes.
+pub fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// The opening of every plot of the project: the element, a white page and a
+/// centred title (escaped).
+pub fn svg_start(w: f64, h: f64, title: &str) -> String {
+    format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n\
+         <rect width=\"{w}\" height=\"{h}\" fill=\"white\"/>\n\
+         <text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n",
+        w / 2.0,
+        escape(title)
+    )
 }
 
 /// The panels stacked over `x` (one value per sample), `x_label` under the last.
@@ -30,18 +44,7 @@ fn escape(s: &str) -> String {
 pub fn panels_svg(title: &str, x_label: &str, x: &[f64], panels: &[Panel]) -> String {
     let (w, ml, mr, mt, ph, gap, mb) = (900.0, 80.0, 170.0, 40.0, 150.0, 30.0, 50.0);
     let h = mt + panels.len() as f64 * (ph + gap) - gap + mb;
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">"
-    );
-    let _ = writeln!(out, "<rect width=\"{w}\" height=\"{h}\" fill=\"white\"/>");
-    let _ = writeln!(
-        out,
-        "<text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">{}</text>",
-        w / 2.0,
-        escape(title)
-    );
+    let mut out = svg_start(w, h, title);
     let finite = |v: &mut dyn Iterator<Item = f64>| {
         v.filter(|x| x.is_finite())
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {

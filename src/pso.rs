@@ -110,20 +110,6 @@ impl PsoParams {
     }
 }
 
-/// The value of each of a candidate's design variables.
-fn variables(c: &Candidate) -> [f64; 8] {
-    [
-        c.power_front_kw,
-        c.power_rear_kw,
-        c.power_central_kw,
-        c.power_wheel_kw,
-        c.gear_step,
-        c.power_engine_kw,
-        c.power_generator_kw,
-        c.battery_kwh,
-    ]
-}
-
 /// One stratum: its variables' levels and its candidates by level indices.
 struct Stratum {
     /// Levels of every variable that varies in the stratum, ascending.
@@ -162,7 +148,7 @@ impl Landscape {
             for k in 0..8 {
                 let mut v: Vec<f64> = members
                     .iter()
-                    .map(|&i| variables(&candidates[i])[k])
+                    .map(|&i| candidates[i].design_variables()[k])
                     .collect();
                 v.sort_by(f64::total_cmp);
                 v.dedup();
@@ -173,7 +159,7 @@ impl Landscape {
             let by_levels = members
                 .iter()
                 .map(|&i| {
-                    let x = variables(&candidates[i]);
+                    let x = candidates[i].design_variables();
                     let idx: Vec<usize> = levels
                         .iter()
                         .map(|(k, lv)| lv.partition_point(|&l| l < x[*k]))
@@ -322,13 +308,13 @@ mod tests {
 
     /// A smooth bowl over the default space with its minimum at one candidate.
     fn bowl(cands: &[Candidate], at: usize) -> impl Fn(&[usize]) -> Result<Vec<f64>> + '_ {
-        let target = variables(&cands[at]);
+        let target = cands[at].design_variables();
         let t0 = cands[at].topology;
         move |ids: &[usize]| {
             Ok(ids
                 .iter()
                 .map(|&i| {
-                    let x = variables(&cands[i]);
+                    let x = cands[i].design_variables();
                     let d: f64 = x.iter().zip(&target).map(|(a, b)| (a - b).powi(2)).sum();
                     let cat = if cands[i].topology == t0 { 0.0 } else { 50.0 };
                     10.0 + d.sqrt() + cat

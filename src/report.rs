@@ -667,21 +667,14 @@ pub fn pareto_svg(table: &Table) -> String {
         .map(|r| (value(r, kx), value(r, ky), r))
         .filter(|p| p.0.is_finite() && p.1.is_finite())
         .collect();
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">"
-    );
-    let _ = writeln!(out, "<rect width=\"{w}\" height=\"{h}\" fill=\"white\"/>");
-    let _ = writeln!(
-        out,
-        "<text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">Feasible designs: {} vs {} ({} of {} feasible)</text>",
-        w / 2.0,
+    let title = format!(
+        "Feasible designs: {} vs {} ({} of {} feasible)",
         oy.label(),
         ox.label(),
         pts.len(),
         table.rows.len()
     );
+    let mut out = crate::plot::svg_start(w, h, &title);
     if pts.is_empty() {
         let _ = writeln!(
             out,

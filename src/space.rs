@@ -111,6 +111,21 @@ pub struct Candidate {
 }
 
 impl Candidate {
+    /// The design variables besides the categorical ones (topology, machines,
+    /// gears): powers, gear step and the hybrid sizes, in a fixed order.
+    pub fn design_variables(&self) -> [f64; 8] {
+        [
+            self.power_front_kw,
+            self.power_rear_kw,
+            self.power_central_kw,
+            self.power_wheel_kw,
+            self.gear_step,
+            self.power_engine_kw,
+            self.power_generator_kw,
+            self.battery_kwh,
+        ]
+    }
+
     /// The drivetrain as data: the only place a topology becomes units and groups.
     pub fn drivetrain(&self, lib: &Library, veh: &Vehicle) -> Drivetrain {
         let t = &veh.tractor;

@@ -9,12 +9,7 @@
 use crate::report::{hypervolume_line, pareto_svg, Row, Table};
 use std::fmt::Write as _;
 
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
+use crate::plot::{escape, svg_start};
 
 /// A design's short name: topology, gears, id.
 fn design_name(r: &Row) -> String {
@@ -39,16 +34,10 @@ pub fn efficiency_svg(t: &Table) -> String {
     groups.push("mix".into());
     let (w, ml, mr, mt, ph, gap, mb) = (900.0, 70.0, 220.0, 40.0, 170.0, 45.0, 40.0);
     let h = mt + 2.0 * ph + gap + mb;
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">"
-    );
-    let _ = writeln!(out, "<rect width=\"{w}\" height=\"{h}\" fill=\"white\"/>");
-    let _ = writeln!(
-        out,
-        "<text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">Efficiency of the best design per topology × gears, per cycle and for the mix</text>",
-        w / 2.0
+    let mut out = svg_start(
+        w,
+        h,
+        "Efficiency of the best design per topology × gears, per cycle and for the mix",
     );
     if designs.is_empty() {
         let _ = writeln!(

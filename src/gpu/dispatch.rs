@@ -188,9 +188,14 @@ fn machine_grid(m: &MachineMaps, t: MachineType) -> Result<GpuGrid> {
             )));
         }
     }
+    gpu_grid(g, &format!("{t} map"))
+}
+
+/// A map grid as the kernel's block; a grid needs 2 points each way.
+fn gpu_grid(g: crate::maps::grid::Grid, what: &str) -> Result<GpuGrid> {
     if g.n_speed < 2 || g.n_torque < 2 {
         return Err(Error::Gpu(format!(
-            "{t} map grid {g:?} has fewer than 2 points"
+            "{what} grid {g:?} has fewer than 2 points"
         )));
     }
     Ok(GpuGrid {
@@ -204,18 +209,7 @@ fn machine_grid(m: &MachineMaps, t: MachineType) -> Result<GpuGrid> {
 /// The maps as one Rgba32Float 2-D array texture (see `layout::LAYER_*`): one
 /// fetch reads the four maps of a machine at a grid point.
 fn engine_grid(e: &crate::maps::engine::EngineMap) -> Result<GpuGrid> {
-    let g = e.grid;
-    if g.n_speed < 2 || g.n_torque < 2 {
-        return Err(Error::Gpu(format!(
-            "engine map grid {g:?} has fewer than 2 points"
-        )));
-    }
-    Ok(GpuGrid {
-        n_speed: g.n_speed as u32,
-        n_torque: g.n_torque as u32,
-        speed_step_rpm: g.speed_step_rpm as f32,
-        torque_step_nm: g.torque_step_nm as f32,
-    })
+    gpu_grid(e.grid, "engine map")
 }
 
 fn maps_texture_view(
