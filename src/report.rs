@@ -635,7 +635,7 @@ pub fn write_outputs_with(table: &Table, out_dir: &Path, config_toml: Option<&st
     crate::io::write_atomic(&out_dir.join("efficiency.svg"), |w| {
         w.write_all(eff.as_bytes())
     })?;
-    let html = crate::study::report_html(table, config_toml);
+    let html = crate::study::report_html_with(table, config_toml, &svg, &eff);
     crate::io::write_atomic(&out_dir.join("report.html"), |w| {
         w.write_all(html.as_bytes())
     })?;
@@ -656,15 +656,17 @@ pub fn pareto_svg(table: &Table) -> String {
     let header = table.header();
     let at = |c: &str| header.iter().position(|h| h == c);
     let (ky, kx) = (at(&oy.column), at(&ox.column));
-    let value = |r: &Row, k: Option<usize>| -> f64 {
-        k.and_then(|k| table.record(r)[k].parse().ok())
-            .unwrap_or(f64::NAN)
+    let value = |rec: &[String], k: Option<usize>| -> f64 {
+        k.and_then(|k| rec[k].parse().ok()).unwrap_or(f64::NAN)
     };
     let pts: Vec<(f64, f64, &Row)> = table
         .rows
         .iter()
         .filter(|r| r.feasible)
-        .map(|r| (value(r, kx), value(r, ky), r))
+        .map(|r| {
+            let rec = table.record(r);
+            (value(&rec, kx), value(&rec, ky), r)
+        })
         .filter(|p| p.0.is_finite() && p.1.is_finite())
         .collect();
     let title = format!(

@@ -199,6 +199,16 @@ fn rows_table(t: &Table, rows: &[&Row]) -> String {
 
 /// `report.html`: self-contained, offline (no scripts, no links out).
 pub fn report_html(t: &Table, config_toml: Option<&str>) -> String {
+    report_html_with(t, config_toml, &pareto_svg(t), &efficiency_svg(t))
+}
+
+/// `report_html` with the two plots already drawn (the sweep writes them too).
+pub fn report_html_with(
+    t: &Table,
+    config_toml: Option<&str>,
+    pareto: &str,
+    efficiency: &str,
+) -> String {
     let n = t.rows.len();
     let feasible = t.rows.iter().filter(|r| r.feasible).count();
     let front = t.front();
@@ -221,7 +231,7 @@ pub fn report_html(t: &Table, config_toml: Option<&str>) -> String {
     let _ = writeln!(s, "<h2>Best design per topology × gears</h2>");
     s.push_str(&rows_table(t, &best_rows(t)));
     let _ = writeln!(s, "<h2>Pareto front</h2>");
-    s.push_str(&pareto_svg(t));
+    s.push_str(pareto);
     let shown: Vec<&Row> = front.iter().copied().take(200).collect();
     if front.len() > shown.len() {
         let _ = writeln!(
@@ -233,7 +243,7 @@ pub fn report_html(t: &Table, config_toml: Option<&str>) -> String {
     }
     s.push_str(&rows_table(t, &shown));
     let _ = writeln!(s, "<h2>Efficiencies of the best designs</h2>");
-    s.push_str(&efficiency_svg(t));
+    s.push_str(efficiency);
     let _ = writeln!(
         s,
         "<h2>Cycles</h2>\n<table>\n<tr><th>cycle</th><th>width m</th><th>time share</th></tr>"
