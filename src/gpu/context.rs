@@ -334,7 +334,7 @@ impl GpuContext {
         need(
             "max_texture_array_layers",
             limits.max_texture_array_layers.into(),
-            (super::layout::MAP_SETS as u32 * super::layout::LAYERS_PER_MACHINE).into(),
+            super::layout::texture_layers().into(),
         )?;
         need(
             "max_uniform_buffer_binding_size",

@@ -231,7 +231,7 @@ fn maps_texture_view(
             limits.max_texture_dimension_2d
         )));
     }
-    let layers = layout::MAP_SETS as u32 * layout::LAYERS_PER_MACHINE;
+    let layers = layout::texture_layers();
     let size = wgpu::Extent3d {
         width,
         height,

@@ -29,6 +29,19 @@ pub const LAYERS_PER_MACHINE: u32 = 2;
 pub const MAP_SETS: usize = 3;
 /// The engine map's set: η_d in `CHANNEL_MOTOR` of its maps layer, full load in its envelope layer.
 pub const ENGINE_MAP: u32 = 2;
+
+/// Layers of the maps texture: the map sets' layers, plus an unused one
+/// when that count is a multiple of 6. wgpu's GL backend makes a square
+/// texture of 6·k layers a cube map, and a 2-D array view of it then reads
+/// zeros (gfx-rs/wgpu#7428; llvmpipe through GL showed it).
+pub const fn texture_layers() -> u32 {
+    let used = MAP_SETS as u32 * LAYERS_PER_MACHINE;
+    if used % 6 == 0 {
+        used + 1
+    } else {
+        used
+    }
+}
 pub const LAYER_MAPS: u32 = 0;
 pub const LAYER_ENVELOPE: u32 = 1;
 pub const CHANNEL_MOTOR: u32 = 0;
@@ -558,6 +571,7 @@ pub fn all_layouts() -> Vec<LayoutEntry> {
 
 // Uniform blocks must keep nested structs at multiples of 16 (WGSL uniform rules).
 const _: () = {
+    assert!(texture_layers() % 6 != 0);
     use std::mem::{offset_of, size_of};
     assert!(size_of::<GpuSoil>().is_multiple_of(16) && size_of::<GpuTire>().is_multiple_of(16));
     assert!(size_of::<GpuTractor>().is_multiple_of(16) && size_of::<GpuSim>().is_multiple_of(16));
