@@ -549,19 +549,14 @@ struct HybridDrive {
 
 // hybrid_drive: driver, slip control and tires; the motor makes up what the
 // engine's force f_eng does not give, a cut falls on the motor.
-fn hybrid_drive(dt: Drivetrain, cy: Cycle, d: DemandAt, wl: WheelLoads, spd: SpeedPoint, ratio: f32, f_eng: f32, shape_limit: f32, m_move: f32, st: ptr<function, LaneState>) -> HybridDrive {
-    let sim = globals.sim;
+fn hybrid_drive(dt: Drivetrain, cy: Cycle, d: DemandAt, wl: WheelLoads, lim: ptr<function, array<UnitLimit, 4>>, f_eng: f32, shape_limit: f32, m_move: f32, st: ptr<function, LaneState>) -> HybridDrive {
     let unit = dt.units[0];
     let r = unit.radius_m;
     let inv_r = unit.inv_radius;
-    let t_max = unit.k * spd.torque_max_ref_nm;
-    (*st).integral = integrate_error((*st).integral, d.v_target_mps - (*st).v, sim.driver_ki, sim.dt_s, sim.driver_integral_max);
-    let a_cmd = preview_acceleration(d.v_preview_mps, (*st).v, sim.preview_s) + (*st).integral;
-    let f_need = m_move * a_cmd + d.draft_n + d.f_air_n + d.f_slope_n + (*st).f_roll;
-    let e_max = max(mechanical_efficiency_at(unit, spd, t_max), ETA_FLOOR);
-    let f_mot = t_max * ratio * e_max * inv_r;
-    let f_gen = t_max * ratio / e_max * inv_r;
-    let pf = throttle(f_need - f_eng, f_mot, f_gen);
+    let spd = (*lim)[0].sp;
+    let t_max = (*lim)[0].torque_max_nm;
+    let ratio = (*lim)[0].ratio;
+    let pf = driver(dt, lim, d, f_eng, st, m_move);
     let p = pf.x;
     slip_control(dt, st);
     let factor = (*st).control[0];
@@ -642,7 +637,8 @@ fn hybrid_step(st: ptr<function, LaneState>, hs: ptr<function, HybridLaneState>,
     // Transmission, motor limit, engine; a split's ring force at the wheels.
     let wheel_rpm = (*st).group_speed[0] * inv_r * RPM;
     let ratio = hybrid_motor_ratio(h, unit, hs, (*st).v, wheel_rpm);
-    let spd = at_speed(unit.machine, motor_speed_rpm((*st).group_speed[0], r, ratio));
+    let n_m = motor_speed_rpm((*st).group_speed[0], r, ratio);
+    let spd = at_speed(unit.machine, n_m);
     let ring_rpm = wheel_rpm * h.out_ratio;
     let engine_on = hybrid_engine(h, hs, ring_rpm);
     var sp = SplitPoint(0.0, 0.0, 0.0);
@@ -652,7 +648,9 @@ fn hybrid_step(st: ptr<function, LaneState>, hs: ptr<function, HybridLaneState>,
         f_eng = wheel_torque(sp.ring_output_nm, h.out_ratio, h.eta_axle) * inv_r;
     }
 
-    let dr = hybrid_drive(dt, cy, d, wl, spd, ratio, f_eng, shape_limit, m_move, st);
+    var lim: array<UnitLimit, 4>;
+    lim[0] = UnitLimit(n_m, spd, unit.k * spd.torque_max_ref_nm, ratio, (*hs).gear);
+    let dr = hybrid_drive(dt, cy, d, wl, &lim, f_eng, shape_limit, m_move, st);
     let v = (*st).v;
     let v_new = vehicle(dt, cy, wl, d, dr.tr, st, inv_m_move);
 
@@ -701,28 +699,21 @@ fn hybrid_main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if l >= batch.n_lanes {
         return;
     }
-    let ids = lanes[l];
-    let dt = drivetrains[ids.x];
-    let h = hybrids[ids.x];
-    let cy = cycles[ids.y];
+    let ls = lane_setup(l);
+    let dt = drivetrains[ls.candidate];
+    let h = hybrids[ls.candidate];
     var st = load_state(l);
-    let shape_limit = 1.0 - exp(-globals.soil.gt_c * globals.sim.slip_limit);
-    let m_move = globals.tractor.mass_eff_kg + cy.towed_mass_kg;
-    let inv_m_move = 1.0 / m_move;
-    if !running(st, cy) {
+    if !running(st, ls.cy) {
         atomicAdd(&done_count, 1u);
         return;
     }
     var hs = load_hybrid_state(l);
     for (var k = 0u; k < batch.steps; k++) {
-        if !running(st, cy) {
+        if !running(st, ls.cy) {
             break;
         }
-        hybrid_step(&st, &hs, dt, h, cy, shape_limit, m_move, inv_m_move);
+        hybrid_step(&st, &hs, dt, h, ls.cy, ls.shape_limit, ls.m_move, ls.inv_m_move);
     }
-    store_state(l, st);
     store_hybrid_state(l, hs);
-    if !running(st, cy) {
-        atomicAdd(&done_count, 1u);
-    }
+    lane_end(l, st, ls.cy);
 }

@@ -731,8 +731,9 @@ fn unit_limit(u: Unit, st: LaneState) -> UnitLimit {
     return UnitLimit(n, sp, u.k * sp.torque_max_ref_nm, ratio, gear);
 }
 
-// (throttle p, friction-brake force ≤ 0); updates the integral term.
-fn driver(dt: Drivetrain, lim: ptr<function, array<UnitLimit, 4>>, d: DemandAt, st: ptr<function, LaneState>, m_move: f32) -> vec2<f32> {
+// (throttle p, friction-brake force ≤ 0); updates the integral term. f_given:
+// a wheel force the units need not make (a power split's ring; 0 otherwise).
+fn driver(dt: Drivetrain, lim: ptr<function, array<UnitLimit, 4>>, d: DemandAt, f_given: f32, st: ptr<function, LaneState>, m_move: f32) -> vec2<f32> {
     let sim = globals.sim;
     (*st).integral = integrate_error((*st).integral, d.v_target_mps - (*st).v, sim.driver_ki, sim.dt_s, sim.driver_integral_max);
     let a_cmd = preview_acceleration(d.v_preview_mps, (*st).v, sim.preview_s) + (*st).integral;
@@ -748,7 +749,7 @@ fn driver(dt: Drivetrain, lim: ptr<function, array<UnitLimit, 4>>, d: DemandAt, 
             f_gen += l.torque_max_nm * l.ratio / e * unit.inv_radius;
         }
     }
-    return throttle(f_need, f_mot, f_gen);
+    return throttle(f_need - f_given, f_mot, f_gen);
 }
 
 struct UnitTorque {
@@ -991,7 +992,7 @@ fn lane_step(st: ptr<function, LaneState>, dt: Drivetrain, cy: Cycle, shape_limi
             lim[u] = unit_limit(dt.units[u], *st);
         }
     }
-    let pf = driver(dt, &lim, d, st, m_move);
+    let pf = driver(dt, &lim, d, 0.0, st, m_move);
     let p = pf.x;
     slip_control(dt, st);
     var cmd: array<UnitTorque, 4>;
@@ -1046,31 +1047,48 @@ fn lane_init(@builtin(global_invocation_id) gid: vec3<u32>) {
     store_state(l, initial_state(cycles[lanes[l].y]));
 }
 
+// What every step of a lane reads besides its state (lane_main, hybrid_main).
+struct LaneSetup {
+    candidate: u32,
+    cy: Cycle,
+    shape_limit: f32,
+    m_move: f32,
+    inv_m_move: f32,
+}
+
+fn lane_setup(l: u32) -> LaneSetup {
+    let ids = lanes[l];
+    let cy = cycles[ids.y];
+    let m_move = globals.tractor.mass_eff_kg + cy.towed_mass_kg;
+    return LaneSetup(ids.x, cy, 1.0 - exp(-globals.soil.gt_c * globals.sim.slip_limit), m_move, 1.0 / m_move);
+}
+
+// Stores the state and counts the lane done when it has finished.
+fn lane_end(l: u32, st: LaneState, cy: Cycle) {
+    store_state(l, st);
+    if !running(st, cy) {
+        atomicAdd(&done_count, 1u);
+    }
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn lane_main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let l = gid.x;
     if l >= batch.n_lanes {
         return;
     }
-    let ids = lanes[l];
-    let dt = drivetrains[ids.x];
-    let cy = cycles[ids.y];
+    let ls = lane_setup(l);
+    let dt = drivetrains[ls.candidate];
     var st = load_state(l);
-    let shape_limit = 1.0 - exp(-globals.soil.gt_c * globals.sim.slip_limit);
-    let m_move = globals.tractor.mass_eff_kg + cy.towed_mass_kg;
-    let inv_m_move = 1.0 / m_move;
-    if !running(st, cy) {
+    if !running(st, ls.cy) {
         atomicAdd(&done_count, 1u);
         return;
     }
     for (var k = 0u; k < batch.steps; k++) {
-        if !running(st, cy) {
+        if !running(st, ls.cy) {
             break;
         }
-        lane_step(&st, dt, cy, shape_limit, m_move, inv_m_move);
+        lane_step(&st, dt, ls.cy, ls.shape_limit, ls.m_move, ls.inv_m_move);
     }
-    store_state(l, st);
-    if !running(st, cy) {
-        atomicAdd(&done_count, 1u);
-    }
+    lane_end(l, st, ls.cy);
 }

@@ -292,7 +292,7 @@ fn run_case(f: u32, i: u32) -> array<f32, 8> {
                     lim[u] = unit_limit(dt.units[u], st);
                 }
             }
-            let pf = driver(dt, &lim, demand_arg(i, st.v), &st, arg(i, 2u));
+            let pf = driver(dt, &lim, demand_arg(i, st.v), 0.0, &st, arg(i, 2u));
             o[0] = pf.x;
             o[1] = pf.y;
             o[2] = st.integral;

@@ -926,7 +926,7 @@ fn lane_stages_with(ctx: &GpuContext, k: &TestKernel, f: &Fixture, model: TireMo
                 let mut st = stage::state(a);
                 let lim: [UnitLimit; 4] = step::unit_limits(train, &kc, &f.lib, &st);
                 let dm = stage::demand(a, &t, st.v_mps);
-                let (p, fr) = step::driver(train, &kc, &f.lib, &lim, &dm, &mut st);
+                let (p, fr) = step::driver(train, &kc, &f.lib, &lim, &dm, 0.0, &mut st);
                 vec![p, fr, st.integral]
             },
             2e-4,

@@ -36,7 +36,7 @@ pub const ENGINE_MAP: u32 = 2;
 /// zeros (gfx-rs/wgpu#7428; llvmpipe through GL showed it).
 pub const fn texture_layers() -> u32 {
     let used = MAP_SETS as u32 * LAYERS_PER_MACHINE;
-    if used % 6 == 0 {
+    if used.is_multiple_of(6) {
         used + 1
     } else {
         used
@@ -571,7 +571,7 @@ pub fn all_layouts() -> Vec<LayoutEntry> {
 
 // Uniform blocks must keep nested structs at multiples of 16 (WGSL uniform rules).
 const _: () = {
-    assert!(texture_layers() % 6 != 0);
+    assert!(!texture_layers().is_multiple_of(6));
     use std::mem::{offset_of, size_of};
     assert!(size_of::<GpuSoil>().is_multiple_of(16) && size_of::<GpuTire>().is_multiple_of(16));
     assert!(size_of::<GpuTractor>().is_multiple_of(16) && size_of::<GpuSim>().is_multiple_of(16));

@@ -41,15 +41,15 @@ use super::supervisor::{Mode, Supervisor};
 use super::transmission::{stage_output_torque, Amt, Cvt};
 use crate::maps::grid::{grid_cell, Cell};
 use crate::maps::{Library, MachineMaps, MachineType};
-use crate::model::driver::{integrate_error, preview_acceleration, throttle};
+use crate::model::drivetrain::ChainEta;
 use crate::model::drivetrain::{
     at_speed, battery_power, motor_speed_rpm, wheel_torque, Drivetrain, ETA_FLOOR,
     ETA_GENERATING_FLOOR, MAX_UNITS,
 };
-use crate::model::drivetrain::{ChainEta, SpeedPoint};
 use crate::model::lane::step::{
-    demand, slip_control, step_counters, step_span, tires, vehicle, vehicle_sums, wheel_loads,
-    DemandAt, LaneConstants, StepLimits, TireForces, UnitTorque, WheelLoads,
+    demand, driver, slip_control, step_counters, step_span, tires, vehicle, vehicle_sums,
+    wheel_loads, DemandAt, LaneConstants, StepLimits, TireForces, UnitLimit, UnitTorque,
+    WheelLoads,
 };
 use crate::model::lane::{running, LaneState, Observer, PreparedCycle, StepRecord, Vehicle};
 use crate::model::metrics::{HybridMetrics, LaneMetrics};
@@ -285,33 +285,25 @@ struct HybridDrive {
 fn hybrid_drive(
     train: &Drivetrain,
     k: &LaneConstants,
-    maps: &MachineMaps,
+    lib: &Library,
     d: &DemandAt,
     wl: &WheelLoads,
-    sp: &SpeedPoint,
-    ratio: f64,
+    lim: &[UnitLimit; MAX_UNITS],
     f_eng: f64,
     st: &mut LaneState,
 ) -> HybridDrive {
     let unit = &train.units[0];
+    let maps = lib.machine(unit.machine);
     let r = unit.radius_m;
     let inv_r = k.inv_radius[0];
-    let t_max = unit.k * sp.torque_max_ref_nm;
-    st.integral = integrate_error(
-        st.integral,
-        d.v_target_mps - st.v_mps,
-        k.driver_ki,
-        k.dt_s,
-        k.driver_integral_max,
-    );
-    let a_cmd = preview_acceleration(d.v_preview_mps, st.v_mps, k.preview_s) + st.integral;
-    let f_need = k.mass_moving_kg * a_cmd + d.draft_n + d.f_air_n + d.f_slope_n + st.f_roll_n;
-    let e_max = unit
-        .mechanical_efficiency_at(maps, sp, t_max)
-        .max(ETA_FLOOR);
-    let f_mot = t_max * ratio * e_max * inv_r;
-    let f_gen = t_max * ratio / e_max * inv_r;
-    let (p, f_fric) = throttle(f_need - f_eng, f_mot, f_gen);
+    let UnitLimit {
+        sp,
+        torque_max_nm: t_max,
+        ratio,
+        ..
+    } = lim[0];
+    let sp = &sp;
+    let (p, f_fric) = driver(train, k, lib, lim, d, f_eng, st);
     slip_control(train, k, st);
     let factor = st.control[0];
     let tc = p * t_max * factor;
@@ -487,7 +479,15 @@ pub fn hybrid_step<O: Observer>(
         wheel_torque(s.ring_output_nm, h.out_ratio, h.eta_axle) * inv_r
     });
 
-    let dr = hybrid_drive(train, k, maps, &d, &wl, &sp, ratio, f_eng, st);
+    let mut lim = [UnitLimit::default(); MAX_UNITS];
+    lim[0] = UnitLimit {
+        speed_rpm: n_m,
+        sp,
+        torque_max_nm: unit.k * sp.torque_max_ref_nm,
+        ratio,
+        gear: hs.gear,
+    };
+    let dr = hybrid_drive(train, k, lib, &d, &wl, &lim, f_eng, st);
     let v = st.v_mps;
     let x = st.x_m;
     let v_new = vehicle(train, k, &wl, &d, &dr.tr, st);

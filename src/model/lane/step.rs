@@ -253,7 +253,8 @@ pub fn unit_limits(
 /// Throttle p ∈ [−1, 1] and friction-brake force from the force needed for the
 /// preview acceleration over what the drivetrain can give now: each unit at
 /// full torque through its chain (the last step's efficiency would feed back
-/// and make the throttle chatter). Updates the integral term.
+/// and make the throttle chatter). `f_given` is a wheel force the units need
+/// not make (a power split's ring; 0 otherwise). Updates the integral term.
 #[inline(always)]
 pub fn driver(
     train: &Drivetrain,
@@ -261,6 +262,7 @@ pub fn driver(
     lib: &Library,
     lim: &[UnitLimit; MAX_UNITS],
     d: &DemandAt,
+    f_given: f64,
     st: &mut LaneState,
 ) -> (f64, f64) {
     st.integral = integrate_error(
@@ -281,7 +283,7 @@ pub fn driver(
         f_mot += l.torque_max_nm * l.ratio * e * k.inv_radius[u];
         f_gen += l.torque_max_nm * l.ratio / e * k.inv_radius[u];
     }
-    throttle(f_need, f_mot, f_gen)
+    throttle(f_need - f_given, f_mot, f_gen)
 }
 
 /// A unit's torque command and its chain efficiency.
@@ -653,7 +655,7 @@ pub fn lane_step<O: Observer>(
     let d = demand(k, cycle, st);
     let wl = wheel_loads(k, &d, st, cycle.cone_index_pa);
     let lim = unit_limits(train, k, lib, st);
-    let (p, f_fric) = driver(train, k, lib, &lim, &d, st);
+    let (p, f_fric) = driver(train, k, lib, &lim, &d, 0.0, st);
     slip_control(train, k, st);
     let (mut cmd, clamped, control_loss) = unit_torques(train, k, lib, &lim, p, st);
     let mut tr = tires(train, k, &wl, &mut cmd, f_fric, st.v_mps);
