@@ -14,6 +14,7 @@
 //! format's consistency checks pass.
 
 use crate::config::Config;
+use crate::cycle::preprocess::traction_only_torque_pct;
 use crate::cycle::recording::{
     load_from_str, meta_to_toml, samples_to_csv, CycleMeta, Recording, Sample,
 };
@@ -129,15 +130,14 @@ pub fn recording(cfg: &Config) -> Result<Recording> {
     let samples: Vec<Sample> = samples
         .iter()
         .enumerate()
-        .map(|(i, s)| {
-            let p_eng = loads.traction_power_w[i].max(0.0) / pp.eta_t_f314 / (1.0 - pp.aux_share);
-            let omega = s.engine_speed_rpm * PI / 30.0;
-            Sample {
-                engine_torque_pct: (100.0 * p_eng / (s.engine_ref_torque_nm * omega) * 100.0)
-                    .round()
-                    / 100.0,
-                ..*s
-            }
+        .map(|(i, s)| Sample {
+            engine_torque_pct: traction_only_torque_pct(
+                loads.traction_power_w[i].max(0.0),
+                s.engine_speed_rpm,
+                s.engine_ref_torque_nm,
+                pp,
+            ),
+            ..*s
         })
         .collect();
     load_from_str(&name, &samples_to_csv(&samples), &meta_to_toml(&meta))

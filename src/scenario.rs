@@ -238,13 +238,13 @@ pub fn recording(case: &Case, cfg: &Config, lib: &Library) -> Result<Recording> 
         .enumerate()
         .map(|(i, s)| {
             let drawbar = draft_kn * 1e3 * v;
-            let traction = loads.traction_power_w[i].max(drawbar);
-            let p_eng = traction / pp.eta_t_f314 / (1.0 - pp.aux_share);
-            let omega = s.engine_speed_rpm * std::f64::consts::PI / 30.0;
             Sample {
-                engine_torque_pct: (100.0 * p_eng / (s.engine_ref_torque_nm * omega) * 100.0)
-                    .round()
-                    / 100.0,
+                engine_torque_pct: crate::cycle::preprocess::traction_only_torque_pct(
+                    loads.traction_power_w[i].max(drawbar),
+                    s.engine_speed_rpm,
+                    s.engine_ref_torque_nm,
+                    pp,
+                ),
                 ..*s
             }
         })

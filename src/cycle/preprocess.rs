@@ -122,6 +122,21 @@ pub fn pto_power_w(
     ((engine_w - traction_w.max(0.0) / pp.eta_t_f314 - aux) * pp.eta_pto_f314).max(0.0)
 }
 
+/// The engine torque (% of the reference, rounded to 0.01 as a recording
+/// stores it) of a tractor whose only loads are traction and auxiliaries:
+/// P_eng = P_trac/η_T/(1 − aux_share), the inverse of `pto_power_w` with no PTO.
+/// The scenario synthesizers write their recordings' engine signal with it.
+pub fn traction_only_torque_pct(
+    traction_w: f64,
+    engine_speed_rpm: f64,
+    ref_torque_nm: f64,
+    pp: &PreprocessParams,
+) -> f64 {
+    let p_eng = traction_w / pp.eta_t_f314 / (1.0 - pp.aux_share);
+    let omega = engine_speed_rpm * std::f64::consts::PI / 30.0;
+    (100.0 * p_eng / (ref_torque_nm * omega) * 100.0).round() / 100.0
+}
+
 /// T_pto = 60·P_pto/(2π·n_pto); 0 when the PTO stands.
 pub fn pto_torque_nm(pto_power_w: f64, pto_speed_rpm: f64) -> f64 {
     if pto_speed_rpm > 0.0 {
@@ -425,6 +440,15 @@ mod tests {
 
     fn close(a: f64, b: f64, tol: f64) {
         assert!((a - b).abs() <= tol, "{a} vs {b} (tol {tol})");
+    }
+
+    #[test]
+    fn traction_only_torque_by_hand() {
+        // 42.5 kW at the wheels: 50 kW after η_T 0.85, 57.937 kW with 13.7 % aux;
+        // at 2000 rpm (209.44 rad/s) on 600 N·m: 46.105 % → 46.11
+        let pp = PreprocessParams::default();
+        assert_eq!(traction_only_torque_pct(42.5e3, 2000.0, 600.0, &pp), 46.11);
+        assert_eq!(traction_only_torque_pct(0.0, 2000.0, 600.0, &pp), 0.0);
     }
 
     #[test]
