@@ -446,6 +446,38 @@ fn hybrid_bus(
     (b.power_w, unserved)
 }
 
+/// The trace record of a hybrid step: the motor as unit 0, the engine as unit 1.
+#[allow(clippy::too_many_arguments)]
+fn hybrid_record(
+    time_s: f64,
+    x_m: f64,
+    d: &DemandAt,
+    dr: &HybridDrive,
+    hs: &HybridState,
+    motor_rpm: f64,
+    v_new: f64,
+    p_bat_w: f64,
+) -> StepRecord {
+    let mut rec = StepRecord {
+        time_s,
+        distance_m: x_m,
+        v_target_mps: d.v_target_mps,
+        v_mps: v_new,
+        throttle: dr.p,
+        gear: hs.gear as u32 + 1,
+        slip: dr.tr.wheel_slip,
+        battery_power_kw: p_bat_w / 1e3,
+        ..StepRecord::default()
+    };
+    rec.motor_speed_rpm[0] = motor_rpm;
+    rec.motor_torque_nm[0] = dr.t_m;
+    rec.eta_chain[0] = dr.eta_m.chain();
+    rec.control[0] = dr.factor;
+    rec.motor_speed_rpm[1] = hs.engine_speed_rpm;
+    rec.motor_torque_nm[1] = hs.engine_torque_nm;
+    rec
+}
+
 /// One step of a hybrid lane (module doc).
 #[allow(clippy::too_many_arguments)]
 pub fn hybrid_step<O: Observer>(
@@ -480,13 +512,7 @@ pub fn hybrid_step<O: Observer>(
     });
 
     let mut lim = [UnitLimit::default(); MAX_UNITS];
-    lim[0] = UnitLimit {
-        speed_rpm: n_m,
-        sp,
-        torque_max_nm: unit.k * sp.torque_max_ref_nm,
-        ratio,
-        gear: hs.gear,
-    };
+    lim[0] = UnitLimit::at(unit, n_m, sp, ratio, hs.gear);
     let dr = hybrid_drive(train, k, lib, &d, &wl, &lim, f_eng, st);
     let v = st.v_mps;
     let x = st.x_m;
@@ -534,25 +560,8 @@ pub fn hybrid_step<O: Observer>(
         v_new,
     );
     if O::ACTIVE {
-        let mut rec = StepRecord {
-            time_s: st.sums.steps as f64 * k.dt_s,
-            distance_m: x,
-            v_target_mps: d.v_target_mps,
-            v_mps: v_new,
-            throttle: dr.p,
-            gear: hs.gear as u32 + 1,
-            slip: dr.tr.wheel_slip,
-            battery_power_kw: p_bat / 1e3,
-            ..StepRecord::default()
-        };
-        rec.motor_speed_rpm[0] = n_m;
-        rec.motor_torque_nm[0] = dr.t_m;
-        rec.eta_chain[0] = dr.eta_m.chain();
-        rec.control[0] = dr.factor;
-        // The engine as the second "unit" of the trace.
-        rec.motor_speed_rpm[1] = n_e;
-        rec.motor_torque_nm[1] = t_e;
-        obs.step(&rec);
+        let time_s = st.sums.steps as f64 * k.dt_s;
+        obs.step(&hybrid_record(time_s, x, &d, &dr, hs, n_m, v_new, p_bat));
     }
     st.v_mps = v_new;
     st.sums.steps += 1;

@@ -209,6 +209,26 @@ pub struct UnitLimit {
     pub gear: usize,
 }
 
+impl UnitLimit {
+    /// A unit at motor speed n (its speed cell sp) through `ratio` in `gear`.
+    #[inline(always)]
+    pub fn at(
+        unit: &crate::model::drivetrain::DriveUnit,
+        speed_rpm: f64,
+        sp: SpeedPoint,
+        ratio: f64,
+        gear: usize,
+    ) -> Self {
+        Self {
+            speed_rpm,
+            sp,
+            torque_max_nm: unit.k * sp.torque_max_ref_nm,
+            ratio,
+            gear,
+        }
+    }
+}
+
 impl Default for UnitLimit {
     fn default() -> Self {
         Self {
@@ -238,14 +258,7 @@ pub fn unit_limits(
         let gear = gear_for_speed(st.v_mps, k.v_shift_mps, unit.gears);
         let ratio = unit.ratio[gear];
         let n = motor_speed_rpm(st.group_speed_mps[unit.group], unit.radius_m, ratio);
-        let sp = at_speed(lib.machine(unit.machine), n);
-        out[u] = UnitLimit {
-            speed_rpm: n,
-            sp,
-            torque_max_nm: unit.k * sp.torque_max_ref_nm,
-            ratio,
-            gear,
-        };
+        out[u] = UnitLimit::at(unit, n, at_speed(lib.machine(unit.machine), n), ratio, gear);
     }
     out
 }
