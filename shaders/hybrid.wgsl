@@ -569,7 +569,7 @@ fn hybrid_drive(dt: Drivetrain, cy: Cycle, d: DemandAt, wl: WheelLoads, lim: ptr
         control_loss = tw * (1.0 - factor) / factor * inv_r;
     }
     var cmd: array<UnitTorque, 4>;
-    cmd[0] = UnitTorque(tc, e0.eta, tw + f_eng * r);
+    cmd[0] = UnitTorque(tc, e0.eta, tw + f_eng * r, tw * inv_r * (*lim)[0].torque_gain);
     var tr = tires(dt, cy, wl, &cmd, pf.y, shape_limit, (*st).v);
     tr.control_loss_n = control_loss;
     let want = tw * inv_r + f_eng;
@@ -649,7 +649,7 @@ fn hybrid_step(st: ptr<function, LaneState>, hs: ptr<function, HybridLaneState>,
     }
 
     var lim: array<UnitLimit, 4>;
-    lim[0] = UnitLimit(n_m, spd, unit.k * spd.torque_max_ref_nm, ratio, (*hs).gear);
+    lim[0] = unit_limit_at(unit, n_m, spd, ratio, (*hs).gear);
     let dr = hybrid_drive(dt, cy, d, wl, &lim, f_eng, shape_limit, m_move, st);
     let v = (*st).v;
     let v_new = vehicle(dt, cy, wl, d, dr.tr, st, inv_m_move);

@@ -513,6 +513,8 @@ struct SpeedPoint {
     i: u32,
     a: f32,
     torque_max_ref_nm: f32,
+    // N·m/rpm in the cell
+    torque_slope_ref: f32,
 }
 
 // at_speed: the speed cell of |n| on machine m's grid and the reference envelope there.
@@ -522,7 +524,7 @@ fn at_speed(m: u32, speed_rpm: f32) -> SpeedPoint {
     let layer = m * LAYERS_PER_MACHINE + LAYER_ENVELOPE;
     let lo = texel(layer, c.i, 0u).x;
     let hi = texel(layer, c.i + 1u, 0u).x;
-    return SpeedPoint(c.i, c.w, (1.0 - c.w) * lo + c.w * hi);
+    return SpeedPoint(c.i, c.w, (1.0 - c.w) * lo + c.w * hi, (hi - lo) / g.speed_step_rpm);
 }
 
 // DriveUnit::torque_max: k·T_max,ref(|n|).
@@ -721,14 +723,25 @@ struct UnitLimit {
     torque_max_nm: f32,
     ratio: f32,
     gear: u32,
+    // d ln T_max / d v_w
+    torque_gain: f32,
+}
+
+// UnitLimit::at: a unit at motor speed n (cell sp) through ratio in gear.
+fn unit_limit_at(u: Unit, n: f32, sp: SpeedPoint, ratio: f32, gear: u32) -> UnitLimit {
+    let dn_dvw = ratio / u.radius_m * 30.0 / PI;
+    var gain = 0.0;
+    if sp.torque_max_ref_nm > 0.0 {
+        gain = sp.torque_slope_ref / sp.torque_max_ref_nm * dn_dvw;
+    }
+    return UnitLimit(n, sp, u.k * sp.torque_max_ref_nm, ratio, gear, gain);
 }
 
 fn unit_limit(u: Unit, st: LaneState) -> UnitLimit {
     let gear = gear_for_speed(st.v, globals.tractor.v_shift_mps, u.gears);
     let ratio = u.ratio[gear];
     let n = motor_speed_rpm(st.group_speed[u.group], u.radius_m, ratio);
-    let sp = at_speed(u.machine, n);
-    return UnitLimit(n, sp, u.k * sp.torque_max_ref_nm, ratio, gear);
+    return unit_limit_at(u, n, at_speed(u.machine, n), ratio, gear);
 }
 
 // (throttle p, friction-brake force ≤ 0); updates the integral term. f_given:
@@ -756,6 +769,8 @@ struct UnitTorque {
     torque_nm: f32,
     eta: ChainEta,
     wheel_torque_nm: f32,
+    // d(wheel force)/d v_w through the limit
+    force_slope: f32,
 }
 
 // The slip controller: per unit, from its group's slip in the last step.
@@ -785,6 +800,10 @@ struct TireForces {
     gross_n: f32,
     friction_n: f32,
     control_loss_n: f32,
+    // ds/dv_w of each group through its units' limits
+    slip_gain: vec4<f32>,
+    // a group at its cap: the wheel-speed rise that lets go of it; else BIG
+    release_dx: vec4<f32>,
 }
 
 fn pairwise(v: vec4<f32>) -> f32 {
@@ -799,7 +818,7 @@ fn tires(dt: Drivetrain, cy: Cycle, wl: WheelLoads, cmd: ptr<function, array<Uni
     let c = globals.soil;
     let load_total = pairwise(wl.load_n);
     let weighted = wl.load_n * wl.amplitude;
-    var out = TireForces(vec4<f32>(0.0), vec4<f32>(0.0), 0.0, 0.0, 0.0);
+    var out = TireForces(vec4<f32>(0.0), vec4<f32>(0.0), 0.0, 0.0, 0.0, vec4<f32>(0.0), vec4<f32>(NO_RELEASE));
     var share_left = 1.0;
     var fric_scaled = 0.0;
     for (var g = 0u; g < MAX_GROUPS; g++) {
@@ -811,35 +830,56 @@ fn tires(dt: Drivetrain, cy: Cycle, wl: WheelLoads, cmd: ptr<function, array<Uni
             }
             share_left -= share;
             var drive = 0.0;
+            var drive_slope = 0.0;
             for (var u = 0u; u < MAX_UNITS; u++) {
                 if u < dt.n_units && dt.units[u].group == g {
                     drive += (*cmd)[u].wheel_torque_nm * dt.units[u].inv_radius;
+                    drive_slope += (*cmd)[u].force_slope;
                 }
             }
             let want = drive + f_fric * share;
             let in_group = dt.wheel_group == vec4<u32>(g);
             var slip: f32;
             var transmitted: f32;
+            var slip_per_n: f32;
             let axle = dt.group_axle[g];
             if cy.tire_model != TIRE_BRIXIUS {
                 // load-independent ratio: the group's wheels share slip and ratio
                 let y = clamp(want / load, -wl.ratio_cap, wl.ratio_cap);
                 let p = cy.tire;
+                let vm = globals.sim.v_min_mps;
+                var dy: f32;
                 if cy.tire_model == TIRE_MAGIC_FORMULA {
                     slip = magic_formula_slip(y, p.b, p.c, p.d, p.e, wl.slip_cap);
+                    let a = abs(slip);
+                    dy = magic_formula_ratio(a + RATIO_SLIP_STEP, p.b, p.c, p.d, p.e) - magic_formula_ratio(a, p.b, p.c, p.d, p.e);
                 } else {
-                    slip = lugre_slip(y, v, globals.sim.v_min_mps, wl.slip_cap, p);
+                    slip = lugre_slip(y, v, vm, wl.slip_cap, p);
+                    let a = abs(slip);
+                    dy = lugre_ratio(a + RATIO_SLIP_STEP, v, vm, p) - lugre_ratio(a, v, vm, p);
                 }
+                slip_per_n = ratio_slip_per_n(y, wl.ratio_cap, load, dy / RATIO_SLIP_STEP);
                 transmitted = y * load;
             } else if axle != GROUP_MIXED {
                 // every wheel of the group on one axle: one amplitude
-                let sg = axle_slip(want, load, wl.amplitude[2u * axle], shape_limit, c);
+                let amp = wl.amplitude[2u * axle];
+                let sg = axle_slip(want, load, amp, shape_limit, c);
                 slip = sg.x;
                 transmitted = sg.y * load;
+                slip_per_n = brixius_slip_per_n((sg.y - c.gt_d) / amp, amp * load, shape_limit, c);
             } else {
-                let sy = group_slip(want, load, group_sum(weighted, g, dt.wheel_group), shape_limit, c);
+                let w_sum = group_sum(weighted, g, dt.wheel_group);
+                let sy = group_slip(want, load, w_sum, shape_limit, c);
                 slip = sy.x;
                 transmitted = pairwise(select(vec4<f32>(0.0), weighted * sy.y + wl.load_n * c.gt_d, in_group));
+                slip_per_n = brixius_slip_per_n(sy.y, w_sum, shape_limit, c);
+            }
+            out.slip_gain[g] = slip_per_n * drive_slope;
+            if slip_per_n == 0.0 && drive_slope != 0.0 {
+                let release = (transmitted - want) / drive_slope;
+                if release > 0.0 {
+                    out.release_dx[g] = release;
+                }
             }
             out.wheel_slip = select(out.wheel_slip, vec4<f32>(slip), in_group);
             var scale = 1.0;
@@ -884,10 +924,50 @@ fn vehicle(dt: Drivetrain, cy: Cycle, wl: WheelLoads, d: DemandAt, tr: TireForce
     for (var g = 0u; g < MAX_GROUPS; g++) {
         if g < dt.n_groups {
             // braking slip at standstill would turn the wheels backwards: they stop
-            (*st).group_speed[g] = max(wheel_speed_for_slip(tr.group_slip[g], v_new, sim.v_min_mps), 0.0);
+            let s = tr.group_slip[g];
+            let vw = max(wheel_speed_for_slip(s, v_new, sim.v_min_mps), 0.0);
+            let gain = wheel_speed_per_slip(s, v_new, sim.v_min_mps) * tr.slip_gain[g];
+            (*st).group_speed[g] = next_group_speed((*st).group_speed[g], vw, gain, tr.release_dx[g]);
         }
     }
     return v_new;
+}
+
+// Slip per newton on the Brixius curve at shape y (0 at the cap).
+fn brixius_slip_per_n(y: f32, weighted_n: f32, shape_limit: f32, c: Soil) -> f32 {
+    if abs(y) < shape_limit {
+        return 1.0 / (c.gt_c * (1.0 - abs(y)) * weighted_n);
+    }
+    return 0.0;
+}
+
+const RATIO_SLIP_STEP: f32 = 1e-3;
+// release_dx of a group not at its cap (f32::MAX of the CPU)
+const NO_RELEASE: f32 = 3.0e38;
+
+// Slip per newton on a ratio curve of slope dy/ds (0 at the cap or where it does not rise).
+fn ratio_slip_per_n(y: f32, cap: f32, load_n: f32, dy_ds: f32) -> f32 {
+    if abs(y) < cap && dy_ds > 0.0 {
+        return 1.0 / (dy_ds * load_n);
+    }
+    return 0.0;
+}
+
+// d v_w / d s of wheel_speed_for_slip at vehicle speed v.
+fn wheel_speed_per_slip(s: f32, v: f32, v_min: f32) -> f32 {
+    if s >= 0.0 {
+        let vw = v / (1.0 - s);
+        if vw >= v_min {
+            return vw / (1.0 - s);
+        }
+        return v_min;
+    }
+    return max(v, v_min);
+}
+
+// One Newton step on the group speed's fixed point (lane::step::next_group_speed).
+fn next_group_speed(x: f32, vw: f32, gain: f32, release_dx: f32) -> f32 {
+    return x + min((vw - x) / (1.0 - min(gain, 0.0)), release_dx);
 }
 
 // The step's mid-step speed, advance and weight (cut at the end of the cycle).
@@ -1010,7 +1090,7 @@ fn lane_step(st: ptr<function, LaneState>, dt: Drivetrain, cy: Cycle, shape_limi
             if f < 1.0 && tc > 0.0 {
                 control_loss += tw * (1.0 - f) / f * unit.inv_radius;
             }
-            cmd[u] = UnitTorque(tc, e.eta, tw);
+            cmd[u] = UnitTorque(tc, e.eta, tw, tw * unit.inv_radius * l.torque_gain);
         }
     }
     var tr = tires(dt, cy, wl, &cmd, pf.y, shape_limit, (*st).v);

@@ -64,6 +64,9 @@ const TF_ENGINE_TORQUE_MAX: u32 = 56u;
 const TF_ENGINE_EFFICIENCY: u32 = 57u;
 const TF_FUEL_AT_POINT: u32 = 58u;
 const TF_BEST_OPERATING_POINT_WITHIN: u32 = 59u;
+const TF_TIRE_GAINS: u32 = 60u;
+const TF_NEXT_GROUP_SPEED: u32 = 61u;
+const TF_SLIP_PER_N: u32 = 62u;
 
 struct TestCase {
     function: u32,
@@ -281,6 +284,7 @@ fn run_case(f: u32, i: u32) -> array<f32, 8> {
             o[1] = l.torque_max_nm;
             o[2] = l.ratio;
             o[3] = f32(l.gear);
+            o[4] = l.torque_gain;
         }
         case TF_DRIVER: {
             // input 0: drivetrain; demand 4..8; state 8..13; input 2: m_move
@@ -298,30 +302,38 @@ fn run_case(f: u32, i: u32) -> array<f32, 8> {
             o[2] = st.integral;
         }
         case TF_TIRES: {
-            // input 0: drivetrain, 1: ci; 2: throttle, 3: friction force;
-            // demand 4..8; state 8..13
-            let dt = test_drivetrains[u32(arg(i, 0u))];
-            let st = state_arg(i);
-            let cy = test_cycle(arg(i, 1u), 0.0, u32(arg(i, 14u)));
-            let wl = wheel_loads(demand_arg(i, st.v), st, cy);
-            var cmd: array<UnitTorque, 4>;
-            for (var u = 0u; u < MAX_UNITS; u++) {
-                if u < dt.n_units {
-                    let l = unit_limit(dt.units[u], st);
-                    let tc = arg(i, 2u) * l.torque_max_nm;
-                    let e = chain_efficiency_at(dt.units[u], l.sp, tc);
-                    cmd[u] = UnitTorque(tc, e.eta, wheel_torque(tc, l.ratio, e.eta.mechanical));
-                }
-            }
-            let tr = tires(dt, cy, wl, &cmd, arg(i, 3u), 1.0 - exp(-soil.gt_c * globals.sim.slip_limit), st.v);
-            o[0] = tr.wheel_slip.x;
-            o[1] = tr.wheel_slip.y;
-            o[2] = tr.wheel_slip.z;
-            o[3] = tr.wheel_slip.w;
-            o[4] = tr.gross_n;
-            o[5] = tr.friction_n;
-            o[6] = cmd[0].torque_nm;
-            o[7] = cmd[1].torque_nm;
+            let tc = tires_case(i);
+            o[0] = tc.tr.wheel_slip.x;
+            o[1] = tc.tr.wheel_slip.y;
+            o[2] = tc.tr.wheel_slip.z;
+            o[3] = tc.tr.wheel_slip.w;
+            o[4] = tc.tr.gross_n;
+            o[5] = tc.tr.friction_n;
+            o[6] = tc.cmd[0].torque_nm;
+            o[7] = tc.cmd[1].torque_nm;
+        }
+        case TF_TIRE_GAINS: {
+            // the inputs of TF_TIRES
+            let tc = tires_case(i);
+            o[0] = tc.tr.slip_gain.x;
+            o[1] = tc.tr.slip_gain.y;
+            o[2] = tc.tr.slip_gain.z;
+            o[3] = tc.tr.slip_gain.w;
+            o[4] = min(tc.tr.release_dx.x, 1e30);
+            o[5] = min(tc.tr.release_dx.y, 1e30);
+            o[6] = tc.cmd[0].force_slope;
+            o[7] = tc.cmd[1].force_slope;
+        }
+        case TF_NEXT_GROUP_SPEED: {
+            // input 0: x, 1: v_w, 2: slip, 3: v, 4: v_min, 5: slip gain, 6: release
+            let dvw = wheel_speed_per_slip(arg(i, 2u), arg(i, 3u), arg(i, 4u));
+            o[0] = next_group_speed(arg(i, 0u), arg(i, 1u), dvw * arg(i, 5u), arg(i, 6u));
+            o[1] = dvw;
+        }
+        case TF_SLIP_PER_N: {
+            // input 0: y, 1: Σ load·amplitude, 2: shape limit, 3: ratio cap, 4: load, 5: dy/ds
+            o[0] = brixius_slip_per_n(arg(i, 0u), arg(i, 1u), arg(i, 2u), soil);
+            o[1] = ratio_slip_per_n(arg(i, 0u), arg(i, 3u), arg(i, 4u), arg(i, 5u));
         }
         case TF_VEHICLE: {
             // input 0: drivetrain, 1: ci, 2: gross force, 3: slip of every wheel;
@@ -332,7 +344,7 @@ fn run_case(f: u32, i: u32) -> array<f32, 8> {
             let cy = test_cycle(arg(i, 1u), 0.0, u32(arg(i, 14u)));
             let wl = wheel_loads(d, st, cy);
             let s = arg(i, 3u);
-            let tr = TireForces(vec4<f32>(s), vec4<f32>(s), arg(i, 2u), 0.0, 0.0);
+            let tr = TireForces(vec4<f32>(s), vec4<f32>(s), arg(i, 2u), 0.0, 0.0, vec4<f32>(0.0), vec4<f32>(NO_RELEASE));
             let v_new = vehicle(dt, cy, wl, d, tr, &st, arg(i, 13u));
             o[0] = v_new;
             o[1] = st.accel;
@@ -486,6 +498,33 @@ fn run_case(f: u32, i: u32) -> array<f32, 8> {
         }
     }
     return o;
+}
+
+struct TiresCase {
+    tr: TireForces,
+    cmd: array<UnitTorque, 4>,
+}
+
+// TF_TIRES and TF_TIRE_GAINS: input 0: drivetrain, 1: ci; 2: throttle,
+// 3: friction force; demand 4..8; state 8..13
+fn tires_case(i: u32) -> TiresCase {
+    let soil = globals.soil;
+    let dt = test_drivetrains[u32(arg(i, 0u))];
+    let st = state_arg(i);
+    let cy = test_cycle(arg(i, 1u), 0.0, u32(arg(i, 14u)));
+    let wl = wheel_loads(demand_arg(i, st.v), st, cy);
+    var cmd: array<UnitTorque, 4>;
+    for (var u = 0u; u < MAX_UNITS; u++) {
+        if u < dt.n_units {
+            let l = unit_limit(dt.units[u], st);
+            let tc = arg(i, 2u) * l.torque_max_nm;
+            let e = chain_efficiency_at(dt.units[u], l.sp, tc);
+            let tw = wheel_torque(tc, l.ratio, e.eta.mechanical);
+            cmd[u] = UnitTorque(tc, e.eta, tw, tw * dt.units[u].inv_radius * l.torque_gain);
+        }
+    }
+    let tr = tires(dt, cy, wl, &cmd, arg(i, 3u), 1.0 - exp(-soil.gt_c * globals.sim.slip_limit), st.v);
+    return TiresCase(tr, cmd);
 }
 
 @compute @workgroup_size(64)

@@ -818,6 +818,66 @@ mod stage {
     }
 }
 
+/// The group-speed update of `vehicle` and the slips per newton its gain uses.
+#[test]
+fn group_speed_update_matches_its_rust_twin() {
+    use tractor_sweep::model::lane::step;
+    let Some(ctx) = context() else { return };
+    let f = fixture();
+    let k = kernel(&ctx, &f);
+    let v_min = f.sim.v_min_mps;
+    // (x, v_w, slip, v, gain, release): explicit, Newton, a positive gain
+    // (ignored), the cap's release, braking and below v_min
+    let ng: Vec<Vec<f64>> = [
+        (3.0, 5.0, 0.4, 3.0, 0.0, 3e38),
+        (3.0, 5.0, 0.4, 3.0, -2.5, 3e38),
+        (3.0, 5.0, 0.4, 3.0, 0.7, 3e38),
+        (3.0, 7.5, 0.6, 3.0, 0.0, 0.8),
+        (4.0, 3.8, -0.05, 4.0, -0.1, 3e38),
+        (0.05, 0.06, 0.3, 0.04, -0.4, 3e38),
+    ]
+    .iter()
+    .map(|&(x, vw, s, v, g, rel)| vec![x, vw, s, v, v_min, g, rel])
+    .collect();
+    pairs(
+        &ctx,
+        &k,
+        TestFn::NextGroupSpeed,
+        &ng,
+        |a| {
+            let d = step::wheel_speed_per_slip(a[2], a[3], a[4]);
+            vec![step::next_group_speed(a[0], a[1], d * a[5], a[6]), d]
+        },
+        1e-6,
+        1e-6,
+    );
+    // (y, Σ load·amplitude, shape limit, ratio cap, load, dy/ds)
+    let sp: Vec<Vec<f64>> = [
+        (0.5, 40e3, 0.98, 0.6, 50e3, 2.0),
+        (-0.3, 40e3, 0.98, 0.6, 50e3, 0.5),
+        (0.98, 40e3, 0.98, 0.6, 50e3, 2.0),
+        (0.6, 40e3, 0.98, 0.6, 50e3, 2.0),
+        (0.2, 40e3, 0.98, 0.6, 50e3, -0.1),
+    ]
+    .iter()
+    .map(|&(y, w, sl, cap, l, dy)| vec![y, w, sl, cap, l, dy])
+    .collect();
+    pairs(
+        &ctx,
+        &k,
+        TestFn::SlipPerN,
+        &sp,
+        |a| {
+            vec![
+                step::brixius_slip_per_n(a[0], a[1], a[2], &SOIL),
+                step::ratio_slip_per_n(a[0], a[3], a[4], a[5]),
+            ]
+        },
+        1e-5,
+        1e-14,
+    );
+}
+
 /// The lane stages of step.rs next to their WGSL twins, on AI, CM and 4WID
 /// drivetrains, with each tire model.
 #[test]
@@ -910,7 +970,13 @@ fn lane_stages_with(ctx: &GpuContext, k: &TestKernel, f: &Fixture, model: TireMo
             |a| {
                 let st = stage::state(a);
                 let l = step::unit_limits(train, &kc, &f.lib, &st)[a[1] as usize];
-                vec![l.speed_rpm, l.torque_max_nm, l.ratio, l.gear as f64]
+                vec![
+                    l.speed_rpm,
+                    l.torque_max_nm,
+                    l.ratio,
+                    l.gear as f64,
+                    l.torque_gain,
+                ]
             },
             2e-5,
             1e-3,
@@ -937,6 +1003,27 @@ fn lane_stages_with(ctx: &GpuContext, k: &TestKernel, f: &Fixture, model: TireMo
             .iter()
             .flat_map(|&(p, fr)| cases(&|_| [ti as f64, 900e3, p, fr], 0.0))
             .collect();
+        let tires_case = |a: &[f64]| {
+            let st = stage::state(a);
+            let dm = stage::demand(a, &t, st.v_mps);
+            let wl = step::wheel_loads(&kc, &dm, &st, a[1]);
+            let lim = step::unit_limits(train, &kc, &f.lib, &st);
+            let mut cmd = [UnitTorque::default(); 4];
+            for (u, unit) in train.units().iter().enumerate() {
+                let tc = a[2] * lim[u].torque_max_nm;
+                let (eta, _) =
+                    unit.chain_efficiency_at(f.lib.machine(unit.machine), &lim[u].sp, tc);
+                let tw = drivetrain::wheel_torque(tc, lim[u].ratio, eta.mechanical);
+                cmd[u] = UnitTorque {
+                    torque_nm: tc,
+                    eta,
+                    wheel_torque_nm: tw,
+                    force_slope: tw * kc.inv_radius[u] * lim[u].torque_gain,
+                };
+            }
+            let out = step::tires(train, &kc, &wl, &mut cmd, a[3], st.v_mps);
+            (out, cmd)
+        };
         pairs(
             ctx,
             k,
@@ -946,19 +1033,7 @@ fn lane_stages_with(ctx: &GpuContext, k: &TestKernel, f: &Fixture, model: TireMo
                 let st = stage::state(a);
                 let dm = stage::demand(a, &t, st.v_mps);
                 let wl = step::wheel_loads(&kc, &dm, &st, a[1]);
-                let lim = step::unit_limits(train, &kc, &f.lib, &st);
-                let mut cmd = [UnitTorque::default(); 4];
-                for (u, unit) in train.units().iter().enumerate() {
-                    let tc = a[2] * lim[u].torque_max_nm;
-                    let (eta, _) =
-                        unit.chain_efficiency_at(f.lib.machine(unit.machine), &lim[u].sp, tc);
-                    cmd[u] = UnitTorque {
-                        torque_nm: tc,
-                        eta,
-                        wheel_torque_nm: drivetrain::wheel_torque(tc, lim[u].ratio, eta.mechanical),
-                    };
-                }
-                let out = step::tires(train, &kc, &wl, &mut cmd, a[3], st.v_mps);
+                let (out, cmd) = tires_case(a);
                 let mut v = out.wheel_slip.to_vec();
                 v.extend([
                     out.gross_n,
@@ -971,6 +1046,32 @@ fn lane_stages_with(ctx: &GpuContext, k: &TestKernel, f: &Fixture, model: TireMo
             5e-4,
             2e-2,
         );
+        // the slope of the step's wheel-speed map (the group-speed update's gain)
+        let gains_seen = std::cell::Cell::new(0);
+        pairs(
+            ctx,
+            k,
+            TestFn::TireGains,
+            &tr,
+            |a| {
+                let (out, cmd) = tires_case(a);
+                gains_seen
+                    .set(gains_seen.get() + out.slip_gain.iter().filter(|g| **g != 0.0).count());
+                let mut v = out.slip_gain.to_vec();
+                v.extend([
+                    out.release_dx[0].min(1e30),
+                    out.release_dx[1].min(1e30),
+                    cmd[0].force_slope,
+                    cmd[1].force_slope,
+                ]);
+                v
+            },
+            // a gain only sizes a Newton step; the Magic Formula and LuGre slopes
+            // are f32 differences of the curve over 1e-3 of slip
+            1e-2,
+            1e-5,
+        );
+        assert!(gains_seen.get() > 0, "no stage case above base speed");
         // the vehicle equation at a given gross force and slip
         let ve: Vec<Vec<f64>> = [(20e3, 0.08), (3e3, 0.01), (-4e3, -0.05)]
             .iter()

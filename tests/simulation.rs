@@ -49,6 +49,9 @@ fn corner_candidates() -> Vec<Candidate> {
     for (pf, pr, pc, topo) in [
         (30.0, 50.0, 0.0, Topology::AxleIndividual),
         (100.0, 150.0, 0.0, Topology::AxleIndividual),
+        // a light front axle at its traction limit above base speed (the
+        // group-speed Newton step: its slip alternated 0.2/0.6 without it)
+        (100.0, 50.0, 0.0, Topology::AxleIndividual),
         (0.0, 0.0, 70.0, Topology::CentralMotor),
         (0.0, 0.0, 220.0, Topology::CentralMotor),
     ] {

@@ -754,10 +754,13 @@ pub enum TestFn {
     EngineEfficiency = 57,
     FuelAtPoint = 58,
     BestOperatingPointWithin = 59,
+    TireGains = 60,
+    NextGroupSpeed = 61,
+    SlipPerN = 62,
 }
 
 impl TestFn {
-    pub const ALL: [TestFn; 60] = [
+    pub const ALL: [TestFn; 63] = [
         TestFn::MobilityNumber,
         TestFn::MultipassConeIndex,
         TestFn::TractionAmplitude,
@@ -818,6 +821,9 @@ impl TestFn {
         TestFn::EngineEfficiency,
         TestFn::FuelAtPoint,
         TestFn::BestOperatingPointWithin,
+        TestFn::TireGains,
+        TestFn::NextGroupSpeed,
+        TestFn::SlipPerN,
     ];
     /// The WGSL constant naming it.
     pub fn wgsl_name(self) -> &'static str {
@@ -882,6 +888,9 @@ impl TestFn {
             TestFn::EngineEfficiency => "TF_ENGINE_EFFICIENCY",
             TestFn::FuelAtPoint => "TF_FUEL_AT_POINT",
             TestFn::BestOperatingPointWithin => "TF_BEST_OPERATING_POINT_WITHIN",
+            TestFn::TireGains => "TF_TIRE_GAINS",
+            TestFn::NextGroupSpeed => "TF_NEXT_GROUP_SPEED",
+            TestFn::SlipPerN => "TF_SLIP_PER_N",
         }
     }
 }

@@ -217,6 +217,7 @@ pub fn at_speed(maps: &MachineMaps, speed_rpm: f64) -> SpeedPoint {
         i,
         a,
         torque_max_ref_nm: (1.0 - a) * env[0] + a * env[1],
+        torque_slope_ref: (env[1] - env[0]) / m.grid.speed_step_rpm,
     }
 }
 
@@ -315,12 +316,14 @@ impl ChainEta {
     }
 }
 
-/// A motor speed located on the map grid: cell index, weight, and T_max,ref there.
+/// A motor speed located on the map grid: cell index, weight, and T_max,ref there
+/// with its slope over speed (N·m/rpm) in the cell.
 #[derive(Debug, Clone, Copy)]
 pub struct SpeedPoint {
     pub i: usize,
     pub a: f64,
     pub torque_max_ref_nm: f64,
+    pub torque_slope_ref: f64,
 }
 
 /// Floor of the chain efficiency when generating. Maps give η → 0 at zero torque

@@ -319,6 +319,7 @@ fn hybrid_drive(
         torque_nm: tc,
         eta: eta0,
         wheel_torque_nm: tw + f_eng * r,
+        force_slope: tw * inv_r * lim[0].torque_gain,
     };
     let mut tr = tires(train, k, wl, &mut cmd, f_fric, st.v_mps);
     tr.control_loss_n = control_loss;

@@ -17,9 +17,9 @@ use crate::model::drivetrain::{
     SpeedPoint, ETA_FLOOR, MAX_GROUPS, MAX_UNITS, MAX_WHEELS,
 };
 use crate::model::tire::{
-    axle_slip, group_slip, lugre_peak, lugre_slip, magic_formula_slip, mobility_number_with,
-    motion_resistance_ratio, multipass_cone_index, traction_amplitude, wheel_speed_for_slip,
-    TireCurve,
+    axle_slip, group_slip, lugre_peak, lugre_ratio, lugre_slip, magic_formula_ratio,
+    magic_formula_slip, mobility_number_with, motion_resistance_ratio, multipass_cone_index,
+    traction_amplitude, wheel_speed_for_slip, TireCurve,
 };
 use crate::model::vehicle::{drag_force, tire_loads_sin_cos};
 use crate::params::{SimParams, SlipControl, SoilCoefficients, Tractor, G};
@@ -207,6 +207,9 @@ pub struct UnitLimit {
     pub ratio: f64,
     /// 0-based gear.
     pub gear: usize,
+    /// d ln T_max / d v_w: how the limit moves with the group's wheel speed
+    /// (1/(m/s); negative above base speed).
+    pub torque_gain: f64,
 }
 
 impl UnitLimit {
@@ -219,12 +222,19 @@ impl UnitLimit {
         ratio: f64,
         gear: usize,
     ) -> Self {
+        let dn_dvw = ratio / unit.radius_m * 30.0 / std::f64::consts::PI;
+        let torque_gain = if sp.torque_max_ref_nm > 0.0 {
+            sp.torque_slope_ref / sp.torque_max_ref_nm * dn_dvw
+        } else {
+            0.0
+        };
         Self {
             speed_rpm,
             sp,
             torque_max_nm: unit.k * sp.torque_max_ref_nm,
             ratio,
             gear,
+            torque_gain,
         }
     }
 }
@@ -237,10 +247,12 @@ impl Default for UnitLimit {
                 i: 0,
                 a: 0.0,
                 torque_max_ref_nm: 0.0,
+                torque_slope_ref: 0.0,
             },
             torque_max_nm: 0.0,
             ratio: 0.0,
             gear: 0,
+            torque_gain: 0.0,
         }
     }
 }
@@ -306,6 +318,8 @@ pub struct UnitTorque {
     pub eta: ChainEta,
     /// Wheel torque through the chain.
     pub wheel_torque_nm: f64,
+    /// d(wheel force)/d v_w through the limit (N per m/s of wheel speed).
+    pub force_slope: f64,
 }
 
 impl Default for UnitTorque {
@@ -317,6 +331,7 @@ impl Default for UnitTorque {
                 mechanical: 0.0,
             },
             wheel_torque_nm: 0.0,
+            force_slope: 0.0,
         }
     }
 }
@@ -350,13 +365,14 @@ pub fn unit_torques(
             torque_nm: tc,
             eta,
             wheel_torque_nm: tw,
+            force_slope: tw * k.inv_radius[u] * l.torque_gain,
         };
     }
     (out, clamped, loss)
 }
 
 /// What the tires transmit this step.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 pub struct TireForces {
     pub group_slip: [f64; MAX_GROUPS],
     pub wheel_slip: [f64; MAX_WHEELS],
@@ -366,6 +382,26 @@ pub struct TireForces {
     pub friction_n: f64,
     /// Force the slip controller took away from the driver's command (≥ 0 in magnitude).
     pub control_loss_n: f64,
+    /// d s/d v_w of each group through its units' limits: the slope of the
+    /// step's map from wheel speed to slip ([`vehicle`] solves it).
+    pub slip_gain: [f64; MAX_GROUPS],
+    /// A group held at its traction cap: the rise in wheel speed after which
+    /// its units' limit falls below the cap (the map's kink); otherwise MAX.
+    pub release_dx: [f64; MAX_GROUPS],
+}
+
+impl Default for TireForces {
+    fn default() -> Self {
+        Self {
+            group_slip: [0.0; MAX_GROUPS],
+            wheel_slip: [0.0; MAX_WHEELS],
+            gross_n: 0.0,
+            friction_n: 0.0,
+            control_loss_n: 0.0,
+            slip_gain: [0.0; MAX_GROUPS],
+            release_dx: [f64::MAX; MAX_GROUPS],
+        }
+    }
 }
 
 /// (FL + FR) + (RL + RR).
@@ -413,45 +449,59 @@ pub fn tires(
             load / load_total
         };
         share_left -= share;
-        let mut drive = 0.0;
+        let (mut drive, mut drive_slope) = (0.0, 0.0);
         for (u, unit) in train.units().iter().enumerate() {
             if unit.group == g {
                 drive += cmd[u].wheel_torque_nm * k.inv_radius[u];
+                drive_slope += cmd[u].force_slope;
             }
         }
         let want = drive + f_fric * share;
-        let (s, transmitted) = match &k.tire {
+        // (slip, transmitted force, ds/dF: 0 where traction control caps it)
+        let (s, transmitted, slip_per_n) = match &k.tire {
             TireCurve::Brixius => {
                 if let Some(a) = k.group_axle[g] {
                     // Every wheel of the group on one axle: one amplitude.
-                    let (s, gt) = axle_slip(want, load, wl.amplitude[2 * a], k.shape_limit, c);
-                    (s, gt * load)
+                    let amp = wl.amplitude[2 * a];
+                    let (s, gt) = axle_slip(want, load, amp, k.shape_limit, c);
+                    let ds = brixius_slip_per_n((gt - c.gt_d) / amp, amp * load, k.shape_limit, c);
+                    (s, gt * load, ds)
                 } else {
-                    let (s, y) = group_slip(
-                        want,
-                        load,
-                        group_sum(&weighted, g, &k.wheel_group),
-                        k.shape_limit,
-                        c,
-                    );
+                    let w_sum = group_sum(&weighted, g, &k.wheel_group);
+                    let (s, y) = group_slip(want, load, w_sum, k.shape_limit, c);
                     let mut force = [0.0; MAX_WHEELS];
                     for w in 0..MAX_WHEELS {
                         if k.wheel_group[w] == g {
                             force[w] = weighted[w] * y + wl.load_n[w] * c.gt_d;
                         }
                     }
-                    (s, pairwise(&force))
+                    let ds = brixius_slip_per_n(y, w_sum, k.shape_limit, c);
+                    (s, pairwise(&force), ds)
                 }
             }
             TireCurve::MagicFormula { b, c, d, e, .. } => {
                 let y = (want / load).clamp(-wl.ratio_cap, wl.ratio_cap);
-                (magic_formula_slip(y, *b, *c, *d, *e, wl.slip_cap), y * load)
+                let s = magic_formula_slip(y, *b, *c, *d, *e, wl.slip_cap);
+                let dy = curve_slope(s, |s| magic_formula_ratio(s, *b, *c, *d, *e));
+                let ds = ratio_slip_per_n(y, wl.ratio_cap, load, dy);
+                (s, y * load, ds)
             }
             TireCurve::LuGre(p) => {
                 let y = (want / load).clamp(-wl.ratio_cap, wl.ratio_cap);
-                (lugre_slip(y, v_mps, k.v_min_mps, wl.slip_cap, p), y * load)
+                let s = lugre_slip(y, v_mps, k.v_min_mps, wl.slip_cap, p);
+                let dy = curve_slope(s, |s| lugre_ratio(s, v_mps, k.v_min_mps, p));
+                let ds = ratio_slip_per_n(y, wl.ratio_cap, load, dy);
+                (s, y * load, ds)
             }
         };
+        out.slip_gain[g] = slip_per_n * drive_slope;
+        // A group at its cap whose limit falls with speed: where the cap lets go.
+        let release = if slip_per_n == 0.0 && drive_slope != 0.0 {
+            (transmitted - want) / drive_slope
+        } else {
+            0.0
+        };
+        out.release_dx[g] = if release > 0.0 { release } else { f64::MAX };
         for w in 0..MAX_WHEELS {
             if k.wheel_group[w] == g {
                 out.wheel_slip[w] = s;
@@ -529,9 +579,76 @@ pub fn vehicle(
     st.f_roll_n = f_roll;
     for g in 0..train.n_groups {
         // Braking slip at standstill would turn the wheels backwards: they stop.
-        st.group_speed_mps[g] = wheel_speed_for_slip(tr.group_slip[g], v_new, k.v_min_mps).max(0.0);
+        let s = tr.group_slip[g];
+        let vw = wheel_speed_for_slip(s, v_new, k.v_min_mps).max(0.0);
+        st.group_speed_mps[g] = next_group_speed(
+            st.group_speed_mps[g],
+            vw,
+            wheel_speed_per_slip(s, v_new, k.v_min_mps) * tr.slip_gain[g],
+            tr.release_dx[g],
+        );
     }
     v_new
+}
+
+/// Slip per newton of group force on the Brixius curve at shape y (W: the
+/// group's Σ load·amplitude); 0 where traction control holds |y| at its cap.
+#[inline(always)]
+pub fn brixius_slip_per_n(y: f64, weighted_n: f64, shape_limit: f64, c: &SoilCoefficients) -> f64 {
+    if y.abs() < shape_limit {
+        1.0 / (c.gt_c * (1.0 - y.abs()) * weighted_n)
+    } else {
+        0.0
+    }
+}
+
+/// Slip step of [`curve_slope`].
+const RATIO_SLIP_STEP: f64 = 1e-3;
+
+/// dy/ds of a ratio curve (Magic Formula, LuGre) at |s|, a forward difference.
+#[inline(always)]
+fn curve_slope(s: f64, curve: impl Fn(f64) -> f64) -> f64 {
+    let a = s.abs();
+    (curve(a + RATIO_SLIP_STEP) - curve(a)) / RATIO_SLIP_STEP
+}
+
+/// Slip per newton on a ratio curve of slope `dy_ds`; 0 at the cap or where
+/// the curve does not rise.
+#[inline(always)]
+pub fn ratio_slip_per_n(y: f64, cap: f64, load_n: f64, dy_ds: f64) -> f64 {
+    if y.abs() < cap && dy_ds > 0.0 {
+        1.0 / (dy_ds * load_n)
+    } else {
+        0.0
+    }
+}
+
+/// d v_w / d s of [`wheel_speed_for_slip`] at vehicle speed v.
+#[inline(always)]
+pub fn wheel_speed_per_slip(s: f64, v: f64, v_min: f64) -> f64 {
+    if s >= 0.0 {
+        let vw = v / (1.0 - s);
+        if vw >= v_min {
+            vw / (1.0 - s)
+        } else {
+            v_min
+        }
+    } else {
+        v.max(v_min)
+    }
+}
+
+/// The group speed the next step's limits use. With quasi-static wheels a unit
+/// above base speed closes a loop within the step (wheel speed → T_max → slip →
+/// wheel speed) whose slope `gain` ≤ 0 can pass −1 near the traction limit,
+/// where the plain update (x → vw) would alternate between two slips. One
+/// Newton step on x = Φ(x) lands on the equilibrium the wheel's inertia would
+/// settle to instead, between x and vw for any gain ≤ 0. A group at its cap
+/// (gain 0) rises at most to where the cap lets go (`release_dx`), so the
+/// step does not jump past the kink of Φ and back.
+#[inline(always)]
+pub fn next_group_speed(x: f64, vw: f64, gain: f64, release_dx: f64) -> f64 {
+    x + ((vw - x) / (1.0 - gain.min(0.0))).min(release_dx)
 }
 
 /// The step's mid-step speed, advance and weight: cut at the end of the cycle
@@ -726,4 +843,53 @@ pub fn lane_step<O: Observer>(
     }
     st.v_mps = v_new;
     st.sums.steps += 1;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn group_speed_update_by_hand() {
+        // gain 0: the plain update; −1: halfway; a positive gain is ignored
+        assert_eq!(next_group_speed(2.0, 4.0, 0.0, f64::MAX), 4.0);
+        assert_eq!(next_group_speed(2.0, 4.0, -1.0, f64::MAX), 3.0);
+        assert_eq!(next_group_speed(2.0, 4.0, 0.5, f64::MAX), 4.0);
+        // at the cap: no further than where the cap lets go
+        assert_eq!(next_group_speed(2.0, 4.0, 0.0, 0.5), 2.5);
+        // falling speeds are not held by the release
+        assert_eq!(next_group_speed(4.0, 2.0, -1.0, 0.5), 3.0);
+    }
+
+    #[test]
+    fn wheel_speed_per_slip_by_hand() {
+        // v_w = v/(1 − s): dv_w/ds = v/(1 − s)² = 2/0.25
+        assert!((wheel_speed_per_slip(0.5, 2.0, 0.1) - 8.0).abs() < 1e-12);
+        // below v_min, v_w = v + s·v_min
+        assert_eq!(wheel_speed_per_slip(0.5, 0.01, 0.1), 0.1);
+        // braking: v_w = v + s·max(v, v_min)
+        assert_eq!(wheel_speed_per_slip(-0.1, 2.0, 0.1), 2.0);
+        // the derivative against a difference of wheel_speed_for_slip
+        let h = 1e-7;
+        let fd =
+            (wheel_speed_for_slip(0.3 + h, 3.0, 0.1) - wheel_speed_for_slip(0.3, 3.0, 0.1)) / h;
+        assert!((fd - wheel_speed_per_slip(0.3, 3.0, 0.1)).abs() < 1e-5);
+    }
+
+    #[test]
+    fn slips_per_newton_by_hand() {
+        let c = SoilCoefficients::MODEL;
+        // s = −ln(1 − y)/c over y = (F − L·d)/W: ds/dF = 1/(c·(1 − y)·W)
+        let w = 40e3;
+        let got = brixius_slip_per_n(0.5, w, 0.98, &c);
+        assert!((got - 1.0 / (c.gt_c * 0.5 * w)).abs() < 1e-15);
+        let (y0, y1) = (0.5, 0.5 + 1e-7);
+        let fd = (-(1.0f64 - y1).ln() + (1.0f64 - y0).ln()) / c.gt_c / (1e-7 * w);
+        assert!((fd - got).abs() < 1e-6 * got);
+        // at the cap the slip no longer moves with the force
+        assert_eq!(brixius_slip_per_n(0.98, w, 0.98, &c), 0.0);
+        assert_eq!(ratio_slip_per_n(0.3, 0.6, 50e3, 2.0), 1.0 / 100e3);
+        assert_eq!(ratio_slip_per_n(0.6, 0.6, 50e3, 2.0), 0.0);
+        assert_eq!(ratio_slip_per_n(0.3, 0.6, 50e3, -0.1), 0.0);
+    }
 }
