@@ -1030,9 +1030,6 @@ fn lane_stages_with(ctx: &GpuContext, k: &TestKernel, f: &Fixture, model: TireMo
             TestFn::Tires,
             &tr,
             |a| {
-                let st = stage::state(a);
-                let dm = stage::demand(a, &t, st.v_mps);
-                let wl = step::wheel_loads(&kc, &dm, &st, a[1]);
                 let (out, cmd) = tires_case(a);
                 let mut v = out.wheel_slip.to_vec();
                 v.extend([
