@@ -6,9 +6,10 @@
 //! energy's relative difference to the reference has median ≤ 2e-4 and max
 //! ≤ 1e-3, no candidate's feasibility flips unless a full-throttle or stalled
 //! time is within 0.2 s of its threshold at either step, and no such time
-//! (among lanes within twice its threshold) moves by more than those 0.2 s: a
-//! sample without flips says little about the full space if the times that
-//! decide feasibility move by more than the margin.
+//! (among lanes within ±50 % of its threshold at either step) moves by more
+//! than those 0.2 s: a sample without flips says little about the full space
+//! if the times that decide feasibility move by more than the margin. A lane
+//! 7 s past a 10 s threshold whose time moves by 0.2 s decides nothing.
 
 use crate::model::metrics::LaneMetrics;
 use crate::report::{feasibility, CycleInfo, Feasibility};
@@ -53,8 +54,8 @@ pub struct StepResult {
     pub feasibility_flips: usize,
     /// Of those, flips with no time within the margin of its threshold.
     pub flips_outside_margin: usize,
-    /// Largest change of a full-throttle (stalled) time among lanes whose
-    /// reference time is at most twice its threshold.
+    /// Largest change of a full-throttle (stalled) time among lanes within
+    /// ±[`TIME_WINDOW`] of its threshold at either step.
     pub max_full_throttle_change_s: f64,
     pub max_stall_change_s: f64,
     pub lane_steps: f64,
@@ -69,6 +70,16 @@ impl StepResult {
             && self.max_full_throttle_change_s <= c.threshold_margin_s
             && self.max_stall_change_s <= c.threshold_margin_s
     }
+}
+
+/// The full-throttle and stall changes count for lanes within this fraction
+/// of the threshold (at the step or the reference): where a change could decide.
+pub const TIME_WINDOW: f64 = 0.5;
+
+fn near_threshold(a: f64, b: f64, threshold: f64) -> bool {
+    [a, b]
+        .iter()
+        .any(|t| (t - threshold).abs() <= TIME_WINDOW * threshold)
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -122,12 +133,16 @@ pub fn compare_step(
         } else if m.completed != r.completed {
             completion_flips += 1;
         }
-        // Only where a change could decide feasibility: the reference within
-        // twice the threshold (a design at full throttle for minutes is out either way).
-        if r.full_throttle_s <= 2.0 * feas.max_full_throttle_s {
+        // Only where a change could decide feasibility (a design at full
+        // throttle for minutes is out either way).
+        if near_threshold(
+            m.full_throttle_s,
+            r.full_throttle_s,
+            feas.max_full_throttle_s,
+        ) {
             d_full = d_full.max((m.full_throttle_s - r.full_throttle_s).abs());
         }
-        if r.stall_s <= 2.0 * feas.max_stall_s {
+        if near_threshold(m.stall_s, r.stall_s, feas.max_stall_s) {
             d_stall = d_stall.max((m.stall_s - r.stall_s).abs());
         }
     }
@@ -192,7 +207,7 @@ impl fmt::Display for Table<'_> {
         writeln!(
             f,
             "| dt (ms) | backend | lanes compared | energy median rel | energy max rel | mix max rel | \
-             completion flips | feasibility flips (outside 0.2 s) | max Δ full-throttle s (≤ 2× threshold) | max Δ stall s (≤ 2× threshold) | \
+             completion flips | feasibility flips (outside 0.2 s) | max Δ full-throttle s (threshold ± 50 %) | max Δ stall s (threshold ± 50 %) | \
              lane-steps | wall s | passes |"
         )?;
         writeln!(f, "|---|---|---|---|---|---|---|---|---|---|---|---|---|")?;
@@ -275,5 +290,20 @@ mod tests {
         assert!(!r3.passes(&c));
         assert_eq!(chosen_step(&[r.clone(), r2, r3], &c), Some(0.01));
         assert_eq!(chosen_step(&[], &c), None);
+        // a full-throttle time moving by 0.3 s fails near the threshold (9 s)
+        // and not 7 s past it (17 s), where it decides nothing
+        let far = vec![lane(1.0, 17.0, true), reference[1], reference[2]];
+        let m4 = vec![lane(1.0, 17.3, true), reference[1], reference[2]];
+        let r4 = compare_step(0.02, "cpu", &m4, &far, &cycles, &feas, 100.0, &c, 1.0);
+        assert!(
+            (r4.max_full_throttle_change_s - 0.0).abs() < 1e-12,
+            "{r4:?}"
+        );
+        assert!(r4.passes(&c));
+        let near = vec![lane(1.0, 9.0, true), reference[1], reference[2]];
+        let m5 = vec![lane(1.0, 9.3, true), reference[1], reference[2]];
+        let r5 = compare_step(0.02, "cpu", &m5, &near, &cycles, &feas, 100.0, &c, 1.0);
+        assert!((r5.max_full_throttle_change_s - 0.3).abs() < 1e-9, "{r5:?}");
+        assert!(!r5.passes(&c));
     }
 }
