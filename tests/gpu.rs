@@ -969,7 +969,7 @@ fn lane_stages_with(ctx: &GpuContext, k: &TestKernel, f: &Fixture, model: TireMo
             &ul,
             |a| {
                 let st = stage::state(a);
-                let l = step::unit_limits(train, &kc, &f.lib, &st)[a[1] as usize];
+                let l = step::unit_limits::<0, 0>(train, &kc, &f.lib, &st)[a[1] as usize];
                 vec![
                     l.speed_rpm,
                     l.torque_max_nm,
@@ -990,9 +990,9 @@ fn lane_stages_with(ctx: &GpuContext, k: &TestKernel, f: &Fixture, model: TireMo
             &dr,
             |a| {
                 let mut st = stage::state(a);
-                let lim: [UnitLimit; 4] = step::unit_limits(train, &kc, &f.lib, &st);
+                let lim: [UnitLimit; 4] = step::unit_limits::<0, 0>(train, &kc, &f.lib, &st);
                 let dm = stage::demand(a, &t, st.v_mps);
-                let (p, fr) = step::driver(train, &kc, &f.lib, &lim, &dm, 0.0, &mut st);
+                let (p, fr) = step::driver::<0, 0>(train, &kc, &f.lib, &lim, &dm, 0.0, &mut st);
                 vec![p, fr, st.integral]
             },
             2e-4,
@@ -1007,7 +1007,7 @@ fn lane_stages_with(ctx: &GpuContext, k: &TestKernel, f: &Fixture, model: TireMo
             let st = stage::state(a);
             let dm = stage::demand(a, &t, st.v_mps);
             let wl = step::wheel_loads(&kc, &dm, &st, a[1]);
-            let lim = step::unit_limits(train, &kc, &f.lib, &st);
+            let lim = step::unit_limits::<0, 0>(train, &kc, &f.lib, &st);
             let mut cmd = [UnitTorque::default(); 4];
             for (u, unit) in train.units().iter().enumerate() {
                 let tc = a[2] * lim[u].torque_max_nm;
@@ -1021,7 +1021,7 @@ fn lane_stages_with(ctx: &GpuContext, k: &TestKernel, f: &Fixture, model: TireMo
                     force_slope: tw * kc.inv_radius[u] * lim[u].torque_gain,
                 };
             }
-            let out = step::tires(train, &kc, &wl, &mut cmd, a[3], st.v_mps);
+            let out = step::tires::<0, 0>(train, &kc, &wl, &mut cmd, a[3], st.v_mps);
             (out, cmd)
         };
         pairs(
@@ -1089,7 +1089,7 @@ fn lane_stages_with(ctx: &GpuContext, k: &TestKernel, f: &Fixture, model: TireMo
                     gross_n: a[2],
                     ..Default::default()
                 };
-                let v_new = step::vehicle(train, &kc, &wl, &dm, &tr, &mut st);
+                let v_new = step::vehicle::<0, 0>(train, &kc, &wl, &dm, &tr, &mut st);
                 vec![v_new, st.accel_mps2, st.f_roll_n, st.group_speed_mps[0]]
             },
             2e-5,
@@ -1132,7 +1132,7 @@ fn slip_control_matches_its_rust_twin() {
             let mut st = LaneState::initial(1.0);
             st.group_slip = [a[1]; 4];
             st.control = [a[2]; 4];
-            step::slip_control(&trains[2], &kc, &mut st);
+            step::slip_control::<0, 0>(&trains[2], &kc, &mut st);
             vec![st.control[0], st.control[1]]
         },
         1e-6,

@@ -303,8 +303,8 @@ fn hybrid_drive(
         ..
     } = lim[0];
     let sp = &sp;
-    let (p, f_fric) = driver(train, k, lib, lim, d, f_eng, st);
-    slip_control(train, k, st);
+    let (p, f_fric) = driver::<1, 1>(train, k, lib, lim, d, f_eng, st);
+    slip_control::<1, 1>(train, k, st);
     let factor = st.control[0];
     let tc = p * t_max * factor;
     let (eta0, mut clamped) = unit.chain_efficiency_at(maps, sp, tc);
@@ -321,7 +321,7 @@ fn hybrid_drive(
         wheel_torque_nm: tw + f_eng * r,
         force_slope: tw * inv_r * lim[0].torque_gain,
     };
-    let mut tr = tires(train, k, wl, &mut cmd, f_fric, st.v_mps);
+    let mut tr = tires::<1, 1>(train, k, wl, &mut cmd, f_fric, st.v_mps);
     tr.control_loss_n = control_loss;
     let want = tw * inv_r + f_eng;
     let drive_n = tr.gross_n - tr.friction_n;
@@ -517,7 +517,7 @@ pub fn hybrid_step<O: Observer>(
     let dr = hybrid_drive(train, k, lib, &d, &wl, &lim, f_eng, st);
     let v = st.v_mps;
     let x = st.x_m;
-    let v_new = vehicle(train, k, &wl, &d, &dr.tr, st);
+    let v_new = vehicle::<1, 1>(train, k, &wl, &d, &dr.tr, st);
 
     // Energy at the mid-step speeds (as lane::step::energy).
     let span = step_span(k, st.x_m, v, v_new, cycle.distance_m);

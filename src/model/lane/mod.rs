@@ -206,6 +206,21 @@ pub fn running(st: &LaneState, cycle: &PreparedCycle, limits: &step::StepLimits)
         && st.sums.stall_steps <= limits.abort_stall_steps
 }
 
+#[allow(clippy::too_many_arguments)]
+fn run_steps<O: Observer, const NU: usize, const NG: usize>(
+    st: &mut LaneState,
+    train: &Drivetrain,
+    k: &step::LaneConstants,
+    cycle: &PreparedCycle,
+    lib: &Library,
+    limits: &step::StepLimits,
+    obs: &mut O,
+) {
+    while running(st, cycle, limits) {
+        step::lane_step::<O, NU, NG>(st, train, k, cycle, lib, obs);
+    }
+}
+
 /// Runs one lane to the end of the cycle (or the time or stall limit) and returns its metrics.
 pub fn simulate<O: Observer>(
     train: &Drivetrain,
@@ -221,8 +236,12 @@ pub fn simulate<O: Observer>(
     let k = step::LaneConstants::new(train, cycle, veh, sim);
     let limits = step::StepLimits::new(cycle, sim);
     let mut st = LaneState::initial(cycle.v_target_at(0.0));
-    while running(&st, cycle, &limits) {
-        step::lane_step(&mut st, train, &k, cycle, lib, obs);
+    // The common shapes with their loops unrolled; any other reads its counts.
+    match (train.n_units, train.n_groups) {
+        (1, 1) => run_steps::<O, 1, 1>(&mut st, train, &k, cycle, lib, &limits, obs),
+        (2, 2) => run_steps::<O, 2, 2>(&mut st, train, &k, cycle, lib, &limits, obs),
+        (4, 4) => run_steps::<O, 4, 4>(&mut st, train, &k, cycle, lib, &limits, obs),
+        _ => run_steps::<O, 0, 0>(&mut st, train, &k, cycle, lib, &limits, obs),
     }
     st.sums.finish(
         st.x_m,

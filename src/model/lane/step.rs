@@ -96,6 +96,27 @@ impl LaneConstants {
     }
 }
 
+/// The drivetrain's units, their count fixed at compile time for the common
+/// shapes (NU > 0: the loops unroll); NU = 0 reads it from the drivetrain.
+#[inline(always)]
+pub fn units_of<const NU: usize>(train: &Drivetrain) -> &[crate::model::drivetrain::DriveUnit] {
+    if NU == 0 {
+        train.units()
+    } else {
+        &train.units[..NU]
+    }
+}
+
+/// The drivetrain's wheel-group count, as [`units_of`].
+#[inline(always)]
+pub fn groups_of<const NG: usize>(train: &Drivetrain) -> usize {
+    if NG == 0 {
+        train.n_groups
+    } else {
+        NG
+    }
+}
+
 /// Step bounds of a lane: the time limit and the stall abort, in steps.
 #[derive(Debug, Clone, Copy)]
 pub struct StepLimits {
@@ -259,14 +280,14 @@ impl Default for UnitLimit {
 
 /// Motor speeds and limits from the last step's wheel speeds and gears.
 #[inline(always)]
-pub fn unit_limits(
+pub fn unit_limits<const NU: usize, const NG: usize>(
     train: &Drivetrain,
     k: &LaneConstants,
     lib: &Library,
     st: &LaneState,
 ) -> [UnitLimit; MAX_UNITS] {
     let mut out = [UnitLimit::default(); MAX_UNITS];
-    for (u, unit) in train.units().iter().enumerate() {
+    for (u, unit) in units_of::<NU>(train).iter().enumerate() {
         let gear = gear_for_speed(st.v_mps, k.v_shift_mps, unit.gears);
         let ratio = unit.ratio[gear];
         let n = motor_speed_rpm(st.group_speed_mps[unit.group], unit.radius_m, ratio);
@@ -281,7 +302,7 @@ pub fn unit_limits(
 /// and make the throttle chatter). `f_given` is a wheel force the units need
 /// not make (a power split's ring; 0 otherwise). Updates the integral term.
 #[inline(always)]
-pub fn driver(
+pub fn driver<const NU: usize, const NG: usize>(
     train: &Drivetrain,
     k: &LaneConstants,
     lib: &Library,
@@ -300,7 +321,7 @@ pub fn driver(
     let a_cmd = preview_acceleration(d.v_preview_mps, st.v_mps, k.preview_s) + st.integral;
     let f_need = k.mass_moving_kg * a_cmd + d.draft_n + d.f_air_n + d.f_slope_n + st.f_roll_n;
     let (mut f_mot, mut f_gen) = (0.0, 0.0);
-    for (u, unit) in train.units().iter().enumerate() {
+    for (u, unit) in units_of::<NU>(train).iter().enumerate() {
         let l = &lim[u];
         let e = unit
             .mechanical_efficiency_at(lib.machine(unit.machine), &l.sp, l.torque_max_nm)
@@ -340,7 +361,7 @@ impl Default for UnitTorque {
 /// efficiencies and wheel torques. Returns them, whether a lookup clamped to
 /// the envelope, and the wheel force the slip controller took away.
 #[inline(always)]
-pub fn unit_torques(
+pub fn unit_torques<const NU: usize, const NG: usize>(
     train: &Drivetrain,
     k: &LaneConstants,
     lib: &Library,
@@ -351,7 +372,7 @@ pub fn unit_torques(
     let mut out = [UnitTorque::default(); MAX_UNITS];
     let mut clamped = false;
     let mut loss = 0.0;
-    for (u, unit) in train.units().iter().enumerate() {
+    for (u, unit) in units_of::<NU>(train).iter().enumerate() {
         let l = &lim[u];
         let f = st.control[u];
         let tc = p * l.torque_max_nm * f;
@@ -423,7 +444,7 @@ fn group_sum(v: &[f64; MAX_WHEELS], group: usize, wheel_group: &[usize; MAX_WHEE
 /// Formula and LuGre ratios do not depend on the load: a group's wheels share
 /// slip and ratio y = F/ΣF_w. `v_mps` is the vehicle speed (LuGre's slip velocity).
 #[inline(always)]
-pub fn tires(
+pub fn tires<const NU: usize, const NG: usize>(
     train: &Drivetrain,
     k: &LaneConstants,
     wl: &WheelLoads,
@@ -440,17 +461,17 @@ pub fn tires(
     let mut out = TireForces::default();
     let mut share_left = 1.0;
     let mut fric_scaled = 0.0;
-    for g in 0..train.n_groups {
+    for g in 0..groups_of::<NG>(train) {
         let load = group_sum(&wl.load_n, g, &k.wheel_group);
         // The last group takes the rest, so the shares sum to one exactly.
-        let share = if g + 1 == train.n_groups {
+        let share = if g + 1 == groups_of::<NG>(train) {
             share_left
         } else {
             load / load_total
         };
         share_left -= share;
         let (mut drive, mut drive_slope) = (0.0, 0.0);
-        for (u, unit) in train.units().iter().enumerate() {
+        for (u, unit) in units_of::<NU>(train).iter().enumerate() {
             if unit.group == g {
                 drive += cmd[u].wheel_torque_nm * k.inv_radius[u];
                 drive_slope += cmd[u].force_slope;
@@ -512,7 +533,7 @@ pub fn tires(
         } else {
             1.0
         };
-        for (u, unit) in train.units().iter().enumerate() {
+        for (u, unit) in units_of::<NU>(train).iter().enumerate() {
             if unit.group == g {
                 cmd[u].torque_nm *= scale;
             }
@@ -530,12 +551,16 @@ pub fn tires(
 /// `down_per_s`; below the lower target it is restored at `up_per_s`; inside
 /// the band it holds. Rates per second keep it free of chatter at any step.
 #[inline(always)]
-pub fn slip_control(train: &Drivetrain, k: &LaneConstants, st: &mut LaneState) {
+pub fn slip_control<const NU: usize, const NG: usize>(
+    train: &Drivetrain,
+    k: &LaneConstants,
+    st: &mut LaneState,
+) {
     let c = &k.control;
     if !c.enabled {
         return;
     }
-    for (u, unit) in train.units().iter().enumerate() {
+    for (u, unit) in units_of::<NU>(train).iter().enumerate() {
         let s = st.group_slip[unit.group].abs();
         let f = st.control[u];
         st.control[u] = if s > c.upper {
@@ -551,7 +576,7 @@ pub fn slip_control(train: &Drivetrain, k: &LaneConstants, st: &mut LaneState) {
 /// The vehicle equation, semi-implicit: v from this step's forces, then the
 /// groups' wheel speeds for their slips at the new v. Returns (v_new, f_roll).
 #[inline(always)]
-pub fn vehicle(
+pub fn vehicle<const NU: usize, const NG: usize>(
     train: &Drivetrain,
     k: &LaneConstants,
     wl: &WheelLoads,
@@ -577,7 +602,7 @@ pub fn vehicle(
     let v_new = (v + a * k.dt_s).max(0.0);
     st.accel_mps2 = (v_new - v) * k.inv_dt;
     st.f_roll_n = f_roll;
-    for g in 0..train.n_groups {
+    for g in 0..groups_of::<NG>(train) {
         // Braking slip at standstill would turn the wheels backwards: they stop.
         let s = tr.group_slip[g];
         let vw = wheel_speed_for_slip(s, v_new, k.v_min_mps).max(0.0);
@@ -714,7 +739,7 @@ pub fn vehicle_sums(
 /// the kinetic part telescopes to Δ(½·m·v²). Returns the battery's traction power.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub fn energy(
+pub fn energy<const NU: usize, const NG: usize>(
     train: &Drivetrain,
     k: &LaneConstants,
     lim: &[UnitLimit; MAX_UNITS],
@@ -728,11 +753,11 @@ pub fn energy(
 ) -> f64 {
     let span = step_span(k, st.x_m, v, v_new, distance_m);
     let mut vw_mid = [0.0; MAX_GROUPS];
-    for g in 0..train.n_groups {
+    for g in 0..groups_of::<NG>(train) {
         vw_mid[g] = wheel_speed_for_slip(tr.group_slip[g], span.v_mid, k.v_min_mps).max(0.0);
     }
     let (mut p_bat, mut p_wheel) = (0.0, 0.0);
-    for (u, unit) in train.units().iter().enumerate() {
+    for (u, unit) in units_of::<NU>(train).iter().enumerate() {
         let om = vw_mid[unit.group] * k.inv_radius[u];
         let l = &lim[u];
         let t = &cmd[u];
@@ -774,7 +799,7 @@ pub fn step_counters(
 /// One step of the lane: the stages above in docs/model.md §6 order, then the
 /// per-step counters.
 #[inline(always)]
-pub fn lane_step<O: Observer>(
+pub fn lane_step<O: Observer, const NU: usize, const NG: usize>(
     st: &mut LaneState,
     train: &Drivetrain,
     k: &LaneConstants,
@@ -784,16 +809,16 @@ pub fn lane_step<O: Observer>(
 ) {
     let d = demand(k, cycle, st);
     let wl = wheel_loads(k, &d, st, cycle.cone_index_pa);
-    let lim = unit_limits(train, k, lib, st);
-    let (p, f_fric) = driver(train, k, lib, &lim, &d, 0.0, st);
-    slip_control(train, k, st);
-    let (mut cmd, clamped, control_loss) = unit_torques(train, k, lib, &lim, p, st);
-    let mut tr = tires(train, k, &wl, &mut cmd, f_fric, st.v_mps);
+    let lim = unit_limits::<NU, NG>(train, k, lib, st);
+    let (p, f_fric) = driver::<NU, NG>(train, k, lib, &lim, &d, 0.0, st);
+    slip_control::<NU, NG>(train, k, st);
+    let (mut cmd, clamped, control_loss) = unit_torques::<NU, NG>(train, k, lib, &lim, p, st);
+    let mut tr = tires::<NU, NG>(train, k, &wl, &mut cmd, f_fric, st.v_mps);
     tr.control_loss_n = control_loss;
     let v = st.v_mps;
     let x = st.x_m;
-    let v_new = vehicle(train, k, &wl, &d, &tr, st);
-    let p_bat = energy(
+    let v_new = vehicle::<NU, NG>(train, k, &wl, &d, &tr, st);
+    let p_bat = energy::<NU, NG>(
         train,
         k,
         &lim,
@@ -806,7 +831,9 @@ pub fn lane_step<O: Observer>(
         st,
     );
 
-    let in_control = st.control[..train.n_units].iter().any(|&f| f < 1.0);
+    let in_control = st.control[..units_of::<NU>(train).len()]
+        .iter()
+        .any(|&f| f < 1.0);
     step_counters(
         k,
         st,
@@ -830,7 +857,7 @@ pub fn lane_step<O: Observer>(
             battery_power_kw: (p_bat + d.pto_w) / 1e3 + k.aux_electric_kw,
             ..StepRecord::default()
         };
-        for (u, unit) in train.units().iter().enumerate() {
+        for (u, unit) in units_of::<NU>(train).iter().enumerate() {
             r.motor_speed_rpm[u] = lim[u].speed_rpm;
             r.motor_torque_nm[u] = cmd[u].torque_nm;
             r.eta_chain[u] = cmd[u].eta.chain();
