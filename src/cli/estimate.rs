@@ -17,7 +17,7 @@ pub fn guard(what: &str, lane_steps: f64, allow_large: bool) -> anyhow::Result<(
     Ok(())
 }
 
-/// "estimate: 4.52e8 lane-steps, about 50 s on cpu (…) at 3.6e6 lane-steps/s (nominal …)".
+/// "estimate: 4.52e8 lane-steps, about 98 s on cpu (…) at 4.6e6 lane-steps/s (nominal …)".
 pub fn print(lane_steps: f64, sel: &Selection) {
     eprintln!(
         "estimate: {lane_steps:.2e} lane-steps, {}",

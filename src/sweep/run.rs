@@ -26,8 +26,8 @@ pub const CALIBRATION_STEPS: u32 = 3000;
 pub const LARGE_RUN_LANE_STEPS: f64 = 1e11;
 
 /// Nominal CPU throughput per thread for the time estimate printed before a
-/// run: BENCHMARKS.md measures 3.7e6 lane-steps/s on 2 threads (full sweep).
-pub const CPU_LANE_STEPS_PER_S_PER_THREAD: f64 = 1.8e6;
+/// run: BENCHMARKS.md measures 4.6e6 lane-steps/s on 2 threads (full sweep).
+pub const CPU_LANE_STEPS_PER_S_PER_THREAD: f64 = 2.3e6;
 
 /// Nominal software-adapter throughput per CPU core (BENCHMARKS.md: lavapipe,
 /// 2.3–2.8e6 lane-steps/s on 2 cores), where `auto` did not calibrate.
@@ -70,7 +70,7 @@ pub fn expected_rate(adapter: Option<&AdapterSummary>, measured: Option<f64>) ->
     }
 }
 
-/// "about 2 min on cpu (f64 reference, 2 threads) at 3.6e6 lane-steps/s
+/// "about 2 min on cpu (f64 reference, 2 threads) at 4.6e6 lane-steps/s
 /// (nominal, BENCHMARKS.md)", or why there is no estimate.
 pub fn estimate_text(lane_steps: f64, backend: &Backend, measured: Option<f64>) -> String {
     let adapter = match backend {
