@@ -331,6 +331,13 @@ fn magic_formula_ratio(slip: f32, b: f32, c: f32, d: f32, e: f32) -> f32 {
     return signum(slip) * d * sin(c * atan(x - e * (x - atan(x))));
 }
 
+// dGT/ds at |s| (tire::magic_formula_slope).
+fn magic_formula_slope(slip: f32, b: f32, c: f32, d: f32, e: f32) -> f32 {
+    let x = b * abs(slip);
+    let phi = x - e * (x - atan(x));
+    return d * cos(c * atan(phi)) * c / (1.0 + phi * phi) * b * (1.0 - e + e / (1.0 + x * x));
+}
+
 const ILLINOIS_STEPS: u32 = 16u;
 
 // One Illinois step on the bracket (lo, f_lo, hi, f_hi) and side, given f(s)
@@ -851,14 +858,13 @@ fn tires(dt: Drivetrain, cy: Cycle, wl: WheelLoads, cmd: ptr<function, array<Uni
                 var dy: f32;
                 if cy.tire_model == TIRE_MAGIC_FORMULA {
                     slip = magic_formula_slip(y, p.b, p.c, p.d, p.e, wl.slip_cap);
-                    let a = abs(slip);
-                    dy = magic_formula_ratio(a + RATIO_SLIP_STEP, p.b, p.c, p.d, p.e) - magic_formula_ratio(a, p.b, p.c, p.d, p.e);
+                    dy = magic_formula_slope(slip, p.b, p.c, p.d, p.e);
                 } else {
                     slip = lugre_slip(y, v, vm, wl.slip_cap, p);
                     let a = abs(slip);
-                    dy = lugre_ratio(a + RATIO_SLIP_STEP, v, vm, p) - lugre_ratio(a, v, vm, p);
+                    dy = (lugre_ratio(a + RATIO_SLIP_STEP, v, vm, p) - lugre_ratio(a, v, vm, p)) / RATIO_SLIP_STEP;
                 }
-                slip_per_n = ratio_slip_per_n(y, wl.ratio_cap, load, dy / RATIO_SLIP_STEP);
+                slip_per_n = ratio_slip_per_n(y, wl.ratio_cap, load, dy);
                 transmitted = y * load;
             } else if axle != GROUP_MIXED {
                 // every wheel of the group on one axle: one amplitude

@@ -364,6 +364,7 @@ fn run_case(f: u32, i: u32) -> array<f32, 8> {
         case TF_MAGIC_FORMULA_RATIO: {
             // inputs: slip, b, c, d, e
             o[0] = magic_formula_ratio(arg(i, 0u), arg(i, 1u), arg(i, 2u), arg(i, 3u), arg(i, 4u));
+            o[1] = magic_formula_slope(arg(i, 0u), arg(i, 1u), arg(i, 2u), arg(i, 3u), arg(i, 4u));
         }
         case TF_MAGIC_FORMULA_SLIP: {
             // inputs: y, b, c, d, e, slip limit

@@ -1343,9 +1343,14 @@ fn tire_curve_functions_match_their_rust_twins() {
         &k,
         TestFn::MagicFormulaRatio,
         &ratio,
-        |a| vec![tire::magic_formula_ratio(a[0], a[1], a[2], a[3], a[4])],
+        |a| {
+            vec![
+                tire::magic_formula_ratio(a[0], a[1], a[2], a[3], a[4]),
+                tire::magic_formula_slope(a[0], a[1], a[2], a[3], a[4]),
+            ]
+        },
         1e-5,
-        1e-6,
+        1e-5,
     );
     // f32 inverse: the slip of a steep curve near zero is ill-conditioned
     pairs(

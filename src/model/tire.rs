@@ -177,6 +177,15 @@ pub fn magic_formula_ratio(slip: f64, b: f64, c: f64, d: f64, e: f64) -> f64 {
     slip.signum() * d * (c * (x - e * (x - x.atan())).atan()).sin()
 }
 
+/// dGT/ds of the Magic Formula at |s| (even in s): with x = B·|s| and
+/// φ = x − E·(x − arctan x), D·cos(C·arctan φ)·C/(1 + φ²)·B·(1 − E + E/(1 + x²)).
+#[inline]
+pub fn magic_formula_slope(slip: f64, b: f64, c: f64, d: f64, e: f64) -> f64 {
+    let x = b * slip.abs();
+    let phi = x - e * (x - x.atan());
+    d * (c * phi.atan()).cos() * c / (1.0 + phi * phi) * b * (1.0 - e + e / (1.0 + x * x))
+}
+
 /// Iterations of [`illinois`]: from a bracket of 0.6 to below 1e-12 on these
 /// smooth curves (tests), at a third of bisection's cost.
 pub const ILLINOIS_STEPS: usize = 16;
@@ -372,6 +381,32 @@ mod tests {
             let gt = gross_traction_ratio(40.0, s, &C);
             close(slip_for_traction(40.0, gt, &C), s, 1e-12);
         }
+    }
+
+    #[test]
+    fn magic_formula_slope_is_the_curves_derivative() {
+        for m in [MagicFormula::SOFT, MagicFormula::HARD] {
+            for s in [0.0f64, 0.01, 0.1, 0.3, 0.55, -0.2] {
+                let h = 1e-6;
+                // the curve is odd and smooth through 0: a central difference at |s|
+                let a = s.abs();
+                let fd = (magic_formula_ratio(a + h, m.b, m.c, m.d, m.e)
+                    - magic_formula_ratio(a - h, m.b, m.c, m.d, m.e))
+                    / (2.0 * h);
+                let got = magic_formula_slope(s, m.b, m.c, m.d, m.e);
+                assert!(
+                    (got - fd).abs() < 1e-6 * fd.abs().max(1.0),
+                    "s {s}: {got} vs {fd}"
+                );
+            }
+        }
+        // at 0: D·C·B
+        let m = MagicFormula::SOFT;
+        close(
+            magic_formula_slope(0.0, m.b, m.c, m.d, m.e),
+            m.d * m.c * m.b,
+            1e-12,
+        );
     }
 
     #[test]

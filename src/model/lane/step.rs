@@ -17,8 +17,8 @@ use crate::model::drivetrain::{
     SpeedPoint, ETA_FLOOR, MAX_GROUPS, MAX_UNITS, MAX_WHEELS,
 };
 use crate::model::tire::{
-    axle_slip, group_slip, lugre_peak, lugre_ratio, lugre_slip, magic_formula_ratio,
-    magic_formula_slip, mobility_number_with, motion_resistance_ratio, multipass_cone_index,
+    axle_slip, group_slip, lugre_peak, lugre_ratio, lugre_slip, magic_formula_slip,
+    magic_formula_slope, mobility_number_with, motion_resistance_ratio, multipass_cone_index,
     traction_amplitude, wheel_speed_for_slip, TireCurve,
 };
 use crate::model::vehicle::{drag_force, tire_loads_sin_cos};
@@ -503,7 +503,8 @@ pub fn tires<const NU: usize, const NG: usize>(
             TireCurve::MagicFormula { b, c, d, e, .. } => {
                 let y = (want / load).clamp(-wl.ratio_cap, wl.ratio_cap);
                 let s = magic_formula_slip(y, *b, *c, *d, *e, wl.slip_cap);
-                let dy = curve_slope(s, |s| magic_formula_ratio(s, *b, *c, *d, *e));
+                // analytic: near the curve's flat top a difference loses it to rounding
+                let dy = magic_formula_slope(s, *b, *c, *d, *e);
                 let ds = ratio_slip_per_n(y, wl.ratio_cap, load, dy);
                 (s, y * load, ds)
             }
@@ -630,7 +631,7 @@ pub fn brixius_slip_per_n(y: f64, weighted_n: f64, shape_limit: f64, c: &SoilCoe
 /// Slip step of [`curve_slope`].
 const RATIO_SLIP_STEP: f64 = 1e-3;
 
-/// dy/ds of a ratio curve (Magic Formula, LuGre) at |s|, a forward difference.
+/// dy/ds of a ratio curve (LuGre) at |s|, a forward difference.
 #[inline(always)]
 fn curve_slope(s: f64, curve: impl Fn(f64) -> f64) -> f64 {
     let a = s.abs();
