@@ -821,6 +821,48 @@ fn group_sum(v: vec4<f32>, g: u32, wheel_group: vec4<u32>) -> f32 {
     return pairwise(select(vec4<f32>(0.0), v, wheel_group == vec4<u32>(g)));
 }
 
+// What group g of load `load` transmits when asked `want`: (slip,
+// transmitted force, ds/dF: 0 where traction control caps it).
+fn group_traction(dt: Drivetrain, cy: Cycle, wl: WheelLoads, weighted: vec4<f32>, g: u32, want: f32, load: f32, shape_limit: f32, v: f32) -> vec3<f32> {
+    let c = globals.soil;
+    let in_group = dt.wheel_group == vec4<u32>(g);
+    var slip: f32;
+    var transmitted: f32;
+    var slip_per_n: f32;
+    let axle = dt.group_axle[g];
+    if cy.tire_model != TIRE_BRIXIUS {
+        // load-independent ratio: the group's wheels share slip and ratio
+        let y = clamp(want / load, -wl.ratio_cap, wl.ratio_cap);
+        let p = cy.tire;
+        let vm = globals.sim.v_min_mps;
+        var dy: f32;
+        if cy.tire_model == TIRE_MAGIC_FORMULA {
+            slip = magic_formula_slip(y, p.b, p.c, p.d, p.e, wl.slip_cap);
+            dy = magic_formula_slope(slip, p.b, p.c, p.d, p.e);
+        } else {
+            slip = lugre_slip(y, v, vm, wl.slip_cap, p);
+            let a = abs(slip);
+            dy = (lugre_ratio(a + RATIO_SLIP_STEP, v, vm, p) - lugre_ratio(a, v, vm, p)) / RATIO_SLIP_STEP;
+        }
+        slip_per_n = ratio_slip_per_n(y, wl.ratio_cap, load, dy);
+        transmitted = y * load;
+    } else if axle != GROUP_MIXED {
+        // every wheel of the group on one axle: one amplitude
+        let amp = wl.amplitude[2u * axle];
+        let sg = axle_slip(want, load, amp, shape_limit, c);
+        slip = sg.x;
+        transmitted = sg.y * load;
+        slip_per_n = brixius_slip_per_n((sg.y - c.gt_d) / amp, amp * load, shape_limit, c);
+    } else {
+        let w_sum = group_sum(weighted, g, dt.wheel_group);
+        let sy = group_slip(want, load, w_sum, shape_limit, c);
+        slip = sy.x;
+        transmitted = pairwise(select(vec4<f32>(0.0), weighted * sy.y + wl.load_n * c.gt_d, in_group));
+        slip_per_n = brixius_slip_per_n(sy.y, w_sum, shape_limit, c);
+    }
+    return vec3<f32>(slip, transmitted, slip_per_n);
+}
+
 fn tires(dt: Drivetrain, cy: Cycle, wl: WheelLoads, cmd: ptr<function, array<UnitTorque, 4>>, f_fric: f32, shape_limit: f32, v: f32) -> TireForces {
     let c = globals.soil;
     let load_total = pairwise(wl.load_n);
@@ -846,40 +888,10 @@ fn tires(dt: Drivetrain, cy: Cycle, wl: WheelLoads, cmd: ptr<function, array<Uni
             }
             let want = drive + f_fric * share;
             let in_group = dt.wheel_group == vec4<u32>(g);
-            var slip: f32;
-            var transmitted: f32;
-            var slip_per_n: f32;
-            let axle = dt.group_axle[g];
-            if cy.tire_model != TIRE_BRIXIUS {
-                // load-independent ratio: the group's wheels share slip and ratio
-                let y = clamp(want / load, -wl.ratio_cap, wl.ratio_cap);
-                let p = cy.tire;
-                let vm = globals.sim.v_min_mps;
-                var dy: f32;
-                if cy.tire_model == TIRE_MAGIC_FORMULA {
-                    slip = magic_formula_slip(y, p.b, p.c, p.d, p.e, wl.slip_cap);
-                    dy = magic_formula_slope(slip, p.b, p.c, p.d, p.e);
-                } else {
-                    slip = lugre_slip(y, v, vm, wl.slip_cap, p);
-                    let a = abs(slip);
-                    dy = (lugre_ratio(a + RATIO_SLIP_STEP, v, vm, p) - lugre_ratio(a, v, vm, p)) / RATIO_SLIP_STEP;
-                }
-                slip_per_n = ratio_slip_per_n(y, wl.ratio_cap, load, dy);
-                transmitted = y * load;
-            } else if axle != GROUP_MIXED {
-                // every wheel of the group on one axle: one amplitude
-                let amp = wl.amplitude[2u * axle];
-                let sg = axle_slip(want, load, amp, shape_limit, c);
-                slip = sg.x;
-                transmitted = sg.y * load;
-                slip_per_n = brixius_slip_per_n((sg.y - c.gt_d) / amp, amp * load, shape_limit, c);
-            } else {
-                let w_sum = group_sum(weighted, g, dt.wheel_group);
-                let sy = group_slip(want, load, w_sum, shape_limit, c);
-                slip = sy.x;
-                transmitted = pairwise(select(vec4<f32>(0.0), weighted * sy.y + wl.load_n * c.gt_d, in_group));
-                slip_per_n = brixius_slip_per_n(sy.y, w_sum, shape_limit, c);
-            }
+            let gt = group_traction(dt, cy, wl, weighted, g, want, load, shape_limit, v);
+            let slip = gt.x;
+            let transmitted = gt.y;
+            let slip_per_n = gt.z;
             out.slip_gain[g] = slip_per_n * drive_slope;
             if slip_per_n == 0.0 && drive_slope != 0.0 {
                 let release = (transmitted - want) / drive_slope;

@@ -438,6 +438,59 @@ fn group_sum(v: &[f64; MAX_WHEELS], group: usize, wheel_group: &[usize; MAX_WHEE
     (pick(0) + pick(1)) + (pick(2) + pick(3))
 }
 
+/// What group g of load `load` transmits when its units and brake ask `want`:
+/// (slip, transmitted force, ds/dF: 0 where traction control caps it).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn group_traction(
+    k: &LaneConstants,
+    wl: &WheelLoads,
+    weighted: &[f64; MAX_WHEELS],
+    g: usize,
+    want: f64,
+    load: f64,
+    v_mps: f64,
+) -> (f64, f64, f64) {
+    let c = &k.soil;
+    match &k.tire {
+        TireCurve::Brixius => {
+            if let Some(a) = k.group_axle[g] {
+                // Every wheel of the group on one axle: one amplitude.
+                let amp = wl.amplitude[2 * a];
+                let (s, gt) = axle_slip(want, load, amp, k.shape_limit, c);
+                let ds = brixius_slip_per_n((gt - c.gt_d) / amp, amp * load, k.shape_limit, c);
+                (s, gt * load, ds)
+            } else {
+                let w_sum = group_sum(&weighted, g, &k.wheel_group);
+                let (s, y) = group_slip(want, load, w_sum, k.shape_limit, c);
+                let mut force = [0.0; MAX_WHEELS];
+                for w in 0..MAX_WHEELS {
+                    if k.wheel_group[w] == g {
+                        force[w] = weighted[w] * y + wl.load_n[w] * c.gt_d;
+                    }
+                }
+                let ds = brixius_slip_per_n(y, w_sum, k.shape_limit, c);
+                (s, pairwise(&force), ds)
+            }
+        }
+        TireCurve::MagicFormula { b, c, d, e, .. } => {
+            let y = (want / load).clamp(-wl.ratio_cap, wl.ratio_cap);
+            let s = magic_formula_slip(y, *b, *c, *d, *e, wl.slip_cap);
+            // analytic: near the curve's flat top a difference loses it to rounding
+            let dy = magic_formula_slope(s, *b, *c, *d, *e);
+            let ds = ratio_slip_per_n(y, wl.ratio_cap, load, dy);
+            (s, y * load, ds)
+        }
+        TireCurve::LuGre(p) => {
+            let y = (want / load).clamp(-wl.ratio_cap, wl.ratio_cap);
+            let s = lugre_slip(y, v_mps, k.v_min_mps, wl.slip_cap, p);
+            let dy = curve_slope(s, |s| lugre_ratio(s, v_mps, k.v_min_mps, p));
+            let ds = ratio_slip_per_n(y, wl.ratio_cap, load, dy);
+            (s, y * load, ds)
+        }
+    }
+}
+
 /// Slip of each group for the traction its units and its share of the friction
 /// brake (by load) ask; traction control caps it, and a unit whose group cannot
 /// transmit its torque gets its command cut to what is transmitted. Magic
@@ -452,7 +505,6 @@ pub fn tires<const NU: usize, const NG: usize>(
     f_fric: f64,
     v_mps: f64,
 ) -> TireForces {
-    let c = &k.soil;
     let load_total = pairwise(&wl.load_n);
     let mut weighted = [0.0; MAX_WHEELS];
     for w in 0..MAX_WHEELS {
@@ -478,44 +530,7 @@ pub fn tires<const NU: usize, const NG: usize>(
             }
         }
         let want = drive + f_fric * share;
-        // (slip, transmitted force, ds/dF: 0 where traction control caps it)
-        let (s, transmitted, slip_per_n) = match &k.tire {
-            TireCurve::Brixius => {
-                if let Some(a) = k.group_axle[g] {
-                    // Every wheel of the group on one axle: one amplitude.
-                    let amp = wl.amplitude[2 * a];
-                    let (s, gt) = axle_slip(want, load, amp, k.shape_limit, c);
-                    let ds = brixius_slip_per_n((gt - c.gt_d) / amp, amp * load, k.shape_limit, c);
-                    (s, gt * load, ds)
-                } else {
-                    let w_sum = group_sum(&weighted, g, &k.wheel_group);
-                    let (s, y) = group_slip(want, load, w_sum, k.shape_limit, c);
-                    let mut force = [0.0; MAX_WHEELS];
-                    for w in 0..MAX_WHEELS {
-                        if k.wheel_group[w] == g {
-                            force[w] = weighted[w] * y + wl.load_n[w] * c.gt_d;
-                        }
-                    }
-                    let ds = brixius_slip_per_n(y, w_sum, k.shape_limit, c);
-                    (s, pairwise(&force), ds)
-                }
-            }
-            TireCurve::MagicFormula { b, c, d, e, .. } => {
-                let y = (want / load).clamp(-wl.ratio_cap, wl.ratio_cap);
-                let s = magic_formula_slip(y, *b, *c, *d, *e, wl.slip_cap);
-                // analytic: near the curve's flat top a difference loses it to rounding
-                let dy = magic_formula_slope(s, *b, *c, *d, *e);
-                let ds = ratio_slip_per_n(y, wl.ratio_cap, load, dy);
-                (s, y * load, ds)
-            }
-            TireCurve::LuGre(p) => {
-                let y = (want / load).clamp(-wl.ratio_cap, wl.ratio_cap);
-                let s = lugre_slip(y, v_mps, k.v_min_mps, wl.slip_cap, p);
-                let dy = curve_slope(s, |s| lugre_ratio(s, v_mps, k.v_min_mps, p));
-                let ds = ratio_slip_per_n(y, wl.ratio_cap, load, dy);
-                (s, y * load, ds)
-            }
-        };
+        let (s, transmitted, slip_per_n) = group_traction(k, wl, &weighted, g, want, load, v_mps);
         out.slip_gain[g] = slip_per_n * drive_slope;
         // A group at its cap whose limit falls with speed: where the cap lets go.
         let release = if slip_per_n == 0.0 && drive_slope != 0.0 {
