@@ -461,7 +461,7 @@ fn group_traction(
                 let ds = brixius_slip_per_n((gt - c.gt_d) / amp, amp * load, k.shape_limit, c);
                 (s, gt * load, ds)
             } else {
-                let w_sum = group_sum(&weighted, g, &k.wheel_group);
+                let w_sum = group_sum(weighted, g, &k.wheel_group);
                 let (s, y) = group_slip(want, load, w_sum, k.shape_limit, c);
                 let mut force = [0.0; MAX_WHEELS];
                 for w in 0..MAX_WHEELS {
