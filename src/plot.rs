@@ -38,6 +38,18 @@ pub fn svg_start(w: f64, h: f64, title: &str) -> String {
     )
 }
 
+/// Closes an SVG whose plot has nothing to show with `message` in its middle.
+pub fn svg_placeholder(mut out: String, w: f64, h: f64, message: &str) -> String {
+    let _ = writeln!(
+        out,
+        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text></svg>",
+        w / 2.0,
+        h / 2.0,
+        escape(message)
+    );
+    out
+}
+
 /// The panels stacked over `x` (one value per sample), `x_label` under the last.
 /// Each series is a `<polyline>` with a `data-series` attribute naming it, so
 /// a reader (or a test) can find it; non-finite values break the line.

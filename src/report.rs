@@ -678,13 +678,7 @@ pub fn pareto_svg(table: &Table) -> String {
     );
     let mut out = crate::plot::svg_start(w, h, &title);
     if pts.is_empty() {
-        let _ = writeln!(
-            out,
-            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">no feasible design</text></svg>",
-            w / 2.0,
-            h / 2.0
-        );
-        return out;
+        return crate::plot::svg_placeholder(out, w, h, "no feasible design");
     }
     let span = |v: &mut dyn Iterator<Item = f64>| {
         let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {

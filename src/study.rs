@@ -40,13 +40,7 @@ pub fn efficiency_svg(t: &Table) -> String {
         "Efficiency of the best design per topology × gears, per cycle and for the mix",
     );
     if designs.is_empty() {
-        let _ = writeln!(
-            out,
-            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">no feasible design</text></svg>",
-            w / 2.0,
-            h / 2.0
-        );
-        return out;
+        return crate::plot::svg_placeholder(out, w, h, "no feasible design");
     }
     let colours = [
         "#3182bd", "#e6550d", "#31a354", "#756bb1", "#636363", "#9ecae1", "#fdae6b", "#a1d99b",

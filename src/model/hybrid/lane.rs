@@ -579,6 +579,12 @@ pub fn simulate_hybrid<O: Observer>(
     sim: &SimParams,
     obs: &mut O,
 ) -> LaneMetrics {
+    // The stages run with the 1-unit, 1-group shape (`::<1, 1>`).
+    assert_eq!(
+        (train.n_units, train.n_groups),
+        (1, 1),
+        "a hybrid train drives one group with one motor"
+    );
     let k = LaneConstants::new(train, cycle, veh, sim);
     let limits = StepLimits::new(cycle, sim);
     let mut st = LaneState::initial(cycle.v_target_at(0.0));
