@@ -570,6 +570,7 @@ fn hybrid_drive(dt: Drivetrain, cy: Cycle, d: DemandAt, wl: WheelLoads, lim: ptr
     }
     var cmd: array<UnitTorque, 4>;
     cmd[0] = UnitTorque(tc, e0.eta, tw + f_eng * r, tw * inv_r * (*lim)[0].torque_gain);
+    throttle_relief(dt, p, &cmd);
     var tr = tires(dt, cy, wl, &cmd, pf.y, shape_limit, (*st).v);
     tr.control_loss_n = control_loss;
     let want = tw * inv_r + f_eng;

@@ -801,6 +801,32 @@ fn slip_control(dt: Drivetrain, st: ptr<function, LaneState>) {
     }
 }
 
+// The driver's answer to a limit moving with wheel speed (step.rs::throttle_relief):
+// below full throttle a group's force slope keeps the other groups' share.
+fn throttle_relief(dt: Drivetrain, p: f32, cmd: ptr<function, array<UnitTorque, 4>>) {
+    if abs(p) >= 1.0 {
+        return;
+    }
+    var f_group = vec4<f32>(0.0);
+    var f_all = 0.0;
+    for (var u = 0u; u < MAX_UNITS; u++) {
+        if u < dt.n_units {
+            let f = (*cmd)[u].wheel_torque_nm * dt.units[u].inv_radius;
+            f_group[dt.units[u].group] += f;
+            f_all += f;
+        }
+    }
+    for (var u = 0u; u < MAX_UNITS; u++) {
+        if u < dt.n_units {
+            var share = 1.0;
+            if f_all != 0.0 {
+                share = f_group[dt.units[u].group] / f_all;
+            }
+            (*cmd)[u].force_slope *= 1.0 - share;
+        }
+    }
+}
+
 struct TireForces {
     group_slip: vec4<f32>,
     wheel_slip: vec4<f32>,
@@ -1111,6 +1137,7 @@ fn lane_step(st: ptr<function, LaneState>, dt: Drivetrain, cy: Cycle, shape_limi
             cmd[u] = UnitTorque(tc, e.eta, tw, tw * unit.inv_radius * l.torque_gain);
         }
     }
+    throttle_relief(dt, p, &cmd);
     var tr = tires(dt, cy, wl, &cmd, pf.y, shape_limit, (*st).v);
     tr.control_loss_n = control_loss;
     let v = (*st).v;

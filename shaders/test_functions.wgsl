@@ -524,6 +524,7 @@ fn tires_case(i: u32) -> TiresCase {
             cmd[u] = UnitTorque(tc, e.eta, tw, tw * dt.units[u].inv_radius * l.torque_gain);
         }
     }
+    throttle_relief(dt, arg(i, 2u), &cmd);
     let tr = tires(dt, cy, wl, &cmd, arg(i, 3u), 1.0 - exp(-soil.gt_c * globals.sim.slip_limit), st.v);
     return TiresCase(tr, cmd);
 }

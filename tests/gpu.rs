@@ -1021,6 +1021,7 @@ fn lane_stages_with(ctx: &GpuContext, k: &TestKernel, f: &Fixture, model: TireMo
                     force_slope: tw * kc.inv_radius[u] * lim[u].torque_gain,
                 };
             }
+            step::throttle_relief::<0, 0>(train, &kc, a[2], &mut cmd);
             let out = step::tires::<0, 0>(train, &kc, &wl, &mut cmd, a[3], st.v_mps);
             (out, cmd)
         };

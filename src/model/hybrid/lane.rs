@@ -47,9 +47,9 @@ use crate::model::drivetrain::{
     ETA_GENERATING_FLOOR, MAX_UNITS,
 };
 use crate::model::lane::step::{
-    demand, driver, slip_control, step_counters, step_span, tires, vehicle, vehicle_sums,
-    wheel_loads, DemandAt, LaneConstants, StepLimits, TireForces, UnitLimit, UnitTorque,
-    WheelLoads,
+    demand, driver, slip_control, step_counters, step_span, throttle_relief, tires, vehicle,
+    vehicle_sums, wheel_loads, DemandAt, LaneConstants, StepLimits, TireForces, UnitLimit,
+    UnitTorque, WheelLoads,
 };
 use crate::model::lane::{running, LaneState, Observer, PreparedCycle, StepRecord, Vehicle};
 use crate::model::metrics::{HybridMetrics, LaneMetrics};
@@ -321,6 +321,7 @@ fn hybrid_drive(
         wheel_torque_nm: tw + f_eng * r,
         force_slope: tw * inv_r * lim[0].torque_gain,
     };
+    throttle_relief::<1, 1>(train, k, p, &mut cmd);
     let mut tr = tires::<1, 1>(train, k, wl, &mut cmd, f_fric, st.v_mps);
     tr.control_loss_n = control_loss;
     let want = tw * inv_r + f_eng;

@@ -324,6 +324,56 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn throttle_relief_by_hand() {
+        use step::{throttle_relief, LaneConstants, UnitTorque};
+        let lib = flat_library();
+        let sim = SimParams::default();
+        let veh = Vehicle::new(&Tractor::default(), &sim);
+        let cyc = PreparedCycle::new(
+            &test_demand(9.9, 17.0, 200.0, 900.0),
+            &PtoDrive::new(&lib.psm, 10.0),
+            &sim,
+        );
+        let cmd_of = |forces: &[f64], k: &LaneConstants| {
+            let mut cmd = [UnitTorque::default(); 4];
+            for u in 0..forces.len() {
+                cmd[u].wheel_torque_nm = forces[u] / k.inv_radius[u];
+                cmd[u].force_slope = -100.0;
+            }
+            cmd
+        };
+        let ai = candidate(Topology::AxleIndividual, 1, 60.0, 90.0, 1.0).drivetrain(&lib, &veh);
+        let k = LaneConstants::new(&ai, &cyc, &veh, &sim);
+        // front 3 kN of 12 kN: below full throttle the front keeps 3/4 of its slope
+        let mut cmd = cmd_of(&[3e3, 9e3], &k);
+        throttle_relief::<0, 0>(&ai, &k, 0.4, &mut cmd);
+        assert!(
+            (cmd[0].force_slope + 75.0).abs() < 1e-9,
+            "{}",
+            cmd[0].force_slope
+        );
+        assert!(
+            (cmd[1].force_slope + 25.0).abs() < 1e-9,
+            "{}",
+            cmd[1].force_slope
+        );
+        // regenerating below full braking: the same shares
+        let mut cmd = cmd_of(&[-3e3, -9e3], &k);
+        throttle_relief::<0, 0>(&ai, &k, -0.4, &mut cmd);
+        assert!((cmd[0].force_slope + 75.0).abs() < 1e-9);
+        // at full throttle the driver cannot answer: the whole slope
+        let mut cmd = cmd_of(&[3e3, 9e3], &k);
+        throttle_relief::<0, 0>(&ai, &k, 1.0, &mut cmd);
+        assert_eq!(cmd[0].force_slope, -100.0);
+        // one group (central motor): the driver takes it all
+        let cm = candidate(Topology::CentralMotor, 1, 150.0, 0.0, 1.0).drivetrain(&lib, &veh);
+        let k = LaneConstants::new(&cm, &cyc, &veh, &sim);
+        let mut cmd = cmd_of(&[12e3], &k);
+        throttle_relief::<0, 0>(&cm, &k, 0.4, &mut cmd);
+        assert_eq!(cmd[0].force_slope, 0.0);
+    }
+
+    #[test]
     fn a_strong_tractor_follows_a_tillage_pass_and_balances_its_energy() {
         let sim = SimParams::default();
         let d = test_demand(9.9, 17.0, 200.0, 900.0);

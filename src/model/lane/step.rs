@@ -392,6 +392,38 @@ pub fn unit_torques<const NU: usize, const NG: usize>(
     (out, clamped, loss)
 }
 
+/// The driver's answer to a limit that moves with wheel speed: below full
+/// throttle (0 < |p| < 1) it sets p for the total force, so a group's force
+/// moves only by its own slope times the other groups' share of the drive,
+/// dF_g/dv_g = S_g·(1 − F_g/F) (0 with one group); at |p| = 1 the whole slope
+/// stays. Scales each unit's `force_slope`, the Newton update's gain.
+#[inline(always)]
+pub fn throttle_relief<const NU: usize, const NG: usize>(
+    train: &Drivetrain,
+    k: &LaneConstants,
+    p: f64,
+    cmd: &mut [UnitTorque; MAX_UNITS],
+) {
+    if p.abs() >= 1.0 {
+        return;
+    }
+    let mut f_group = [0.0; MAX_GROUPS];
+    let mut f_all = 0.0;
+    for (u, unit) in units_of::<NU>(train).iter().enumerate() {
+        let f = cmd[u].wheel_torque_nm * k.inv_radius[u];
+        f_group[unit.group] += f;
+        f_all += f;
+    }
+    for (u, unit) in units_of::<NU>(train).iter().enumerate() {
+        let share = if f_all != 0.0 {
+            f_group[unit.group] / f_all
+        } else {
+            1.0
+        };
+        cmd[u].force_slope *= 1.0 - share;
+    }
+}
+
 /// What the tires transmit this step.
 #[derive(Debug, Clone, Copy)]
 pub struct TireForces {
@@ -829,6 +861,7 @@ pub fn lane_step<O: Observer, const NU: usize, const NG: usize>(
     let (p, f_fric) = driver::<NU, NG>(train, k, lib, &lim, &d, 0.0, st);
     slip_control::<NU, NG>(train, k, st);
     let (mut cmd, clamped, control_loss) = unit_torques::<NU, NG>(train, k, lib, &lim, p, st);
+    throttle_relief::<NU, NG>(train, k, p, &mut cmd);
     let mut tr = tires::<NU, NG>(train, k, &wl, &mut cmd, f_fric, st.v_mps);
     tr.control_loss_n = control_loss;
     let v = st.v_mps;
