@@ -7,9 +7,14 @@
 //! ≤ 1e-3, no candidate's feasibility flips unless a full-throttle or stalled
 //! time is within 0.2 s of its threshold at either step, and no such time
 //! (among lanes within ±50 % of its threshold at either step) moves by more
-//! than those 0.2 s: a sample without flips says little about the full space
-//! if the times that decide feasibility move by more than the margin. A lane
-//! 7 s past a 10 s threshold whose time moves by 0.2 s decides nothing.
+//! than twice those 0.2 s: a sample without flips says little about the full
+//! space if the times that decide feasibility move enough to flip a design
+//! that is outside the margin at both steps, which takes a move of more than
+//! 0.4 s. A lane 7 s past a 10 s threshold whose time moves decides nothing.
+//! The sample also takes the candidates of the space whose times lie closest
+//! to a threshold at the coarsest step ([`near_threshold_candidates`]): a
+//! stratified sample rarely holds them, and they are where a step flips
+//! feasibility.
 
 use crate::model::metrics::LaneMetrics;
 use crate::report::{feasibility, CycleInfo, Feasibility};
@@ -67,9 +72,51 @@ impl StepResult {
         self.energy_median_rel <= c.energy_median_rel
             && self.energy_max_rel <= c.energy_max_rel
             && self.flips_outside_margin == 0
-            && self.max_full_throttle_change_s <= c.threshold_margin_s
-            && self.max_stall_change_s <= c.threshold_margin_s
+            && self.max_full_throttle_change_s <= c.max_time_change_s()
+            && self.max_stall_change_s <= c.max_time_change_s()
     }
+}
+
+impl Criteria {
+    /// Largest move of a full-throttle or stall time near its threshold: a
+    /// flip outside the margin at both steps needs a move beyond twice it.
+    pub fn max_time_change_s(&self) -> f64 {
+        2.0 * self.threshold_margin_s
+    }
+}
+
+/// Candidates whose full-throttle or stall time lies within `band_s` of its
+/// threshold on some cycle, closest first, at most `max`, none of `skip`.
+/// `metrics` are the lanes of `screened` (indices into the space), candidate-major.
+pub fn near_threshold_candidates(
+    metrics: &[LaneMetrics],
+    screened: &[usize],
+    n_cycles: usize,
+    feas: &Feasibility,
+    band_s: f64,
+    max: usize,
+    skip: &[usize],
+) -> Vec<usize> {
+    let mut near: Vec<(f64, usize)> = Vec::new();
+    for (&c, lanes) in screened.iter().zip(metrics.chunks(n_cycles.max(1))) {
+        if skip.contains(&c) {
+            continue;
+        }
+        let d = lanes
+            .iter()
+            .flat_map(|m| {
+                [
+                    (m.full_throttle_s - feas.max_full_throttle_s).abs(),
+                    (m.stall_s - feas.max_stall_s).abs(),
+                ]
+            })
+            .fold(f64::INFINITY, f64::min);
+        if d <= band_s {
+            near.push((d, c));
+        }
+    }
+    near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    near.into_iter().take(max).map(|(_, c)| c).collect()
 }
 
 /// The full-throttle and stall changes count for lanes within this fraction
@@ -290,7 +337,7 @@ mod tests {
         assert!(!r3.passes(&c));
         assert_eq!(chosen_step(&[r.clone(), r2, r3], &c), Some(0.01));
         assert_eq!(chosen_step(&[], &c), None);
-        // a full-throttle time moving by 0.3 s fails near the threshold (9 s)
+        // a full-throttle time moving by 0.3 s counts near the threshold (9 s)
         // and not 7 s past it (17 s), where it decides nothing
         let far = vec![lane(1.0, 17.0, true), reference[1], reference[2]];
         let m4 = vec![lane(1.0, 17.3, true), reference[1], reference[2]];
@@ -304,6 +351,42 @@ mod tests {
         let m5 = vec![lane(1.0, 9.3, true), reference[1], reference[2]];
         let r5 = compare_step(0.02, "cpu", &m5, &near, &cycles, &feas, 100.0, &c, 1.0);
         assert!((r5.max_full_throttle_change_s - 0.3).abs() < 1e-9, "{r5:?}");
-        assert!(!r5.passes(&c));
+        // 0.3 s cannot flip a design outside 0.2 s of the threshold at both steps; 0.5 s can
+        assert!(r5.passes(&c));
+        let m6 = vec![lane(1.0, 9.5, true), reference[1], reference[2]];
+        let r6 = compare_step(0.02, "cpu", &m6, &near, &cycles, &feas, 100.0, &c, 1.0);
+        assert!(!r6.passes(&c));
+    }
+
+    #[test]
+    fn screening_picks_the_candidates_closest_to_a_threshold() {
+        let feas = Feasibility {
+            max_full_throttle_s: 10.0,
+            max_stall_s: 10.0,
+        };
+        let stall = |s: f64| LaneMetrics {
+            stall_s: s,
+            ..lane(1.0, 0.0, true)
+        };
+        // candidates 4, 7, 9, 12 screened over two cycles each
+        let metrics = vec![
+            lane(1.0, 9.7, true), // 4: 0.3 s
+            lane(1.0, 0.0, true),
+            lane(1.0, 3.0, true), // 7: far
+            lane(1.0, 20.0, true),
+            lane(1.0, 0.0, true), // 9: 0.1 s (stall)
+            stall(10.1),
+            lane(1.0, 10.5, true), // 12: 0.5 s
+            lane(1.0, 0.0, true),
+        ];
+        let screened = [4, 7, 9, 12];
+        let pick = |band, max, skip: &[usize]| {
+            near_threshold_candidates(&metrics, &screened, 2, &feas, band, max, skip)
+        };
+        assert_eq!(pick(1.0, 10, &[]), vec![9, 4, 12]);
+        assert_eq!(pick(1.0, 2, &[]), vec![9, 4]);
+        assert_eq!(pick(0.4, 10, &[]), vec![9, 4]);
+        // already in the sample
+        assert_eq!(pick(1.0, 10, &[9]), vec![4, 12]);
     }
 }

@@ -8,7 +8,9 @@ use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 use std::time::Instant;
 use tractor_sweep::check::{lanes_of, sample_candidates};
-use tractor_sweep::converge::{chosen_step, compare_step, Criteria, StepResult, Table};
+use tractor_sweep::converge::{
+    chosen_step, compare_step, near_threshold_candidates, Criteria, StepResult, Table,
+};
 use tractor_sweep::gpu::GpuContext;
 use tractor_sweep::report::Feasibility;
 use tractor_sweep::space::Candidate;
@@ -41,6 +43,11 @@ pub struct ConvergeArgs {
     pub backend: ConvergeBackend,
     #[arg(long)]
     pub adapter: Option<String>,
+    /// Candidates screened at the coarsest step for times near a feasibility
+    /// threshold (all of them when the space has no more; else a seeded subset);
+    /// 0 turns the screening off.
+    #[arg(long, default_value_t = 20_000)]
+    pub screen: usize,
     /// Also write the table (Markdown) to this file.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -60,7 +67,10 @@ pub fn converge(a: ConvergeArgs) -> Result<()> {
     }
     let mut inputs = a.inputs.load()?;
     let n_cycles = inputs.demands.len();
-    let picked = sample_candidates(&inputs.candidates, n_cycles, Some(a.lanes), a.seed);
+    let mut picked = sample_candidates(&inputs.candidates, n_cycles, Some(a.lanes), a.seed);
+    let feas = Feasibility::from_sim(&inputs.config.sim);
+    let coarsest = a.steps_ms.iter().copied().fold(a.reference_ms, f64::max);
+    let screen_note = screen(&a, &mut inputs, &mut picked, coarsest, &feas)?;
     let cands: Vec<Candidate> = picked.iter().map(|&i| inputs.candidates[i]).collect();
     let lanes = lanes_of(&(0..cands.len()).collect::<Vec<_>>(), n_cycles);
     eprintln!(
@@ -114,7 +124,6 @@ pub fn converge(a: ConvergeArgs) -> Result<()> {
         );
     }
     let cycles = inputs.cycle_infos();
-    let feas = Feasibility::from_sim(&inputs.config.sim);
     let battery = inputs.config.sim.battery_kwh;
     let criteria = Criteria::default();
 
@@ -192,7 +201,7 @@ pub fn converge(a: ConvergeArgs) -> Result<()> {
     println!("{verdict}");
     if let Some(p) = &a.out {
         let text = format!(
-            "{} lanes ({} candidates × {n_cycles} cycles), reference {} ms on the CPU ({ref_s:.1} s)\n\n{table}\n{verdict}\n",
+            "{} lanes ({} candidates × {n_cycles} cycles), reference {} ms on the CPU ({ref_s:.1} s); {screen_note}\n\n{table}\n{verdict}\n",
             lanes.len(),
             cands.len(),
             a.reference_ms
@@ -201,4 +210,69 @@ pub fn converge(a: ConvergeArgs) -> Result<()> {
             .with_context(|| format!("writing {}", p.display()))?;
     }
     Ok(())
+}
+
+/// Times within this of a threshold at the coarsest step mark a candidate for the sample.
+const SCREEN_BAND_S: f64 = 1.0;
+
+/// Adds to `picked` the candidates whose full-throttle or stall time at the
+/// coarsest step is nearest a threshold (up to a fifth of the sample more):
+/// a stratified sample rarely holds them, and they are where a step flips
+/// feasibility. Returns a line saying what was screened and added.
+fn screen(
+    a: &ConvergeArgs,
+    inputs: &mut tractor_sweep::sweep::Inputs,
+    picked: &mut Vec<usize>,
+    coarsest_ms: f64,
+    feas: &Feasibility,
+) -> Result<String> {
+    let n_cycles = inputs.demands.len();
+    let n = inputs.candidates.len();
+    if a.screen == 0 || n == picked.len() {
+        return Ok("no screening".to_string());
+    }
+    let screened: Vec<usize> = if n <= a.screen {
+        (0..n).collect()
+    } else {
+        let mut rng = tractor_sweep::rng::SplitMix64::new(a.seed ^ 0x5c4ee7);
+        let mut set = std::collections::BTreeSet::new();
+        while set.len() < a.screen {
+            set.insert(rng.below(n as u64) as usize);
+        }
+        set.into_iter().collect()
+    };
+    let saved = inputs.config.sim.dt_s;
+    inputs.config.sim.dt_s = coarsest_ms / 1e3;
+    inputs
+        .config
+        .validate()
+        .with_context(|| format!("screening step {coarsest_ms} ms"))?;
+    let cands: Vec<Candidate> = screened.iter().map(|&i| inputs.candidates[i]).collect();
+    let prepared = inputs.prepare();
+    let job = inputs.job(&cands, &prepared);
+    let lanes = lanes_of(&(0..cands.len()).collect::<Vec<_>>(), n_cycles);
+    super::estimate::guard("converge", job.estimated_lane_steps(&lanes), a.allow_large)?;
+    let t0 = Instant::now();
+    let metrics = job.run_cpu(&lanes, &|_| {});
+    inputs.config.sim.dt_s = saved;
+    let max = picked.len().div_ceil(5).max(1);
+    let added = near_threshold_candidates(
+        &metrics,
+        &screened,
+        n_cycles,
+        feas,
+        SCREEN_BAND_S,
+        max,
+        picked,
+    );
+    let note = format!(
+        "{} of {n} candidates screened at {coarsest_ms} ms ({:.1} s): {} added, their full-throttle or stall time within {SCREEN_BAND_S} s of a threshold",
+        screened.len(),
+        t0.elapsed().as_secs_f64(),
+        added.len()
+    );
+    eprintln!("{note}");
+    picked.extend(added);
+    picked.sort_unstable();
+    Ok(note)
 }
