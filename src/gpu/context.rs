@@ -94,9 +94,12 @@ pub struct GpuContext {
     pub(crate) layout: wgpu::BindGroupLayout,
     pub(crate) init_pipeline: wgpu::ComputePipeline,
     pub(crate) main_pipeline: wgpu::ComputePipeline,
-    /// The hybrid lanes' entry points (shaders/hybrid.wgsl).
-    pub(crate) hybrid_init_pipeline: wgpu::ComputePipeline,
-    pub(crate) hybrid_main_pipeline: wgpu::ComputePipeline,
+    /// The hybrid lanes' entry points (shaders/hybrid.wgsl), built on first
+    /// use: lavapipe takes 0.7 s to compile them, which a battery-electric
+    /// sweep would otherwise pay at start-up.
+    hybrid_pipelines: std::sync::OnceLock<(wgpu::ComputePipeline, wgpu::ComputePipeline)>,
+    module: wgpu::ShaderModule,
+    pipeline_layout: wgpu::PipelineLayout,
     pub(crate) errors: Arc<ErrorSink>,
     /// Lane-state and staging buffers of the last batch capacity, reused.
     pub(crate) state: Mutex<Option<super::dispatch::StateBuffers>>,
@@ -386,24 +389,10 @@ impl GpuContext {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let constants = [("WORKGROUP_SIZE", f64::from(params.workgroup_size))];
-        let pipeline = |entry: &str| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(entry),
-                layout: Some(&pipeline_layout),
-                module: &module,
-                entry_point: Some(entry),
-                compilation_options: wgpu::PipelineCompilationOptions {
-                    constants: &constants,
-                    zero_initialize_workgroup_memory: false,
-                },
-                cache: None,
-            })
-        };
+        let pipeline =
+            |entry: &str| make_pipeline(&device, &pipeline_layout, &module, entry, params);
         let init_pipeline = pipeline("lane_init");
         let main_pipeline = pipeline("lane_main");
-        let hybrid_init_pipeline = pipeline("hybrid_init");
-        let hybrid_main_pipeline = pipeline("hybrid_main");
         device
             .poll(wgpu::PollType::wait_indefinitely())
             .map_err(|e| Error::Gpu(format!("poll: {e}")))?;
@@ -419,11 +408,38 @@ impl GpuContext {
             layout,
             init_pipeline,
             main_pipeline,
-            hybrid_init_pipeline,
-            hybrid_main_pipeline,
+            hybrid_pipelines: std::sync::OnceLock::new(),
+            module,
+            pipeline_layout,
             errors,
             state: Mutex::new(None),
         })
+    }
+
+    /// `hybrid_init` and `hybrid_main`, built the first time a hybrid batch runs.
+    pub(crate) fn hybrid_pipelines(
+        &self,
+    ) -> Result<&(wgpu::ComputePipeline, wgpu::ComputePipeline)> {
+        if let Some(p) = self.hybrid_pipelines.get() {
+            return Ok(p);
+        }
+        let make = |entry: &str| {
+            make_pipeline(
+                &self.device,
+                &self.pipeline_layout,
+                &self.module,
+                entry,
+                &self.params,
+            )
+        };
+        let pair = (make("hybrid_init"), make("hybrid_main"));
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| Error::Gpu(format!("poll: {e}")))?;
+        if let Some(e) = self.errors.take() {
+            return Err(Error::Gpu(format!("building the hybrid kernel: {e}")));
+        }
+        Ok(self.hybrid_pipelines.get_or_init(|| pair))
     }
 
     /// Most lanes one batch may hold: workgroups per dimension, storage binding
@@ -451,4 +467,26 @@ impl GpuContext {
             None => Ok(()),
         }
     }
+}
+
+/// One entry point of the kernel with the workgroup size as its override.
+fn make_pipeline(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    module: &wgpu::ShaderModule,
+    entry: &str,
+    params: &GpuParams,
+) -> wgpu::ComputePipeline {
+    let constants = [("WORKGROUP_SIZE", f64::from(params.workgroup_size))];
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(entry),
+        layout: Some(layout),
+        module,
+        entry_point: Some(entry),
+        compilation_options: wgpu::PipelineCompilationOptions {
+            constants: &constants,
+            zero_initialize_workgroup_memory: false,
+        },
+        cache: None,
+    })
 }

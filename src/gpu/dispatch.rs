@@ -560,7 +560,8 @@ impl GpuContext {
             self.params.steps_per_dispatch
         };
         let (init, main) = if hybrid {
-            (&self.hybrid_init_pipeline, &self.hybrid_main_pipeline)
+            let (i, m) = self.hybrid_pipelines()?;
+            (i, m)
         } else {
             (&self.init_pipeline, &self.main_pipeline)
         };
