@@ -876,6 +876,41 @@ fn readme(t: &Table) -> String {
     s
 }
 
+/// How far a full-throttle or stall time may sit from its value at a zero
+/// step, per second of step: 17·dt, 0.34 s at 20 ms (BENCHMARKS.md, "Step
+/// size by convergence": over the whole default space such a time moves by up
+/// to 0.17 s from 10 to 20 ms, and the error is first order in the step).
+pub const TIME_UNCERTAINTY_PER_STEP: f64 = 17.0;
+
+/// The designs whose feasibility the step could decide: a full-throttle or
+/// stall time on some cycle within the step's uncertainty of its threshold.
+/// None when there are none.
+pub fn near_threshold_line(table: &Table, dt_s: f64) -> Option<String> {
+    let band = TIME_UNCERTAINTY_PER_STEP * dt_s;
+    let f = &table.feasibility;
+    let near_cycle = |r: &Row| {
+        r.per_cycle.iter().position(|m| {
+            (m.full_throttle_s - f.max_full_throttle_s).abs() <= band
+                || (m.stall_s - f.max_stall_s).abs() <= band
+        })
+    };
+    let rows: Vec<(&Row, usize)> = table
+        .rows
+        .iter()
+        .filter_map(|r| near_cycle(r).map(|y| (r, y)))
+        .collect();
+    let &(first, y) = rows.first()?;
+    let feasible = rows.iter().filter(|(r, _)| r.feasible).count();
+    Some(format!(
+        "{} designs ({feasible} feasible) have a full-throttle or stall time within {band:.2} s \
+         of its threshold, what the step of {dt_s} s may move it by: confirm them at the paper's \
+         step, e.g. `simulate --id {} --cycle {} --dt 0.001`",
+        rows.len(),
+        first.candidate.id,
+        table.cycles.get(y).map_or("", |c| c.name.as_str())
+    ))
+}
+
 /// Feasible/infeasible counts with the most common reasons, and the best
 /// design per topology × gears, as an aligned text table.
 pub fn summary(table: &Table, battery_kwh: f64) -> String {

@@ -6,8 +6,8 @@ use tractor_sweep::maps::MachineType;
 use tractor_sweep::model::metrics::LaneMetrics;
 use tractor_sweep::params::SimParams;
 use tractor_sweep::report::{
-    build_table, build_table_with, feasibility, mix, summary, write_outputs, CandidateResult,
-    CycleInfo, Feasibility, Objective,
+    build_table, build_table_with, feasibility, mix, near_threshold_line, summary, write_outputs,
+    CandidateResult, CycleInfo, Feasibility, Objective, TIME_UNCERTAINTY_PER_STEP,
 };
 use tractor_sweep::space::{Candidate, Topology};
 
@@ -516,6 +516,31 @@ fn summary_counts_and_lists_the_best_designs() {
     // aligned: every line has the same width up to the last column's end
     let widths: Vec<usize> = table.iter().map(|l| l.chars().count()).collect();
     assert!(widths.iter().all(|&w| w == widths[0]), "{s}");
+}
+
+#[test]
+fn designs_near_a_threshold_are_named_with_the_steps_uncertainty() {
+    let mut input = synthetic();
+    let t = build_table(input.clone(), &cycles(), &SimParams::default());
+    // 17·dt: 0.34 s at 20 ms
+    assert!((TIME_UNCERTAINTY_PER_STEP * 0.02 - 0.34).abs() < 1e-12);
+    let base = near_threshold_line(&t, 0.02);
+    // candidate 2 at 9.8 s of full throttle on a cycle: within 0.34 s, not within 0.017 s
+    let c2 = input.iter_mut().find(|r| r.candidate.id == 2).unwrap();
+    c2.per_cycle[0].full_throttle_s = 9.8;
+    let t = build_table(input, &cycles(), &SimParams::default());
+    let line = near_threshold_line(&t, 0.02).expect("a design near the threshold");
+    let count = |l: &Option<String>| {
+        l.as_deref().map_or(0, |l| {
+            l.split(' ').next().unwrap().parse::<usize>().unwrap()
+        })
+    };
+    assert_eq!(count(&Some(line.clone())), count(&base) + 1, "{line}");
+    assert!(
+        line.contains("within 0.34 s") && line.contains("--dt 0.001"),
+        "{line}"
+    );
+    assert_eq!(count(&near_threshold_line(&t, 0.001)), 0);
 }
 
 #[test]

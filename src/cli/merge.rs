@@ -343,6 +343,9 @@ pub fn merge(a: MergeArgs) -> Result<()> {
         "{}",
         tractor_sweep::report::summary(&table, config.sim.battery_kwh)
     );
+    if let Some(l) = tractor_sweep::report::near_threshold_line(&table, config.sim.dt_s) {
+        println!("{l}");
+    }
     println!(
         "merged {count} shards ({n} candidates × {} cycles); wrote {}/sweep.csv, pareto.csv, \
          best.csv, pareto.svg, README.md, manifest.toml, config.toml",

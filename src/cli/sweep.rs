@@ -485,6 +485,9 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
                 "{}",
                 tractor_sweep::report::summary(table, job.sim.battery_kwh)
             );
+            if let Some(l) = tractor_sweep::report::near_threshold_line(table, job.sim.dt_s) {
+                println!("{l}");
+            }
             println!("backend: {description}; dt = {} s", job.sim.dt_s);
             println!(
                 "PTO drive (every lane): {} {:.1} kW, sized for the largest PTO demand over the cycles; mean efficiency {:.1} %",
