@@ -136,14 +136,17 @@ pub fn converge(a: ConvergeArgs) -> Result<()> {
         let prepared = inputs.prepare();
         let job = inputs.job(&cands, &prepared);
         let t0 = Instant::now();
+        let pb = super::sweep::progress_bar(&job, &lanes);
+        let progress = |n: usize| pb.inc(n as u64);
         let (m, name) = match (&ctx, gpu) {
             (Some(c), true) => (
-                c.run_lanes(&job, &lanes, &|_| {})
+                c.run_lanes(&job, &lanes, &progress)
                     .map_err(|f| anyhow::anyhow!("{}", f.error))?,
                 c.adapter.name.clone(),
             ),
-            _ => (job.run_cpu(&lanes, &|_| {}), "cpu".to_string()),
+            _ => (job.run_cpu(&lanes, &progress), "cpu".to_string()),
         };
+        pb.finish_and_clear();
         Ok((m, t0.elapsed().as_secs_f64(), name))
     };
     let (reference, ref_s, _) = run(a.reference_ms, false)?;
@@ -253,7 +256,9 @@ fn screen(
     let lanes = lanes_of(&(0..cands.len()).collect::<Vec<_>>(), n_cycles);
     super::estimate::guard("converge", job.estimated_lane_steps(&lanes), a.allow_large)?;
     let t0 = Instant::now();
-    let metrics = job.run_cpu(&lanes, &|_| {});
+    let pb = super::sweep::progress_bar(&job, &lanes);
+    let metrics = job.run_cpu(&lanes, &|n| pb.inc(n as u64));
+    pb.finish_and_clear();
     inputs.config.sim.dt_s = saved;
     let max = picked.len().div_ceil(5).max(1);
     let added = near_threshold_candidates(

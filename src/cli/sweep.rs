@@ -595,7 +595,7 @@ pub fn write_provenance(
     Ok(())
 }
 
-fn progress_bar(job: &SweepJob, lanes: &[usize]) -> ProgressBar {
+pub(super) fn progress_bar(job: &SweepJob, lanes: &[usize]) -> ProgressBar {
     let pb = ProgressBar::new(lanes.len() as u64);
     let per_lane = job.estimated_lane_steps(lanes) / lanes.len().max(1) as f64;
     pb.set_style(
