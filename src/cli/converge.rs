@@ -127,27 +127,9 @@ pub fn converge(a: ConvergeArgs) -> Result<()> {
     let battery = inputs.config.sim.battery_kwh;
     let criteria = Criteria::default();
 
-    let mut run = |dt_ms: f64, gpu: bool| -> Result<(Vec<_>, f64, String)> {
-        inputs.config.sim.dt_s = dt_ms / 1e3;
-        inputs
-            .config
-            .validate()
-            .with_context(|| format!("step {dt_ms} ms"))?;
-        let prepared = inputs.prepare();
-        let job = inputs.job(&cands, &prepared);
-        let t0 = Instant::now();
-        let pb = super::sweep::progress_bar(&job, &lanes);
-        let progress = |n: usize| pb.inc(n as u64);
-        let (m, name) = match (&ctx, gpu) {
-            (Some(c), true) => (
-                c.run_lanes(&job, &lanes, &progress)
-                    .map_err(|f| anyhow::anyhow!("{}", f.error))?,
-                c.adapter.name.clone(),
-            ),
-            _ => (job.run_cpu(&lanes, &progress), "cpu".to_string()),
-        };
-        pb.finish_and_clear();
-        Ok((m, t0.elapsed().as_secs_f64(), name))
+    let mut run = |dt_ms: f64, gpu: bool| {
+        let ctx = if gpu { ctx.as_ref() } else { None };
+        run_at(&mut inputs, &cands, &lanes, dt_ms, ctx, None)
     };
     let (reference, ref_s, _) = run(a.reference_ms, false)?;
     eprintln!("reference: {ref_s:.1} s");
@@ -244,21 +226,17 @@ fn screen(
         }
         set.into_iter().collect()
     };
-    let saved = inputs.config.sim.dt_s;
-    inputs.config.sim.dt_s = coarsest_ms / 1e3;
-    inputs
-        .config
-        .validate()
-        .with_context(|| format!("screening step {coarsest_ms} ms"))?;
     let cands: Vec<Candidate> = screened.iter().map(|&i| inputs.candidates[i]).collect();
-    let prepared = inputs.prepare();
-    let job = inputs.job(&cands, &prepared);
     let lanes = lanes_of(&(0..cands.len()).collect::<Vec<_>>(), n_cycles);
-    super::estimate::guard("converge", job.estimated_lane_steps(&lanes), a.allow_large)?;
-    let t0 = Instant::now();
-    let pb = super::sweep::progress_bar(&job, &lanes);
-    let metrics = job.run_cpu(&lanes, &|n| pb.inc(n as u64));
-    pb.finish_and_clear();
+    let saved = inputs.config.sim.dt_s;
+    let (metrics, wall_s, _) = run_at(
+        inputs,
+        &cands,
+        &lanes,
+        coarsest_ms,
+        None,
+        Some(a.allow_large),
+    )?;
     inputs.config.sim.dt_s = saved;
     let max = picked.len().div_ceil(5).max(1);
     let added = near_threshold_candidates(
@@ -273,11 +251,47 @@ fn screen(
     let note = format!(
         "{} of {n} candidates screened at {coarsest_ms} ms ({:.1} s): {} added, their full-throttle or stall time within {SCREEN_BAND_S} s of a threshold",
         screened.len(),
-        t0.elapsed().as_secs_f64(),
+        wall_s,
         added.len()
     );
     eprintln!("{note}");
     picked.extend(added);
     picked.sort_unstable();
     Ok(note)
+}
+
+/// `lanes` of `cands` at a step of `dt_ms` on the GPU context given, else the
+/// CPU, with a progress bar: (metrics, wall s, backend name). With `guard`
+/// the run is first held to the documented size (`--allow-large` when true).
+fn run_at(
+    inputs: &mut tractor_sweep::sweep::Inputs,
+    cands: &[Candidate],
+    lanes: &[usize],
+    dt_ms: f64,
+    ctx: Option<&GpuContext>,
+    guard: Option<bool>,
+) -> Result<(Vec<tractor_sweep::model::metrics::LaneMetrics>, f64, String)> {
+    inputs.config.sim.dt_s = dt_ms / 1e3;
+    inputs
+        .config
+        .validate()
+        .with_context(|| format!("step {dt_ms} ms"))?;
+    let prepared = inputs.prepare();
+    let job = inputs.job(cands, &prepared);
+    if let Some(allow_large) = guard {
+        super::estimate::guard("converge", job.estimated_lane_steps(lanes), allow_large)?;
+    }
+    let t0 = Instant::now();
+    let pb = super::sweep::progress_bar(&job, lanes);
+    let progress = |n: usize| pb.inc(n as u64);
+    let (m, name) = match ctx {
+        Some(c) => (
+            c.run_lanes(&job, lanes, &progress)
+                .map_err(|f| anyhow::anyhow!("{}", f.error))?,
+            c.adapter.name.clone(),
+        ),
+        None => (job.run_cpu(lanes, &progress), "cpu".to_string()),
+    };
+    pb.finish_and_clear();
+    Ok((m, t0.elapsed().as_secs_f64(), name))
 }
