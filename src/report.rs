@@ -196,6 +196,9 @@ pub struct Table {
     /// lowest installed power, then lowest id) of every topology × gear count
     /// present; None where no design of that group is feasible.
     pub best: BTreeMap<(Topology, u32), Option<usize>>,
+    /// Per row, its values in `objectives`' columns (empty when infeasible):
+    /// what the ranking used, kept for the plots.
+    pub objective_values: Vec<Vec<f64>>,
 }
 
 /// `build_table_with` on the default objectives (mix kWh/h, installed kW).
@@ -253,21 +256,21 @@ pub fn build_table_with(
         speed_rows: speeds,
         hypervolume: None,
         best: BTreeMap::new(),
+        objective_values: Vec::new(),
     };
     let feasible: Vec<usize> = (0..table.rows.len())
         .filter(|&i| table.rows[i].feasible)
         .collect();
-    let points: Vec<Vec<f64>> = feasible
+    let feasible_rows: Vec<&Row> = feasible.iter().map(|&i| &table.rows[i]).collect();
+    let values = table.values(&feasible_rows, &columns);
+    let points: Vec<Vec<f64>> = values
         .iter()
-        .map(|&i| {
-            let rec = table.record(&table.rows[i]);
-            let values: Vec<f64> = columns
-                .iter()
-                .map(|&k| rec[k].parse().unwrap_or(f64::NAN))
-                .collect();
-            crate::objectives::ranked(objectives, &values)
-        })
+        .map(|values| crate::objectives::ranked(objectives, values))
         .collect();
+    table.objective_values = vec![Vec::new(); table.rows.len()];
+    for (&i, v) in feasible.iter().zip(values) {
+        table.objective_values[i] = v;
+    }
     table.hypervolume = crate::objectives::normalised_hypervolume(&points);
     let Table { rows, best, .. } = &mut table;
     let (rank, crowd) = crate::pareto::rank_and_crowding(&points);
@@ -331,6 +334,22 @@ impl Table {
     /// Whether some row is a hybrid: then the CSVs carry the hybrid columns.
     pub fn has_hybrids(&self) -> bool {
         self.hybrid_rows
+    }
+
+    /// The given columns of each row as numbers, as sweep.csv gives them
+    /// (NaN where a field is empty or not a number); rows formatted in parallel.
+    pub fn values(&self, rows: &[&Row], columns: &[usize]) -> Vec<Vec<f64>> {
+        use rayon::prelude::*;
+        rows.par_iter()
+            .with_min_len(256)
+            .map(|r| {
+                let rec = self.record(r);
+                columns
+                    .iter()
+                    .map(|&k| rec[k].parse().unwrap_or(f64::NAN))
+                    .collect()
+            })
+            .collect()
     }
 
     /// A row as its CSV fields (the header's order).
@@ -653,20 +672,12 @@ pub fn pareto_svg(table: &Table) -> String {
     let (w, h, ml, mr, mt, mb) = (860.0, 520.0, 70.0, 20.0, 40.0, 55.0);
     // x: the second objective, y: the first (by default installed kW and mix kWh/h).
     let (oy, ox) = (&table.objectives[0], &table.objectives[1]);
-    let header = table.header();
-    let at = |c: &str| header.iter().position(|h| h == c);
-    let (ky, kx) = (at(&oy.column), at(&ox.column));
-    let value = |rec: &[String], k: Option<usize>| -> f64 {
-        k.and_then(|k| rec[k].parse().ok()).unwrap_or(f64::NAN)
-    };
     let pts: Vec<(f64, f64, &Row)> = table
         .rows
         .iter()
-        .filter(|r| r.feasible)
-        .map(|r| {
-            let rec = table.record(r);
-            (value(&rec, kx), value(&rec, ky), r)
-        })
+        .zip(&table.objective_values)
+        .filter(|(r, v)| r.feasible && v.len() >= 2)
+        .map(|(r, v)| (v[1], v[0], r))
         .filter(|p| p.0.is_finite() && p.1.is_finite())
         .collect();
     let title = format!(
@@ -787,14 +798,33 @@ pub fn pareto_svg(table: &Table) -> String {
     out
 }
 
+/// Rows a batch of [`write_csv`] formats in parallel before writing them.
+const CSV_BATCH_ROWS: usize = 4096;
+
 fn write_csv(table: &Table, path: &Path, rows: &[&Row]) -> Result<()> {
+    use rayon::prelude::*;
     crate::io::write_atomic(path, |w| {
-        let mut csv = csv::Writer::from_writer(w);
+        let mut csv = csv::Writer::from_writer(&mut *w);
         csv.write_record(table.header())?;
-        for r in rows {
-            csv.write_record(table.record(r))?;
+        csv.flush()?;
+        drop(csv);
+        // Each piece is what one writer would emit for its rows: the same bytes.
+        for batch in rows.chunks(CSV_BATCH_ROWS) {
+            let pieces: Vec<Vec<u8>> = batch
+                .par_chunks(256)
+                .map(|part| {
+                    let mut csv = csv::Writer::from_writer(Vec::new());
+                    for r in part {
+                        csv.write_record(table.record(r))?;
+                    }
+                    csv.into_inner().map_err(|e| e.into_error())
+                })
+                .collect::<std::io::Result<_>>()?;
+            for p in pieces {
+                w.write_all(&p)?;
+            }
         }
-        csv.flush()
+        Ok(())
     })
 }
 

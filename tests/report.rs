@@ -653,3 +653,42 @@ fn the_study_plots_and_report_hold_their_series() {
         assert!(html.contains(&format!("<td>{}</td>", t.rows[*i].candidate.id)));
     }
 }
+
+/// sweep.csv is formatted in parallel batches; its bytes are what one CSV
+/// writer gives row after row, across batch and piece boundaries (5,000 rows
+/// in order, with infeasible reasons and non-round numbers).
+#[test]
+fn sweep_csv_in_parallel_batches_is_one_writers_bytes() {
+    let results: Vec<CandidateResult> = (0..5000)
+        .map(|i| {
+            let mut r = result(
+                ai(
+                    i,
+                    30.0 + (i % 15) as f64,
+                    50.0 + (i % 21) as f64,
+                    1 + (i % 2) as u32,
+                ),
+                10.0 + (i as f64).sqrt() / 7.0,
+            );
+            if i % 3 == 0 {
+                r.per_cycle[0].full_throttle_s = 10.0 + i as f64 / 9.0;
+                r.per_cycle[1].stall_s = 12.5;
+            }
+            r
+        })
+        .collect();
+    let t = build_table(results, &cycles(), &SimParams::default());
+    assert!(t.rows.iter().any(|r| r.infeasible_reason.contains(';')));
+    let dir = out_dir("batches");
+    write_outputs(&t, &dir).unwrap();
+    let mut one = csv::Writer::from_writer(Vec::new());
+    one.write_record(t.header()).unwrap();
+    for r in &t.rows {
+        one.write_record(t.record(r)).unwrap();
+    }
+    let want = one.into_inner().unwrap();
+    let got = std::fs::read(dir.join("sweep.csv")).unwrap();
+    assert_eq!(got.len(), want.len());
+    assert!(got == want, "sweep.csv differs from one writer's output");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -17,7 +17,7 @@ pub const AUTO_SOFTWARE_MIN_LANE_STEPS: f64 = 2e7;
 /// The calibration of `auto`: at most this many of the job's lanes, each for
 /// exactly this many steps, on both the CPU and the software adapter.
 pub const CALIBRATION_LANES: usize = 512;
-pub const CALIBRATION_STEPS: u32 = 3000;
+pub const CALIBRATION_STEPS: u32 = 1000;
 
 /// Runs estimated above this many lane-steps are refused unless the user
 /// asks for them (`--allow-large`): 11 × the full default sweep at the method
