@@ -419,6 +419,8 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
     );
 
     let t1 = Instant::now();
+    // Where the tables-and-files time goes (BENCHMARKS.md, "Full default sweep").
+    let mut ranked_s = 0.0;
     let staging = set.staging()?;
     let mut names: Vec<&str> = Vec::new();
     let table = if shard.is_some() {
@@ -436,6 +438,7 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
             &job.sim,
             &inputs.config.objectives.list(),
         )?;
+        ranked_s = t1.elapsed().as_secs_f64();
         let config_text = inputs.config.to_toml_string();
         tractor_sweep::report::write_outputs_with(&table, &staging, Some(&config_text))
             .with_context(|| format!("writing results to {}", a.out.display()))?;
@@ -450,6 +453,7 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
         ]);
         Some(table)
     };
+    let files_s = t1.elapsed().as_secs_f64();
     if let Some(e) = &gpu_error {
         run.backend_description.push_str(&format!(
             "; the GPU failed ({e}), {finished_on_cpu} lanes ran on the CPU"
@@ -475,6 +479,7 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
         },
         &names,
     )?;
+    let manifest_s = t1.elapsed().as_secs_f64();
     tractor_sweep::outset::fault("staged");
     set.commit()
         .with_context(|| format!("switching the new results into {}", a.out.display()))?;
@@ -512,8 +517,11 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
         ),
     }
     eprintln!(
-        "simulation {wall:.1} s, tables and files {:.2} s",
-        t1.elapsed().as_secs_f64()
+        "simulation {wall:.1} s, tables and files {:.2} s (ranking {ranked_s:.2} s, \
+         files {:.2} s, manifest and hashes {:.2} s)",
+        t1.elapsed().as_secs_f64(),
+        files_s - ranked_s,
+        manifest_s - files_s
     );
     match gpu_error {
         Some(e) => Err(anyhow::anyhow!(
