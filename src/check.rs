@@ -268,10 +268,7 @@ fn lane_feasible(m: &LaneMetrics, f: &Feasibility) -> bool {
 }
 
 fn near_threshold(a: &LaneMetrics, b: &LaneMetrics, f: &Feasibility, margin: f64) -> bool {
-    [a, b].iter().any(|m| {
-        (m.full_throttle_s - f.max_full_throttle_s).abs() <= margin
-            || (m.stall_s - f.max_stall_s).abs() <= margin
-    })
+    [a, b].iter().any(|m| f.threshold_distance_s(m) <= margin)
 }
 
 /// Compares GPU and CPU metrics of `lanes` (same order). With `cycles` (one

@@ -104,12 +104,7 @@ pub fn near_threshold_candidates(
         }
         let d = lanes
             .iter()
-            .flat_map(|m| {
-                [
-                    (m.full_throttle_s - feas.max_full_throttle_s).abs(),
-                    (m.stall_s - feas.max_stall_s).abs(),
-                ]
-            })
+            .map(|m| feas.threshold_distance_s(m))
             .fold(f64::INFINITY, f64::min);
         if d <= band_s {
             near.push((d, c));
@@ -193,10 +188,7 @@ pub fn compare_step(
             d_stall = d_stall.max((m.stall_s - r.stall_s).abs());
         }
     }
-    let near = |m: &LaneMetrics| {
-        (m.full_throttle_s - feas.max_full_throttle_s).abs() <= criteria.threshold_margin_s
-            || (m.stall_s - feas.max_stall_s).abs() <= criteria.threshold_margin_s
-    };
+    let near = |m: &LaneMetrics| feas.threshold_distance_s(m) <= criteria.threshold_margin_s;
     let (mut flips, mut outside, mut mix_max) = (0, 0, 0.0f64);
     for (m, r) in metrics.chunks(nc).zip(reference.chunks(nc)) {
         let fm = feasibility(m, cycles, feas).0;

@@ -51,6 +51,14 @@ impl Feasibility {
             max_stall_s: sim.max_stall_s,
         }
     }
+
+    /// How far a lane's full-throttle or stall time, whichever is nearer,
+    /// lies from its threshold (s).
+    pub fn threshold_distance_s(&self, m: &LaneMetrics) -> f64 {
+        (m.full_throttle_s - self.max_full_throttle_s)
+            .abs()
+            .min((m.stall_s - self.max_stall_s).abs())
+    }
 }
 
 /// Feasible when every cycle completed with full-throttle and stalled time at
@@ -919,10 +927,9 @@ pub fn near_threshold_line(table: &Table, dt_s: f64) -> Option<String> {
     let band = TIME_UNCERTAINTY_PER_STEP * dt_s;
     let f = &table.feasibility;
     let near_cycle = |r: &Row| {
-        r.per_cycle.iter().position(|m| {
-            (m.full_throttle_s - f.max_full_throttle_s).abs() <= band
-                || (m.stall_s - f.max_stall_s).abs() <= band
-        })
+        r.per_cycle
+            .iter()
+            .position(|m| f.threshold_distance_s(m) <= band)
     };
     let rows: Vec<(&Row, usize)> = table
         .rows

@@ -692,3 +692,16 @@ fn sweep_csv_in_parallel_batches_is_one_writers_bytes() {
     assert!(got == want, "sweep.csv differs from one writer's output");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The nearer of the full-throttle and stall times to its threshold.
+#[test]
+fn threshold_distance_is_the_nearer_of_the_two_times() {
+    let m = LaneMetrics {
+        full_throttle_s: 12.5,
+        stall_s: 9.0,
+        ..lane(1.0, 3600.0)
+    };
+    assert_eq!(LIMITS.threshold_distance_s(&m), 1.0);
+    let m = LaneMetrics { stall_s: 0.0, ..m };
+    assert_eq!(LIMITS.threshold_distance_s(&m), 2.5);
+}
