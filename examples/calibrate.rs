@@ -10,7 +10,10 @@
 //! The argument is the number of rounds (default 2). Environment:
 //! `SOLVE_TRANSPORT=1` also bisects the road's mean grade (slow);
 //! `SCAN_GRADES=g1,g2,… HILLS=h1,h2` prints the transport energy per km for
-//! those mean grades and hill grades; `DEBUG_TRANSPORT=1` prints the samples
+//! those mean grades and hill grades (`TRAILER_T=t` with another trailer);
+//! `SCAN_DRAFT=op:d1,d2,…` prints an operation's energy and mean throttle for
+//! those in-work drafts (kN; Table A6, docs/paper-comparison.md);
+//! `DEBUG_TRANSPORT=1` prints the samples
 //! where preprocessing's trailer draft differs from the synthesizer's by > 80 N.
 
 use tractor_sweep::config::Config;
@@ -78,6 +81,30 @@ fn field(spec: &mut OpSpec) -> &mut tractor_sweep::cycle::synth::FieldSpec {
     }
 }
 
+/// `SCAN_DRAFT=op:d1,d2,…`: energy and mean throttle of the paper's design per draft.
+fn scan_draft(w: &mut World, arg: &str) {
+    let (key, list) = arg.split_once(':').expect("SCAN_DRAFT=op:d1,d2,…");
+    let i = Operation::ALL
+        .iter()
+        .position(|o| o.key() == key)
+        .expect("an operation key");
+    for d in list.split(',').map(|x| x.parse::<f64>().unwrap()) {
+        let mut s = w.specs[i].clone();
+        field(&mut s).draft_kn = d;
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| w.eval(i, &s)));
+        match r {
+            Ok(m) => println!(
+                "{key} draft {d} kN: {:.3} kWh/ha, {:.2} h, mean throttle {:.1} %, full throttle {:.1} s",
+                m.energy_kwh / paper::area_ha(&s),
+                w.config.sim.battery_kwh / m.kwh_per_h(),
+                m.mean_throttle_pct,
+                m.full_throttle_s
+            ),
+            Err(_) => println!("{key} draft {d} kN: the recorded tractor cannot keep the mean speed"),
+        }
+    }
+}
+
 fn main() {
     let config = Config::default();
     let lib = Library::embedded().expect("maps");
@@ -126,6 +153,10 @@ fn main() {
         }
         return;
     }
+    if let Ok(arg) = std::env::var("SCAN_DRAFT") {
+        scan_draft(&mut w, &arg);
+        return;
+    }
     if let Ok(list) = std::env::var("SCAN_GRADES") {
         let hills: Vec<f64> = std::env::var("HILLS")
             .unwrap()
@@ -137,11 +168,15 @@ fn main() {
             if let OpKind::Road {
                 mean_grade,
                 hill_grades,
+                trailer_mass_kg,
                 ..
             } = &mut s.kind
             {
                 *mean_grade = g;
                 *hill_grades = (hills[0], hills[1]);
+                if let Ok(t) = std::env::var("TRAILER_T") {
+                    *trailer_mass_kg = t.parse::<f64>().unwrap() * 1e3;
+                }
             }
             let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| w.eval(4, &s)));
             match r {
@@ -270,12 +305,13 @@ fn main() {
                 OpKind::Road { mean_grade, .. } => format!("mean grade {mean_grade:.5}"),
             };
             println!(
-                "  {}: {loads}; {per}, {:.3} h, PTO share {:.3}, slip {:.4}, TE {:.4}",
+                "  {}: {loads}; {per}, {:.3} h, PTO share {:.3}, slip {:.4}, TE {:.4}, throttle {:.1} %",
                 spec.key,
                 battery / m.kwh_per_h(),
                 m.pto_kwh / m.energy_kwh,
                 0.5 * (m.mean_slip_front() + m.mean_slip_rear()),
-                m.eta_tractive()
+                m.eta_tractive(),
+                m.mean_throttle_pct
             );
         }
     }

@@ -542,6 +542,15 @@ fn validate_space_size(c: &Check, s: &SpaceConfig) -> Result<()> {
 fn validate_hybrid(c: &Check, h: &HybridParams) -> Result<()> {
     use crate::model::hybrid::battery::{parallel_strings, series_cells, ShepherdPack};
     c.above_to("hybrid.motor_kw", h.motor_kw, 0.0, 2000.0, "kW")?;
+    if h.motor_base_speed_rpm != 0.0 {
+        c.above_to(
+            "hybrid.motor_base_speed_rpm",
+            h.motor_base_speed_rpm,
+            0.0,
+            20000.0,
+            "rpm",
+        )?;
+    }
     let e = &h.engine;
     c.above_to("hybrid.engine.power_kw", e.power_kw, 0.0, 2000.0, "kW")?;
     c.above_to(

@@ -22,7 +22,7 @@ use crate::error::Result;
 use crate::maps::{Library, MachineType};
 use crate::model::drivetrain::PtoDrive;
 use crate::model::lane::{simulate, PreparedCycle, Vehicle};
-use crate::model::metrics::LaneMetrics;
+use crate::model::metrics::{HybridMetrics, LaneMetrics};
 use crate::space::{enumerate_with, Candidate, Topology};
 use std::f64::consts::PI;
 use std::fmt::Write as _;
@@ -178,15 +178,39 @@ pub fn prepared(cfg: &Config, lib: &Library) -> Result<(Vehicle, PreparedCycle, 
     Ok((veh, cycle, designs(cfg)))
 }
 
+/// The traction motor's rating as the lanes see it: the map's torque axis
+/// scaled to `motor_kw`, its speed axis to `motor_base_speed_rpm`.
+pub fn motor_rating(cfg: &Config, lib: &Library) -> String {
+    let h = &cfg.hybrid;
+    let meta = &lib.machine(h.motor_machine).motor.meta;
+    let s = if h.motor_base_speed_rpm > 0.0 {
+        h.motor_base_speed_rpm / meta.base_speed_rpm
+    } else {
+        1.0
+    };
+    let k = h.motor_kw / meta.reference_power_kw;
+    format!(
+        "Traction motor: {} kW, {:.0} N·m up to {:.0} rpm, n_max {:.0} rpm (the {} map's torque axis × {:.3}, \
+         speed axis × {:.3}; paper: 264 kW, 720 N·m, 3,500 rpm).",
+        h.motor_kw,
+        meta.max_torque_nm * k / s,
+        meta.base_speed_rpm * s,
+        meta.max_speed_rpm * s,
+        h.motor_machine,
+        k / s,
+        s
+    )
+}
+
 /// Table 2 of the paper beside this model's figures, improvements relative to
 /// the series AMT.
 pub fn table(results: &[(Candidate, LaneMetrics)]) -> String {
     let mut o = String::new();
     let _ = writeln!(
         o,
-        "| design | fuel kg (paper) | total energy MJ (paper) | vs series AMT (paper) | motor loss MJ (paper) | mean motor η % (paper) | final SOC | time s | rms speed error km/h |"
+        "| design | fuel kg (paper) | total energy MJ (paper) | vs series AMT (paper) | motor loss MJ (paper) | mean motor η % (paper) | motoring: loss MJ, η % | generating: loss MJ, η % | final SOC | time s | rms speed error km/h |"
     );
-    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|---|");
     let mj = |kwh: f64| kwh * 3.6;
     let base = results
         .iter()
@@ -208,18 +232,30 @@ pub fn table(results: &[(Candidate, LaneMetrics)]) -> String {
                 format!("{:.1}", p.4),
             )
         });
+        let (ml, me) = HybridMetrics::loss_and_efficiency(h.motoring_kwh());
+        let (gl, ge) = HybridMetrics::loss_and_efficiency(h.generating_kwh());
         let _ = writeln!(
             o,
-            "| {} | {:.2} ({pf}) | {:.1} ({pt}) | {rel} ({prel}) | {:.2} ({pl}) | {:.1} ({pe}) | {:.3} | {:.0} | {:.2} |",
+            "| {} | {:.2} ({pf}) | {:.1} ({pt}) | {rel} ({prel}) | {:.2} ({pl}) | {:.1} ({pe}) | {:.2}, {:.1} | {:.2}, {:.1} | {:.3} | {:.0} | {:.2} |",
             c.topology,
             h.fuel_kg,
             total,
             mj(h.motor_loss_kwh),
             100.0 * h.motor_mean_efficiency,
+            mj(ml),
+            100.0 * me,
+            mj(gl),
+            100.0 * ge,
             h.soc_final,
             m.time_s,
             m.rms_speed_error_kmh
         );
     }
+    let _ = writeln!(
+        o,
+        "\nMotor loss and mean motor η, as compared with the paper's Table 2: energy in − energy out and \
+         out / in over both directions (in: electric motoring + mechanical generating; out: mechanical \
+         motoring + electric generating). The two directions on their own beside them."
+    );
     o
 }

@@ -15,9 +15,10 @@ use crate::maps::MachineType;
 use crate::model::drivetrain::PtoDrive;
 use crate::model::lane::pto_mean_efficiency;
 use crate::model::metrics::LaneMetrics;
-use crate::report::{self, CycleInfo, MixMetrics};
+use crate::report::{self, CycleInfo, MixMetrics, Row, Table};
 use crate::space::{enumerate, Candidate, PowerRange, SpaceConfig, StepRange, Topology};
-use crate::sweep::{collect_results, Inputs};
+use crate::sweep::{collect_results, Inputs, Prepared};
+use std::collections::BTreeMap;
 use std::fmt::Write;
 
 /// Published per-operation figures for the paper's optimal design.
@@ -233,11 +234,78 @@ pub struct Best {
     pub total: usize,
 }
 
+/// Table A6: the mean throttle (%) of the paper's optimum of each topology ×
+/// gears (columns [`A6_GROUPS`]) per cycle.
+pub const TABLE_A6: [(&str, [f64; 4]); 5] = [
+    ("tillage", [66.1, 56.5, 65.9, 49.4]),
+    ("fertilizing", [14.7, 13.2, 14.8, 12.0]),
+    ("seed_drill", [34.0, 27.5, 34.4, 24.8]),
+    ("mowing", [12.2, 10.1, 12.0, 9.2]),
+    ("transport", [64.4, 66.6, 63.9, 66.9]),
+];
+/// Table A6's columns: AI1, AI2, CM1, CM2.
+pub const A6_GROUPS: [(Topology, u32); 4] = [
+    (Topology::AxleIndividual, 1),
+    (Topology::AxleIndividual, 2),
+    (Topology::CentralMotor, 1),
+    (Topology::CentralMotor, 2),
+];
+/// The AI2 column is the paper's design: within ± this many points, or a note.
+pub const A6_TOL_POINTS: f64 = 5.0;
+
+/// One cycle of Table A6 against the model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ThrottleRow {
+    pub cycle: String,
+    /// Table A6, per [`A6_GROUPS`] column, %.
+    pub paper: [f64; 4],
+    /// The model's paper design (AI2), %.
+    pub design: f64,
+    /// The model's best design of each group on the reduced grid, %.
+    pub best: [Option<f64>; 4],
+    pub notes: Vec<usize>,
+}
+
+impl ThrottleRow {
+    pub fn within(&self) -> bool {
+        (self.design - self.paper[1]).abs() <= A6_TOL_POINTS
+    }
+}
+
+/// Where the paper's design stands among the reduced grid's feasible designs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rank {
+    /// 1-based, by mix energy; None when the design is infeasible here.
+    pub rank: Option<usize>,
+    pub feasible: usize,
+    /// Its mix energy over the best feasible design's, − 1.
+    pub gap: f64,
+    pub infeasible_reason: String,
+}
+
+/// The measured causes of the model's optimum (docs/paper-comparison.md,
+/// "Why this model's optimum differs from the paper's").
+#[derive(Debug, Clone, PartialEq)]
+pub struct Causes {
+    /// Mix energy per 10 kW of installed power along the paper's family (AI,
+    /// 2 gears, step 1.6) for each machine type: (type, % per 10 kW, designs).
+    pub energy_per_10kw: Vec<(MachineType, f64, usize)>,
+    /// Best feasible AI2 design of each machine type: mix kWh/h and η_DE per cycle.
+    pub by_machine: Vec<(MachineType, Candidate, f64, Vec<(String, f64)>)>,
+    /// Why the designs of the grid fail: (reason, designs), most frequent first.
+    pub binding: Vec<(String, usize)>,
+    /// The overall best design's largest full-throttle time and its cycle.
+    pub best_margin: Option<(Candidate, String, f64)>,
+}
+
 /// Everything the comparison table shows.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Comparison {
     pub lines: Vec<Line>,
     pub best: Vec<Best>,
+    pub throttle: Vec<ThrottleRow>,
+    pub rank: Rank,
+    pub causes: Causes,
     pub pto_machine: MachineType,
     pub pto_rated_kw: f64,
     pub pto_mean_efficiency: f64,
@@ -263,6 +331,306 @@ fn mean_slip(m: &LaneMetrics) -> f64 {
     0.5 * (m.mean_slip_front() + m.mean_slip_rear())
 }
 
+/// Collects the rows; `target` follows [`CALIBRATION_TARGETS`].
+struct Lines(Vec<Line>);
+
+impl Lines {
+    #[allow(clippy::too_many_arguments)]
+    fn push(
+        &mut self,
+        quantity: String,
+        unit: &'static str,
+        paper: f64,
+        model: f64,
+        percent: bool,
+        tolerance: Tolerance,
+        notes: &[usize],
+    ) {
+        let target = CALIBRATION_TARGETS.iter().any(|t| quantity.starts_with(t));
+        self.0.push(Line {
+            quantity,
+            unit,
+            paper,
+            model,
+            percent,
+            tolerance,
+            notes: notes.to_vec(),
+            target,
+        })
+    }
+}
+
+const REL: Tolerance = Tolerance::Relative(REL_TOL);
+const ABS: Tolerance = Tolerance::Absolute(ABS_TOL);
+
+/// Table 3 and the text's per-operation figures for the paper's design.
+fn operation_lines(out: &mut Lines, cycles: &[CycleInfo], paper_m: &[LaneMetrics], battery: f64) {
+    let runtime = |m: &LaneMetrics| battery / m.kwh_per_h();
+    for t in [TILLAGE, FERTILIZING, SEEDING, MOWING, TRANSPORT] {
+        let Some((m, width)) = per_cycle(cycles, paper_m, t.key) else {
+            continue;
+        };
+        let (e_notes, r_notes): (&[usize], &[usize]) = match t.key {
+            "tillage" => (&[2], &[2]),
+            "fertilizing" => (&[3], &[3]),
+            "seed_drill" => (&[4], &[4]),
+            "transport" => (&[6], &[]),
+            _ => (&[], &[]),
+        };
+        let key = t.key;
+        if let (Some(p), Some(v)) = (t.kwh_per_ha, m.kwh_per_ha(width)) {
+            let q = format!("{key}: energy per area (Table 3)");
+            out.push(q, "kWh/ha", p, v, false, REL, e_notes);
+        }
+        if key == "fertilizing" {
+            let v = m.energy_kwh / (m.distance_m * FERTILIZER_WIDTH_A2_M / 1e4);
+            let q = "fertilizing: energy per area on Table A2's 25 m".to_string();
+            out.push(
+                q,
+                "kWh/ha",
+                t.kwh_per_ha.unwrap_or(f64::NAN),
+                v,
+                false,
+                REL,
+                &[3],
+            );
+        }
+        if let Some(p) = t.kwh_per_km {
+            let v = m.energy_kwh / (m.distance_m / 1e3);
+            let q = format!("{key}: energy per km (Table 3)");
+            out.push(q, "kWh/km", p, v, false, REL, e_notes);
+        }
+        if let Some(p) = t.runtime_h {
+            let q = format!("{key}: runtime on {battery} kWh");
+            out.push(q, "h", p, runtime(m), false, REL, r_notes);
+        }
+        if let Some(p) = t.pto_share {
+            let q = format!("{key}: PTO share of the energy");
+            out.push(q, "", p, m.pto_kwh / m.energy_kwh, true, ABS, &[5]);
+        }
+        if key == "tillage" {
+            let q = "tillage: mean slip".to_string();
+            out.push(q, "", TILLAGE_SLIP, mean_slip(m), true, ABS, &[]);
+            let q = "tillage: tractive efficiency".to_string();
+            out.push(q, "", TILLAGE_TE, m.eta_tractive(), true, ABS, &[]);
+        }
+    }
+}
+
+/// The mix, the PTO drive and Fig. 9's rows.
+fn mix_and_pto_lines(
+    out: &mut Lines,
+    inputs: &Inputs,
+    prepared: &Prepared,
+    paper_mix: &MixMetrics,
+    over_mix: &MixMetrics,
+) {
+    let battery = inputs.config.sim.battery_kwh;
+    let q = format!("reference mix: runtime on {battery} kWh");
+    out.push(q, "h", MIX_RUNTIME_H, paper_mix.runtime_h, false, REL, &[7]);
+    let q = "reference mix: drivetrain efficiency".to_string();
+    out.push(q, "", MIX_ETA_DE, paper_mix.eta_drivetrain, true, ABS, &[]);
+    let chosen = prepared.pto_machine;
+    let q = format!("PTO drive: rated power ({chosen} chosen, paper {PTO_MACHINE})");
+    out.push(q, "kW", PTO_KW, prepared.pto_rated_kw, false, REL, &[8]);
+    let q = format!("PTO drive: mean efficiency ({chosen} chosen)");
+    out.push(
+        q,
+        "",
+        PTO_ETA,
+        prepared.pto_mean_efficiency,
+        true,
+        ABS,
+        &[8],
+    );
+    for m in [MachineType::Psm, MachineType::Im] {
+        if m != chosen {
+            let other = PtoDrive::new(inputs.lib.machine(m), prepared.pto_rated_kw);
+            let eta = pto_mean_efficiency(&other, &inputs.demands);
+            let q = format!("PTO drive: mean efficiency of a {m} of the same size");
+            out.push(q, "", PTO_ETA, eta, true, ABS, &[8]);
+        }
+    }
+    let q = "Fig. 9: CM 220 kW, step 3: mix drivetrain efficiency".to_string();
+    out.push(
+        q,
+        "",
+        OVERSIZED_ETA_DE,
+        over_mix.eta_drivetrain,
+        true,
+        ABS,
+        &[9],
+    );
+}
+
+/// The best feasible design of every topology × gears of the grid.
+fn best_per_group(table: &Table) -> Vec<Best> {
+    table
+        .best
+        .iter()
+        .map(|(&(topology, gears), idx)| {
+            let of: Vec<_> = table
+                .rows
+                .iter()
+                .filter(|r| r.candidate.topology == topology && r.candidate.gears == gears)
+                .collect();
+            Best {
+                topology,
+                gears,
+                design: idx.map(|i| (table.rows[i].candidate, table.rows[i].mix)),
+                feasible: of.iter().filter(|r| r.feasible).count(),
+                total: of.len(),
+            }
+        })
+        .collect()
+}
+
+/// Table A6 against the paper's design and the grid's best of each group.
+fn throttle_rows(cycles: &[CycleInfo], paper_m: &[LaneMetrics], table: &Table) -> Vec<ThrottleRow> {
+    let best_row = |g: (Topology, u32)| table.best.get(&g).copied().flatten();
+    TABLE_A6
+        .iter()
+        .filter_map(|&(key, paper)| {
+            let i = cycles.iter().position(|c| c.name == key)?;
+            let notes = match key {
+                "tillage" => vec![10],
+                "seed_drill" => vec![11],
+                "transport" => vec![12],
+                _ => vec![],
+            };
+            Some(ThrottleRow {
+                cycle: key.to_string(),
+                paper,
+                design: paper_m[i].mean_throttle_pct,
+                best: A6_GROUPS
+                    .map(|g| best_row(g).map(|r| table.rows[r].per_cycle[i].mean_throttle_pct)),
+                notes,
+            })
+        })
+        .collect()
+}
+
+fn is_paper_design(c: &Candidate) -> bool {
+    let p = paper_design();
+    c.topology == p.topology
+        && c.machine_front == p.machine_front
+        && c.machine_rear == p.machine_rear
+        && c.gears == p.gears
+        && c.power_front_kw == p.power_front_kw
+        && c.power_rear_kw == p.power_rear_kw
+        && (c.gear_step - p.gear_step).abs() < 1e-9
+}
+
+/// Feasible rows by mix energy (then installed power, then id), as `best`.
+fn feasible_by_energy(table: &Table) -> Vec<&Row> {
+    let mut f: Vec<&Row> = table.rows.iter().filter(|r| r.feasible).collect();
+    f.sort_by(|a, b| {
+        a.mix
+            .energy_kwh_per_h
+            .total_cmp(&b.mix.energy_kwh_per_h)
+            .then(
+                a.candidate
+                    .installed_power_kw()
+                    .total_cmp(&b.candidate.installed_power_kw()),
+            )
+            .then(a.candidate.id.cmp(&b.candidate.id))
+    });
+    f
+}
+
+fn paper_rank(table: &Table) -> Rank {
+    let feasible = feasible_by_energy(table);
+    let row = table.rows.iter().find(|r| is_paper_design(&r.candidate));
+    let best = feasible
+        .first()
+        .map_or(f64::NAN, |r| r.mix.energy_kwh_per_h);
+    Rank {
+        rank: row.and_then(|r| {
+            feasible
+                .iter()
+                .position(|f| f.candidate.id == r.candidate.id)
+                .map(|i| i + 1)
+        }),
+        feasible: feasible.len(),
+        gap: row.map_or(f64::NAN, |r| r.mix.energy_kwh_per_h / best - 1.0),
+        infeasible_reason: row.map_or("not in the grid".into(), |r| r.infeasible_reason.clone()),
+    }
+}
+
+/// Least-squares slope of y over x.
+fn slope(points: &[(f64, f64)]) -> f64 {
+    let n = points.len() as f64;
+    let (mx, my) = points
+        .iter()
+        .fold((0.0, 0.0), |a, p| (a.0 + p.0 / n, a.1 + p.1 / n));
+    let sxy: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = points.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+fn causes(table: &Table) -> Causes {
+    let p = paper_design();
+    let family = |m: MachineType| {
+        let rows: Vec<&Row> = table
+            .rows
+            .iter()
+            .filter(|r| r.feasible && r.candidate.topology == p.topology && r.candidate.gears == 2)
+            .filter(|r| {
+                r.candidate.machine_front == m && (r.candidate.gear_step - 1.6).abs() < 1e-9
+            })
+            .collect();
+        let pts: Vec<(f64, f64)> = rows
+            .iter()
+            .map(|r| (r.candidate.installed_power_kw(), r.mix.energy_kwh_per_h))
+            .collect();
+        let mean = pts.iter().map(|p| p.1).sum::<f64>() / pts.len() as f64;
+        (m, 100.0 * 10.0 * slope(&pts) / mean, pts.len())
+    };
+    let machines = [MachineType::Psm, MachineType::Im];
+    let feasible = feasible_by_energy(table);
+    let by_machine = machines
+        .iter()
+        .filter_map(|&m| {
+            let r = feasible.iter().find(|r| {
+                r.candidate.topology == p.topology
+                    && r.candidate.gears == 2
+                    && r.candidate.machine_front == m
+            })?;
+            let etas = (r.per_cycle.iter().zip(&table.cycles))
+                .map(|(m, c)| (c.name.clone(), m.eta_drivetrain()))
+                .collect();
+            Some((m, r.candidate, r.mix.energy_kwh_per_h, etas))
+        })
+        .collect();
+    let mut counts: BTreeMap<String, usize> = BTreeMap::new();
+    for r in table.rows.iter().filter(|r| !r.feasible) {
+        for reason in r.infeasible_reason.split("; ") {
+            *counts.entry(report::reason_kind(reason)).or_default() += 1;
+        }
+    }
+    let mut binding: Vec<(String, usize)> = counts.into_iter().collect();
+    binding.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+    let best_margin = feasible.first().map(|r| {
+        let (i, m) = r
+            .per_cycle
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.full_throttle_s.total_cmp(&b.1.full_throttle_s))
+            .expect("a cycle");
+        (r.candidate, table.cycles[i].name.clone(), m.full_throttle_s)
+    });
+    Causes {
+        energy_per_10kw: machines
+            .iter()
+            .map(|&m| family(m))
+            .filter(|f| f.2 > 1)
+            .collect(),
+        by_machine,
+        binding,
+        best_margin,
+    }
+}
+
 /// Runs the designs (CPU, deterministic) and builds the rows.
 pub fn compare(inputs: &Inputs) -> Comparison {
     let prepared = inputs.prepare();
@@ -284,211 +652,30 @@ pub fn compare(inputs: &Inputs) -> Comparison {
         sim,
     );
 
-    let mut lines = Vec::new();
-    let rel = Tolerance::Relative(REL_TOL);
-    let abs = Tolerance::Absolute(ABS_TOL);
-    let mut push =
-        |quantity: String, unit, paper: f64, model: f64, percent, tolerance, notes: &[usize]| {
-            lines.push(Line {
-                quantity: quantity.clone(),
-                unit,
-                paper,
-                model,
-                percent,
-                tolerance,
-                notes: notes.to_vec(),
-                target: CALIBRATION_TARGETS.iter().any(|t| quantity.starts_with(t)),
-            })
-        };
-    let runtime = |m: &LaneMetrics| battery / m.kwh_per_h();
-    for t in [TILLAGE, FERTILIZING, SEEDING, MOWING, TRANSPORT] {
-        let Some((m, width)) = per_cycle(&cycles, paper_m, t.key) else {
-            continue;
-        };
-        let (e_notes, r_notes): (&[usize], &[usize]) = match t.key {
-            "tillage" => (&[2], &[2]),
-            "fertilizing" => (&[3], &[3]),
-            "seed_drill" => (&[4], &[4]),
-            "transport" => (&[6], &[]),
-            _ => (&[], &[]),
-        };
-        if let (Some(p), Some(v)) = (t.kwh_per_ha, m.kwh_per_ha(width)) {
-            push(
-                format!("{}: energy per area (Table 3)", t.key),
-                "kWh/ha",
-                p,
-                v,
-                false,
-                rel,
-                e_notes,
-            );
-        }
-        if t.key == "fertilizing" {
-            let v = m.energy_kwh / (m.distance_m * FERTILIZER_WIDTH_A2_M / 1e4);
-            push(
-                "fertilizing: energy per area on Table A2's 25 m".into(),
-                "kWh/ha",
-                t.kwh_per_ha.unwrap_or(f64::NAN),
-                v,
-                false,
-                rel,
-                &[3],
-            );
-        }
-        if let Some(p) = t.kwh_per_km {
-            push(
-                format!("{}: energy per km (Table 3)", t.key),
-                "kWh/km",
-                p,
-                m.energy_kwh / (m.distance_m / 1e3),
-                false,
-                rel,
-                e_notes,
-            );
-        }
-        if let Some(p) = t.runtime_h {
-            push(
-                format!("{}: runtime on {battery} kWh", t.key),
-                "h",
-                p,
-                runtime(m),
-                false,
-                rel,
-                r_notes,
-            );
-        }
-        if let Some(p) = t.pto_share {
-            push(
-                format!("{}: PTO share of the energy", t.key),
-                "",
-                p,
-                m.pto_kwh / m.energy_kwh,
-                true,
-                abs,
-                &[5],
-            );
-        }
-        if t.key == "tillage" {
-            push(
-                "tillage: mean slip".into(),
-                "",
-                TILLAGE_SLIP,
-                mean_slip(m),
-                true,
-                abs,
-                &[],
-            );
-            push(
-                "tillage: tractive efficiency".into(),
-                "",
-                TILLAGE_TE,
-                m.eta_tractive(),
-                true,
-                abs,
-                &[],
-            );
-        }
-    }
-    let mix = report::mix(paper_m, &cycles, battery);
-    push(
-        format!("reference mix: runtime on {battery} kWh"),
-        "h",
-        MIX_RUNTIME_H,
-        mix.runtime_h,
-        false,
-        rel,
-        &[7],
-    );
-    push(
-        "reference mix: drivetrain efficiency".into(),
-        "",
-        MIX_ETA_DE,
-        mix.eta_drivetrain,
-        true,
-        abs,
-        &[],
-    );
-    push(
-        format!(
-            "PTO drive: rated power ({} chosen, paper {})",
-            prepared.pto_machine, PTO_MACHINE
-        ),
-        "kW",
-        PTO_KW,
-        prepared.pto_rated_kw,
-        false,
-        rel,
-        &[8],
-    );
-    push(
-        format!(
-            "PTO drive: mean efficiency ({} chosen)",
-            prepared.pto_machine
-        ),
-        "",
-        PTO_ETA,
-        prepared.pto_mean_efficiency,
-        true,
-        abs,
-        &[8],
-    );
-    for m in [MachineType::Psm, MachineType::Im] {
-        if m != prepared.pto_machine {
-            let other = PtoDrive::new(inputs.lib.machine(m), prepared.pto_rated_kw);
-            push(
-                format!("PTO drive: mean efficiency of a {m} of the same size"),
-                "",
-                PTO_ETA,
-                pto_mean_efficiency(&other, &inputs.demands),
-                true,
-                abs,
-                &[8],
-            );
-        }
-    }
+    let mut lines = Lines(Vec::new());
+    operation_lines(&mut lines, &cycles, paper_m, battery);
+    let paper_mix = report::mix(paper_m, &cycles, battery);
     let over_mix = report::mix(over_m, &cycles, battery);
-    push(
-        "Fig. 9: CM 220 kW, step 3: mix drivetrain efficiency".into(),
-        "",
-        OVERSIZED_ETA_DE,
-        over_mix.eta_drivetrain,
-        true,
-        abs,
-        &[9],
-    );
-    let mut best = Vec::new();
-    for (&(topology, gears), idx) in &table.best {
-        let of: Vec<_> = table
-            .rows
-            .iter()
-            .filter(|r| r.candidate.topology == topology && r.candidate.gears == gears)
-            .collect();
-        best.push(Best {
-            topology,
-            gears,
-            design: idx.map(|i| (table.rows[i].candidate, table.rows[i].mix)),
-            feasible: of.iter().filter(|r| r.feasible).count(),
-            total: of.len(),
-        });
-    }
+    mix_and_pto_lines(&mut lines, inputs, &prepared, &paper_mix, &over_mix);
+    let best = best_per_group(&table);
     let best_cm = best
         .iter()
         .filter(|b| b.topology == Topology::CentralMotor)
         .filter_map(|b| b.design)
         .min_by(|a, b| a.1.energy_kwh_per_h.total_cmp(&b.1.energy_kwh_per_h));
     if let Some((_, m)) = best_cm {
-        push(
-            "Fig. 9: best CM (reduced grid): mix drivetrain efficiency".into(),
-            "",
-            BEST_CM_ETA_DE,
-            m.eta_drivetrain,
-            true,
-            abs,
-            &[9],
-        );
+        let q = "Fig. 9: best CM (reduced grid): mix drivetrain efficiency".to_string();
+        lines.push(q, "", BEST_CM_ETA_DE, m.eta_drivetrain, true, ABS, &[9]);
     }
+    let pto = PtoDrive::new(
+        inputs.lib.machine(prepared.pto_machine),
+        prepared.pto_rated_kw,
+    );
     Comparison {
-        lines,
+        lines: lines.0,
+        throttle: throttle_rows(&cycles, paper_m, &table),
+        rank: paper_rank(&table),
+        causes: causes(&table),
         best,
         pto_machine: prepared.pto_machine,
         pto_rated_kw: prepared.pto_rated_kw,
@@ -498,10 +685,6 @@ pub fn compare(inputs: &Inputs) -> Comparison {
             .iter()
             .filter(|d| d.pto_torque_nm.iter().any(|&t| t > 0.0))
             .map(|d| {
-                let pto = PtoDrive::new(
-                    inputs.lib.machine(prepared.pto_machine),
-                    prepared.pto_rated_kw,
-                );
                 (
                     d.name.clone(),
                     pto_mean_efficiency(&pto, std::slice::from_ref(d)),
@@ -528,10 +711,12 @@ fn fmt_value(v: f64, percent: bool, unit: &str) -> String {
 }
 
 /// The notes: how each inconsistency of the paper was resolved.
-pub const NOTES: [&str; 9] = [
-    "Tolerances (issue 13): ±10 % on energies, runtimes and the PTO size; ±3 points on shares, slip and efficiencies. \
-     The cycles are calibrated stand-ins for the paper's unpublished recordings (cycles/README.md, \"Calibration\"): only \
-     their loads (draft, PTO power, the road's grade) were solved for, never the model, the maps or the feasibility rule.",
+pub const NOTES: [&str; 12] = [
+    "Tolerances (issue 13): ±10 % on energies, runtimes and the PTO size; ±3 points on shares, slip and efficiencies; \
+     ±5 points on Table A6's mean throttle. The cycles are calibrated stand-ins for the paper's recordings (published since \
+     as the TUM Agricultural Load Cycles, doi 10.5281/zenodo.14619787; cycles/README.md, \"Calibration\"): only their \
+     loads (draft and its fluctuation, PTO power, the road's grade) were solved for, never the model, the maps or the \
+     feasibility rule.",
     "Tillage: 26.66 kWh/ha (Table 3) and 1.4 h (text) disagree by 11 % (26.66 kWh/ha on 3 m at the cycle's pace is about \
      80 kW, 1.25 h). Rule: two figures less than 20 % apart are both met within ±10 %; the draft was solved for the \
      geometric mean of the two energies.",
@@ -562,9 +747,190 @@ pub const NOTES: [&str; 9] = [
      80 kW in work): below the paper's 76 % for both machine types, an open difference.",
     "Fig. 9: the paper compares its oversized CM (220 kW, gear step 3, 71.6 %) with an efficient CM at 82 %; the model's \
      efficient CM is the best CM of the reduced grid. The figure does not give the machine type: IM, as the optimum.",
+    "Table A6, tillage: the mean throttle follows the force in work over the drive's force at that speed \
+     (throttle = F/F_max below base speed, where the disc harrow works), and the force in work is what Table 3's energy \
+     fixes: at the lower edge of Table 3's band (24.1 kWh/ha, draft 18.5 kN) the paper's design is still at 62.0 % \
+     (`SCAN_DRAFT=tillage:18.5,18.8,19.43 cargo run --release --example calibrate`). 56.5 % needs 10–15 % more \
+     force capacity at the same force than this model's maps and ratios give, which no load can change. Rule: Table 3 (both \
+     figures) wins; the row is outside.",
+    "Table A6, seed drill: 29.67 kWh/ha with a 38 % PTO share fixes the traction force in work (the draft and the rolling \
+     resistance on CI 450 kPa), at which the paper's design runs at 55 % throttle in gear 1 and 44 % over the cycle; \
+     with 17 % less draft (27.5 kWh/ha, −7 %) it is at 39 % (`SCAN_DRAFT=seed_drill:11,12,13.2 cargo run --release --example \
+     calibrate`). 27.5 % would need 60 % more force capacity. The text's runtime of 2.4 h (37 % less energy, note 4) agrees with Table A6, Table 3 with neither; Table 3 \
+     stays the target (it is the paper's table of results), and both other figures are outside.",
+    "Table A6, transport: on the road the drive runs above base speed, where the throttle is the power asked over the \
+     power the motors have. The recorded tractor gives at most 104 kW × (1 − 0.137) × 0.85 = 76 kW at the wheels \
+     (every sample within its rating, docs/model.md §5); the paper's 145 kW of motors give 139 kW there, so no recording \
+     of that tractor can ask more than 55 % for long (this cycle: 51 %, the cruise at 56 %). 66.6 % would need a tractor \
+     of about 125 kW. The trailer stays at 10.6 t: with Table 1's 13 t the recorded tractor cannot keep 28.7 km/h on a \
+     road steep enough for 2.88 kWh/km (at most 2.57 kWh/km, at a mean grade of 0.95 %; `TRAILER_T=13 \
+     SCAN_GRADES=0.008,0.0095,0.01 HILLS=0.0015,0.0005 cargo run --release --example calibrate`).",
 ];
 
 impl Comparison {
+    /// Table A6 against the model, and the rank of the paper's design.
+    fn throttle_section(&self, s: &mut String) {
+        let _ = writeln!(
+            s,
+            "\n## Mean throttle (Table A6)\n\n\
+             The paper's Table A6 gives the mean throttle of its optimum of each topology × gears per cycle; its AI2 \
+             column is the paper's design, the row to match (±{A6_TOL_POINTS} points, or a note). The other columns are \
+             beside the model's best design of that group on the reduced grid (below), for information.\n"
+        );
+        let _ = writeln!(
+            s,
+            "| cycle | paper AI2 | paper's design | difference | within | notes | AI1 paper / best | CM1 paper / best | CM2 paper / best |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+        let cell = |p: f64, m: Option<f64>| match m {
+            Some(m) => format!("{p:.1} / {m:.1} %"),
+            None => format!("{p:.1} / – %"),
+        };
+        for r in &self.throttle {
+            let notes: Vec<String> = r.notes.iter().map(|n| n.to_string()).collect();
+            let _ = writeln!(
+                s,
+                "| {} | {:.1} % | {:.1} % | {:+.1} points | {} | {} | {} | {} | {} |",
+                r.cycle,
+                r.paper[1],
+                r.design,
+                r.design - r.paper[1],
+                if r.within() { "yes" } else { "no" },
+                notes.join(", "),
+                cell(r.paper[0], r.best[0]),
+                cell(r.paper[2], r.best[2]),
+                cell(r.paper[3], r.best[3]),
+            );
+        }
+        let k = &self.rank;
+        let _ = match k.rank {
+            Some(rank) => writeln!(
+                s,
+                "\nThe paper's design ranks {rank} of the {} feasible designs of the reduced grid by mix energy, \
+                 {:+.1} % above the best.",
+                k.feasible,
+                100.0 * k.gap
+            ),
+            None => writeln!(
+                s,
+                "\nThe paper's design is not feasible on these cycles: {}.",
+                k.infeasible_reason
+            ),
+        };
+    }
+
+    /// The best design per topology × gears of the reduced grid.
+    fn best_section(&self, s: &mut String) {
+        let _ = writeln!(
+        s,
+        "\n## Best design per topology × gears (reduced grid)\n\n\
+         Lowest reference-mix energy among the feasible designs of a reduced grid of Table 2 \
+         ({} designs: PSM and IM; AI front 30–90 kW and rear 55–145 kW in steps of 15 kW; CM 70–220 kW in \
+         steps of 15 kW; 1 or 2 gears, gear step 1.0–2.8 in steps of 0.3; it contains the paper's design). \
+         The paper's optimum over the full grid is its AI design above (mix η_DE 83.3 %).\n",
+        self.grid_designs
+    );
+        let _ = writeln!(
+            s,
+            "| topology | gears | design | mix kWh/h | mix runtime | mix η_DE | feasible |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+        for b in &self.best {
+            match &b.design {
+                Some((c, m)) => {
+                    let _ = writeln!(
+                        s,
+                        "| {} | {} | {} | {:.2} | {:.2} h | {:.1} % | {} of {} |",
+                        b.topology,
+                        b.gears,
+                        c.describe(),
+                        m.energy_kwh_per_h,
+                        m.runtime_h,
+                        100.0 * m.eta_drivetrain,
+                        b.feasible,
+                        b.total
+                    );
+                }
+                None => {
+                    let _ = writeln!(
+                        s,
+                        "| {} | {} | none feasible | – | – | – | 0 of {} |",
+                        b.topology, b.gears, b.total
+                    );
+                }
+            }
+        }
+    }
+
+    /// The measured causes of the model's optimum.
+    fn causes_section(&self, s: &mut String) {
+        let c = &self.causes;
+        let _ = writeln!(
+            s,
+            "\n## Why this model's optimum differs from the paper's\n\n\
+             Measured on the reduced grid above, on the stand-in cycles (regenerated with this file).\n"
+        );
+        let slopes: Vec<String> = c
+            .energy_per_10kw
+            .iter()
+            .map(|(m, pct, n)| format!("{m} {pct:+.2} % ({n} designs)"))
+            .collect();
+        let fails: Vec<String> = c.binding.iter().map(|(r, n)| format!("{r} {n}")).collect();
+        let _ = writeln!(
+            s,
+            "- **Feasibility decides, not efficiency.** Along the paper's family (AI, 2 gears, step 1.6) the mix \
+             energy changes per 10 kW of installed power by {} (least squares over the feasible designs): a larger \
+             drive is not more efficient here, so the lowest-energy design is the smallest that passes the \
+             feasibility rule. The grid's designs fail on (designs): {}.",
+            slopes.join(", "),
+            fails.join("; ")
+        );
+        if let Some((cand, cycle, t)) = &c.best_margin {
+            let _ = writeln!(
+                s,
+                "- **The best design sits on that edge**: {} is at full throttle for {t:.1} s in {cycle} (the \
+                 threshold is 10 s). The draft peaks of the disc harrow (docs/model.md §5) set the edge, so the \
+                 optimum needs a gear step that gives force at low speed as much as power.",
+                cand.describe()
+            );
+        }
+        for (m, cand, kwh, etas) in &c.by_machine {
+            let per: Vec<String> = etas
+                .iter()
+                .map(|(n, e)| format!("{n} {:.1} %", 100.0 * e))
+                .collect();
+            let _ = writeln!(
+                s,
+                "- **{m}**: best feasible AI 2-gear design {}, {kwh:.2} kWh/h; drivetrain efficiency {}.",
+                cand.describe(),
+                per.join(", ")
+            );
+        }
+        let group = |t: Topology, g: u32| {
+            self.best
+                .iter()
+                .find(|b| b.topology == t && b.gears == g)
+                .and_then(|b| b.design.map(|d| d.1.energy_kwh_per_h))
+        };
+        for t in [Topology::AxleIndividual, Topology::CentralMotor] {
+            if let (Some(one), Some(two)) = (group(t, 1), group(t, 2)) {
+                let _ = writeln!(
+                    s,
+                    "- **What the second gear buys ({t})**: {:+.2} % mix energy against the best single-speed \
+                     design, and the feasible designs of the table above.",
+                    100.0 * (two / one - 1.0)
+                );
+            }
+        }
+        let _ = writeln!(
+            s,
+            "- **The paper's reasons**: it finds larger machines for their efficiency and for the transport's \
+             accelerations. In this model energy does not fall with size (first point), and transport limits only \
+             the smallest designs: a recording of a 104 kW tractor cannot ask more of a 145 kW drive on the road \
+             (note 12)."
+        );
+    }
+
     /// The Markdown of docs/paper-comparison.md.
     pub fn to_markdown(&self) -> String {
         let mut s = String::new();
@@ -620,45 +986,9 @@ impl Comparison {
                 notes.join(", ")
             );
         }
-        let _ = writeln!(
-            s,
-            "\n## Best design per topology × gears (reduced grid)\n\n\
-             Lowest reference-mix energy among the feasible designs of a reduced grid of Table 2 \
-             ({} designs: PSM and IM; AI front 30–90 kW and rear 55–145 kW in steps of 15 kW; CM 70–220 kW in \
-             steps of 15 kW; 1 or 2 gears, gear step 1.0–2.8 in steps of 0.3; it contains the paper's design). \
-             The paper's optimum over the full grid is its AI design above (mix η_DE 83.3 %).\n",
-            self.grid_designs
-        );
-        let _ = writeln!(
-            s,
-            "| topology | gears | design | mix kWh/h | mix runtime | mix η_DE | feasible |"
-        );
-        let _ = writeln!(s, "|---|---|---|---|---|---|---|");
-        for b in &self.best {
-            match &b.design {
-                Some((c, m)) => {
-                    let _ = writeln!(
-                        s,
-                        "| {} | {} | {} | {:.2} | {:.2} h | {:.1} % | {} of {} |",
-                        b.topology,
-                        b.gears,
-                        c.describe(),
-                        m.energy_kwh_per_h,
-                        m.runtime_h,
-                        100.0 * m.eta_drivetrain,
-                        b.feasible,
-                        b.total
-                    );
-                }
-                None => {
-                    let _ = writeln!(
-                        s,
-                        "| {} | {} | none feasible | – | – | – | 0 of {} |",
-                        b.topology, b.gears, b.total
-                    );
-                }
-            }
-        }
+        self.throttle_section(&mut s);
+        self.best_section(&mut s);
+        self.causes_section(&mut s);
         let _ = writeln!(s, "\n## Notes\n");
         for (i, n) in NOTES.iter().enumerate() {
             let _ = writeln!(s, "{}. {n}", i + 1);

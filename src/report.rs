@@ -1064,7 +1064,7 @@ pub fn summary(table: &Table, battery_kwh: f64) -> String {
 }
 
 /// "transport: full throttle 35.2 s > 10 s" → "transport: full throttle".
-fn reason_kind(reason: &str) -> String {
+pub(crate) fn reason_kind(reason: &str) -> String {
     match reason.split_once(": ") {
         Some((cycle, what)) => {
             let end = what

@@ -22,6 +22,11 @@ impl SplitMix64 {
     pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.next_f64()
     }
+    /// Standard normal (Box–Muller, one of the pair; 1 − u keeps the log finite).
+    pub fn normal(&mut self) -> f64 {
+        let r = (-2.0 * (1.0 - self.next_f64()).ln()).sqrt();
+        r * (2.0 * std::f64::consts::PI * self.next_f64()).cos()
+    }
     /// Uniform in 0..n (n > 0), by rejection so it has no modulo bias.
     pub fn below(&mut self, n: u64) -> u64 {
         let zone = u64::MAX - u64::MAX % n;
@@ -46,5 +51,18 @@ mod tests {
         assert_eq!(r.next_u64(), 0x6E78_9E6A_A1B9_65F4);
         let mut r = SplitMix64::new(7);
         assert!((0..1000).all(|_| r.below(3) < 3));
+    }
+
+    #[test]
+    fn normal_has_unit_moments() {
+        let mut r = SplitMix64::new(11);
+        let n = 200_000;
+        let z: Vec<f64> = (0..n).map(|_| r.normal()).collect();
+        let mean = z.iter().sum::<f64>() / n as f64;
+        let var = z.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64;
+        // standard errors: 1/√n = 0.0022 for the mean, √(2/n) = 0.0032 for the variance
+        assert!(mean.abs() < 0.01, "{mean}");
+        assert!((var - 1.0).abs() < 0.015, "{var}");
+        assert!(z.iter().all(|x| x.is_finite()));
     }
 }

@@ -309,6 +309,82 @@ pub fn run(cfg: &Config, lib: &Library) -> Result<Vec<CaseResult>> {
     Ok(out)
 }
 
+/// The motion resistance ratio ρ that the paper's tractive efficiency implies
+/// on a level, steady run with its Magic Formula set as the gross traction
+/// ratio: TE = κ/(κ + ρ)·(1 − s), κ = draft/(m·g), GT(s) = κ + ρ. None
+/// where the paper gives no TE or the set cannot carry the draft.
+pub fn implied_motion_resistance(case: &Case, cfg: &Config, draft_n: f64) -> Option<f64> {
+    let te = case.paper_te_pct()? / 100.0;
+    let set = cfg
+        .sim
+        .tire
+        .for_cycle(&case.name())
+        .magic_formula
+        .coefficients();
+    let kappa = draft_n / (cfg.tractor.mass_kg * G);
+    let gt = |s: f64| crate::model::tire::magic_formula_ratio(s, set.b, set.c, set.d, set.e);
+    // GT rises on [0, 0.5] for the published sets; bisection for its inverse
+    let slip_for = |y: f64| -> Option<f64> {
+        let (mut lo, mut hi) = (0.0, 0.5);
+        if gt(hi) < y {
+            return None;
+        }
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if gt(mid) < y {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        Some(0.5 * (lo + hi))
+    };
+    let te_at = |rho: f64| slip_for(kappa + rho).map(|s| kappa / (kappa + rho) * (1.0 - s));
+    // TE falls as ρ rises: bisection on [0, 0.3]
+    let (mut lo, mut hi) = (0.0, 0.3);
+    if te_at(lo)? < te {
+        return None;
+    }
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        match te_at(mid) {
+            Some(t) if t > te => lo = mid,
+            _ => hi = mid,
+        }
+    }
+    Some(0.5 * (lo + hi))
+}
+
+/// This model's motion resistance ratio on a case (Brixius ρ at the static
+/// wheel load, the case's cone index and the run's mean slip).
+pub fn model_motion_resistance(case: &Case, cfg: &Config, slip: f64) -> f64 {
+    let t = &cfg.tractor;
+    let load = t.mass_kg * G / 4.0;
+    let bn = mobility_number(case.soil.cone_index_kpa() * 1e3, &t.rear_tire, load);
+    motion_resistance_ratio(bn, slip, &cfg.sim.soil)
+}
+
+/// The hard-soil lines under the table: the ρ the paper's TE implies against
+/// this model's, and why its Tables 4 and 5 cannot both hold.
+pub fn motion_resistance_notes(results: &[CaseResult], cfg: &Config) -> String {
+    let mut s = String::new();
+    for r in results.iter().filter(|r| r.case.soil == Soil::Hard) {
+        let Some(rho) = implied_motion_resistance(&r.case, cfg, r.draft_kn * 1e3) else {
+            continue;
+        };
+        let slip = r.plain.mean_slip.iter().sum::<f64>() / 4.0;
+        let _ = writeln!(
+            s,
+            "- {}: the paper's TE implies a motion resistance ratio ρ = {rho:.3} with its hard Magic \
+             Formula set; this model applies {:.3} (Brixius at CI {} kPa and the run's slip).",
+            r.case.name(),
+            model_motion_resistance(&r.case, cfg, slip),
+            r.case.soil.cone_index_kpa()
+        );
+    }
+    s
+}
+
 fn pct(x: f64) -> String {
     format!("{:.1}", 100.0 * x)
 }

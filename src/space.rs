@@ -336,6 +336,11 @@ impl Candidate {
             out_ratio,
             set,
             eta_axle,
+            motor_speed_scale: if hp.motor_base_speed_rpm > 0.0 {
+                hp.motor_base_speed_rpm / maps.motor.meta.base_speed_rpm
+            } else {
+                1.0
+            },
         };
         (unit, h)
     }

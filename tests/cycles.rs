@@ -273,8 +273,9 @@ fn synthesized_cycles_match_the_tables() {
                 // the recorded draft column is the truth
                 let col: Vec<f64> = rec.samples.iter().map(|x| x.rear_draft_kn * 1e3).collect();
                 assert!((in_work_mean(rec, &col) - draft).abs() < 1.0);
-                // fluctuation bounded by the table's ± (tillage 15 %) about the level in
-                // the passes (the median; the mean has the start from rest in it)
+                // the fluctuation of the spec about the level in the passes (the
+                // median; the mean has the start from rest in it): one path over a
+                // few correlation lengths, so its spread is the spec's within a wide band
                 let mut in_pass: Vec<f64> = (0..rec.samples.len())
                     .filter(|&i| rec.samples[i].hitch_in_work)
                     .map(|i| s.truth_draft_n[i])
@@ -282,9 +283,19 @@ fn synthesized_cycles_match_the_tables() {
                 in_pass.sort_by(f64::total_cmp);
                 let median = in_pass[in_pass.len() / 2];
                 let max = in_pass[in_pass.len() - 1];
-                assert!(median < 1.07 * draft, "{key}: median {median}");
-                assert!(max <= median * (1.0 + f.draft_fluct + 0.01), "{key}: {max}");
-                assert!(max >= median * (1.0 + 0.7 * f.draft_fluct), "{key}: {max}");
+                let cv = f.draft_var.cv;
+                let q = |p: f64| in_pass[(p * (in_pass.len() - 1) as f64) as usize];
+                // the interquartile range of a normal path is 1.35 σ
+                let spread = (q(0.75) - q(0.25)) / (1.35 * median);
+                assert!(
+                    (median / draft - 1.0).abs() < 0.07,
+                    "{key}: median {median}"
+                );
+                assert!(
+                    spread > 0.5 * cv && spread < 1.5 * cv,
+                    "{key}: spread {spread}, cv {cv}"
+                );
+                assert!(max >= median * (1.0 + 1.5 * cv), "{key}: peak {max}");
                 let pto = in_work_mean(rec, &s.truth_pto_power_w);
                 match f.pto {
                     Some((kw, rpm)) => {

@@ -4,6 +4,8 @@
 //! closes, the SOC stays in its window, runs are bit-identical, and a sweep
 //! writes the hybrid columns.
 
+mod common;
+
 use tractor_sweep::hybrid_scenario as hs;
 use tractor_sweep::maps::Library;
 use tractor_sweep::model::metrics::LaneMetrics;
@@ -132,15 +134,92 @@ fn soc_stays_in_its_window_and_mode_times_add_up() {
             h.soc_final
         );
         assert_eq!(h.soc_initial, b.soc_initial);
+        // cut at the cycle's end like every other integral
         let modes: f64 = h.mode_s.iter().sum();
-        assert!(
-            (modes - m.time_s).abs() <= 2.0 * cfg.sim.dt_s,
-            "{modes} {}",
-            m.time_s
-        );
+        assert!((modes - m.time_s).abs() < 1e-9, "{modes} {}", m.time_s);
         // the engine runs most of a ploughing cycle
         assert!(h.mode_s[1] + h.mode_s[2] > 0.5 * m.time_s);
     }
+}
+
+#[test]
+fn motoring_and_generating_split_the_motor_figures() {
+    use tractor_sweep::model::metrics::HybridMetrics;
+    for (c, m) in results() {
+        let h = &m.hybrid;
+        let (mi, mo) = h.motoring_kwh();
+        let (gi, go) = h.generating_kwh();
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-9 * (1.0 + b.abs());
+        assert!(close(mi + gi, h.motor_in_kwh), "{}", c.topology);
+        assert!(close(mo + go, h.motor_out_kwh), "{}", c.topology);
+        assert!(close(mi - go, h.motor_electric_kwh), "{}", c.topology);
+        let (ml, me) = HybridMetrics::loss_and_efficiency((mi, mo));
+        let (gl, ge) = HybridMetrics::loss_and_efficiency((gi, go));
+        assert!(close(ml + gl, h.motor_loss_kwh), "{}", c.topology);
+        // both directions lose energy; the motor drives far more than it brakes
+        assert!(
+            me > 0.5 && me < 1.0 && ge > 0.3 && ge < 1.0,
+            "{}: {me} {ge}",
+            c.topology
+        );
+        assert!(mi > gi, "{}", c.topology);
+    }
+}
+
+#[test]
+fn the_traction_motor_has_the_papers_rating() {
+    let cfg = hs::config().unwrap();
+    let line = hs::motor_rating(&cfg, &Library::embedded().unwrap());
+    // Table 1 of the hybrid paper: 264 kW, 720 N·m, base speed 3,500 rpm
+    assert!(
+        line.starts_with("Traction motor: 264 kW, 720 N·m up to 3500 rpm"),
+        "{line}"
+    );
+}
+
+#[test]
+fn simulate_of_a_hybrid_lane_reports_the_hybrid_figures_and_trace() {
+    let dir = common::cli::scratch("hybrid-simulate");
+    let trace = dir.join("trace.csv");
+    let o = common::cli::ok(&[
+        "simulate",
+        "--config",
+        "cycles/hybrid/config.toml",
+        "--cycles",
+        "cycles/hybrid/z2p_ploughing.csv",
+        "--id",
+        "0",
+        "--cycle",
+        "z2p_ploughing",
+        "--trace",
+        trace.to_str().unwrap(),
+    ]);
+    let out = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        out.contains("fuel ") && out.contains("SOC 0.600 → "),
+        "{out}"
+    );
+    assert!(
+        out.contains("motoring: loss") && out.contains("modes: battery"),
+        "{out}"
+    );
+    assert!(!out.contains("on a 100 kWh battery"), "{out}");
+    let text = std::fs::read_to_string(&trace).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    for col in [
+        "engine_speed_rpm",
+        "engine_torque_nm",
+        "generator_kw",
+        "soc",
+        "mode",
+        "ring_kw",
+    ] {
+        assert!(header.contains(&col), "{col} missing from {header:?}");
+    }
+    let soc = header.iter().position(|c| *c == "soc").unwrap();
+    let last: Vec<&str> = text.lines().last().unwrap().split(',').collect();
+    let s: f64 = last[soc].parse().unwrap();
+    assert!(s > 0.1 && s < 0.95, "{s}");
 }
 
 #[test]

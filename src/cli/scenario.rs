@@ -58,7 +58,11 @@ pub fn scenario(a: ScenarioArgs) -> Result<()> {
         scenario::RUN_M
     );
     let results = scenario::run(&cfg, &lib)?;
-    let table = scenario::table(&results);
+    let table = format!(
+        "{}\n{}",
+        scenario::table(&results),
+        scenario::motion_resistance_notes(&results, &cfg)
+    );
     println!("{table}");
     if let Some(p) = a.out {
         tractor_sweep::io::write_atomic(&p, |w| w.write_all(table.as_bytes()))?;
@@ -92,7 +96,11 @@ fn hybrid(a: ScenarioArgs) -> Result<()> {
         hs::LAPS
     );
     let results = hs::run(&cfg, &lib)?;
-    let table = hs::table(&results);
+    let table = format!(
+        "{}\n\n{}",
+        hs::motor_rating(&cfg, &lib),
+        hs::table(&results)
+    );
     println!("{table}");
     if let Some(p) = a.out {
         tractor_sweep::io::write_atomic(&p, |w| w.write_all(table.as_bytes()))?;

@@ -15,7 +15,7 @@ use tractor_sweep::manifest::{
     FileInfo, Manifest, RunInfo, ShardInfo, CONFIG_FILE_NAME, FILE_NAME as MANIFEST_FILE,
 };
 use tractor_sweep::maps::MachineType;
-use tractor_sweep::model::lane::{simulate as simulate_lane, StepRecord, Trace};
+use tractor_sweep::model::lane::{simulate as simulate_lane, HybridRecord, StepRecord, Trace};
 use tractor_sweep::model::metrics::LaneMetrics;
 use tractor_sweep::outset::OutSet;
 use tractor_sweep::params::TireModelKind;
@@ -833,7 +833,11 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
         },
         cand.describe()
     );
-    print_metrics(&a.cycle, &m, d.width_m, &job.sim);
+    if cand.topology.is_hybrid() {
+        print_hybrid_metrics(&a.cycle, &m, d.width_m, &job.sim);
+    } else {
+        print_metrics(&a.cycle, &m, d.width_m, &job.sim);
+    }
     println!("trace: {} ({} rows)", a.trace.display(), trace.rows.len());
     Ok(())
 }
@@ -882,6 +886,52 @@ fn print_metrics(
             m.slip_control_s, m.slip_control_kwh
         );
     }
+}
+
+/// A hybrid lane's summary: fuel, the pack's SOC, the engine, generator and
+/// motor figures (docs/model.md §9) instead of the battery-electric runtime.
+fn print_hybrid_metrics(
+    cycle: &str,
+    m: &LaneMetrics,
+    width_m: Option<f64>,
+    sim: &tractor_sweep::params::SimParams,
+) {
+    use tractor_sweep::model::metrics::HybridMetrics;
+    let h = &m.hybrid;
+    println!(
+        "cycle {cycle}: {:.1} s, {:.1} m, completed: {}",
+        m.time_s, m.distance_m, m.completed
+    );
+    let per_ha = m
+        .kwh_per_ha(width_m)
+        .map(|v| format!(", {v:.3} kWh/ha"))
+        .unwrap_or_default();
+    println!(
+        "  fuel {:.3} kg ({:.2} L/h, {:.3} kWh); total energy {:.4} kWh (fuel + battery EMF){per_ha}",
+        h.fuel_kg, h.fuel_l_per_h, h.fuel_kwh, m.energy_kwh
+    );
+    println!(
+        "  battery: SOC {:.3} → {:.3}, out {:.4} kWh, in {:.4} kWh, loss {:.4} kWh",
+        h.soc_initial, h.soc_final, h.battery_out_kwh, h.battery_in_kwh, h.battery_loss_kwh
+    );
+    println!(
+        "  engine {:.4} kWh, generator {:.4} kWh (loss {:.4}), ring {:.4} kWh, planetary loss {:.4} kWh",
+        h.engine_kwh, h.generator_kwh, h.generator_loss_kwh, h.ring_kwh, h.planetary_loss_kwh
+    );
+    let (ml, me) = HybridMetrics::loss_and_efficiency(h.motoring_kwh());
+    let (gl, ge) = HybridMetrics::loss_and_efficiency(h.generating_kwh());
+    println!(
+        "  traction motor: loss {:.4} kWh, mean η {:.4} (motoring: loss {ml:.4} kWh, η {me:.4}; generating: loss {gl:.4} kWh, η {ge:.4})",
+        h.motor_loss_kwh, h.motor_mean_efficiency
+    );
+    println!(
+        "  modes: battery {:.1} s, hybrid {:.1} s, max {:.1} s; unserved {:.4} kWh, dumped {:.4} kWh",
+        h.mode_s[0], h.mode_s[1], h.mode_s[2], h.unserved_kwh, h.dumped_kwh
+    );
+    println!(
+        "  mean throttle {:.1} %, full throttle {:.2} s (max {}), stalled {:.2} s (max {}), RMS speed error {:.3} km/h",
+        m.mean_throttle_pct, m.full_throttle_s, sim.max_full_throttle_s, m.stall_s, sim.max_stall_s, m.rms_speed_error_kmh
+    );
 }
 
 /// Trace columns: a name and how to format it from a step record; the unit
@@ -959,13 +1009,37 @@ fn trace_svg(title: &str, trace: &Trace) -> String {
     panels_svg(title, "distance (m)", &x, &panels)
 }
 
+/// A hybrid lane's trace columns after the battery-electric ones: the traction
+/// motor in its own terms, engine, generator, ring, SOC and mode.
+const HYBRID_COLUMNS: [(&str, fn(&HybridRecord) -> String); 9] = [
+    ("traction_motor_speed_rpm", |h| {
+        format!("{:.1}", h.motor_speed_rpm)
+    }),
+    ("traction_motor_torque_nm", |h| {
+        format!("{:.2}", h.motor_torque_nm)
+    }),
+    ("engine_speed_rpm", |h| format!("{:.1}", h.engine_speed_rpm)),
+    ("engine_torque_nm", |h| format!("{:.2}", h.engine_torque_nm)),
+    ("engine_kw", |h| format!("{:.3}", h.engine_kw)),
+    ("generator_kw", |h| format!("{:.3}", h.generator_kw)),
+    ("ring_kw", |h| format!("{:.3}", h.ring_kw)),
+    ("soc", |h| format!("{:.5}", h.soc)),
+    ("mode", |h| {
+        ["battery", "hybrid", "max"][usize::from(h.mode.min(2))].to_string()
+    }),
+];
+
 fn write_trace(path: &std::path::Path, trace: &Trace, n_units: usize) -> Result<()> {
+    let hybrid = trace.rows.first().is_some_and(|r| r.hybrid.is_some());
     tractor_sweep::io::write_atomic(path, |w| {
         let mut header: Vec<String> = TRACE_COLUMNS.iter().map(|c| c.0.to_string()).collect();
         for u in 0..n_units {
             header.extend(UNIT_COLUMNS.iter().map(|c| format!("{}_u{u}", c.0)));
         }
         header.push("battery_power_kw".into());
+        if hybrid {
+            header.extend(HYBRID_COLUMNS.iter().map(|c| c.0.to_string()));
+        }
         writeln!(w, "{}", header.join(","))?;
         for r in &trace.rows {
             let mut row: Vec<String> = TRACE_COLUMNS.iter().map(|c| (c.1)(r)).collect();
@@ -973,6 +1047,9 @@ fn write_trace(path: &std::path::Path, trace: &Trace, n_units: usize) -> Result<
                 row.extend(UNIT_COLUMNS.iter().map(|c| (c.1)(r, u)));
             }
             row.push(format!("{:.3}", r.battery_power_kw));
+            if let Some(h) = r.hybrid.filter(|_| hybrid) {
+                row.extend(HYBRID_COLUMNS.iter().map(|c| (c.1)(&h)));
+            }
             writeln!(w, "{}", row.join(","))?;
         }
         Ok(())

@@ -1,12 +1,15 @@
 //! Cycle synthesizer: raw 10 Hz recordings that stand in for the method
-//! paper's unpublished ones (docs/model.md §5, both tables).
+//! paper's recordings (docs/model.md §5, both tables; published since as the
+//! TUM Agricultural Load Cycles).
 //!
 //! A field operation is a row of passes (implement in work) joined by
 //! headland turns (lifted, ≈ 5 km/h); the first turn has a stop, the cycle
 //! starts at rest in work and ends at rest, lifted for the final stop. Transport is a
 //! road climbing at 1.55 % (grades up to 1.75 %) with a 10.6 t trailer. The
 //! seed drill's power harrow digs in at the start of the first pass with an
-//! 80 kW PTO peak. The kinematics come from a smooth speed follower
+//! 80 kW PTO peak. The draft in work fluctuates along the distance as a seeded
+//! Gaussian process ([`DraftVariation`]: soil heterogeneity and soil failure at
+//! the tools), so the feasibility rule sees realistic draft peaks. The kinematics come from a smooth speed follower
 //! (critically damped, 50 Hz internal step) with a power cap: where 103 kW
 //! would not hold the speed (peaks of draft, uphill, accelerating the trailer)
 //! the tractor slows down. The engine signals are physically consistent with
@@ -41,11 +44,29 @@ pub const ENGINE_REF_TORQUE_NM: f64 = 600.0;
 pub const TURN_SPEED_KMH: f64 = 5.0;
 
 const DT: f64 = 0.02;
+/// Longest run of a plan, s: far beyond any reference cycle (232 s).
+const RUN_LIMIT_S: f64 = 3600.0;
 const SUBSTEPS: usize = 5; // 10 Hz samples
 const RAMP_SPEED_M: f64 = 8.0;
 const RAMP_DRAFT_IN_M: f64 = 1.5;
 const RAMP_DRAFT_OUT_M: f64 = 1.0;
 const RAMP_PTO_M: f64 = 0.5;
+
+/// Draft variation of the field operations (docs/model.md §5 has the sources):
+/// disc harrow, seed drill combination, and the light draft of a spreader or
+/// mower (skids and wheels).
+pub const TILLAGE_DRAFT: DraftVariation = DraftVariation {
+    cv: 0.20,
+    correlation_m: 15.0,
+};
+pub const DRILL_DRAFT: DraftVariation = DraftVariation {
+    cv: 0.12,
+    correlation_m: 15.0,
+};
+pub const LIGHT_DRAFT: DraftVariation = DraftVariation {
+    cv: 0.10,
+    correlation_m: 15.0,
+};
 
 /// The five reference operations, in the reference order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -80,13 +101,13 @@ impl Operation {
     /// what they were before are in cycles/README.md, "Calibration";
     /// `cargo run --release --example calibrate` solves them).
     pub fn spec(self) -> OpSpec {
-        let field = |passes, turn_m, in_work_share, draft_kn, draft_fluct, pto, pto_peak| {
+        let field = |passes, turn_m, in_work_share, draft_kn, draft_var, pto, pto_peak| {
             OpKind::Field(FieldSpec {
                 passes,
                 turn_m,
                 in_work_share,
                 draft_kn,
-                draft_fluct,
+                draft_var,
                 pto,
                 pto_peak,
             })
@@ -100,7 +121,7 @@ impl Operation {
                 width_m: Some(3.0),
                 cone_index_kpa: 900.0,
                 time_share: 0.45,
-                kind: field(3, 10.0, 0.90, 19.12, 0.15, None, None),
+                kind: field(3, 10.0, 0.90, 19.43, TILLAGE_DRAFT, None, None),
             },
             Operation::Fertilizing => OpSpec {
                 key: "fertilizing",
@@ -110,7 +131,7 @@ impl Operation {
                 width_m: Some(15.0),
                 cone_index_kpa: 700.0,
                 time_share: 0.12,
-                kind: field(2, 8.0, 0.90, 0.3, 0.10, Some((2.5, 540.0)), None),
+                kind: field(2, 8.0, 0.90, 0.3, LIGHT_DRAFT, Some((2.5, 540.0)), None),
             },
             Operation::SeedDrill => OpSpec {
                 key: "seed_drill",
@@ -124,9 +145,9 @@ impl Operation {
                     2,
                     10.0,
                     0.70,
-                    12.96,
-                    0.10,
-                    Some((24.33, 1000.0)),
+                    13.20,
+                    DRILL_DRAFT,
+                    Some((24.63, 1000.0)),
                     Some(PtoPeak {
                         peak_kw: 80.0,
                         start_m: 0.5,
@@ -142,7 +163,15 @@ impl Operation {
                 width_m: Some(8.3),
                 cone_index_kpa: 1200.0,
                 time_share: 0.15,
-                kind: field(3, 12.0, 0.75, 1.23, 0.10, Some((15.52, 1000.0)), None),
+                kind: field(
+                    3,
+                    12.0,
+                    0.75,
+                    1.23,
+                    LIGHT_DRAFT,
+                    Some((15.51, 1000.0)),
+                    None,
+                ),
             },
             Operation::Transport => OpSpec {
                 key: "transport",
@@ -202,14 +231,61 @@ pub struct FieldSpec {
     pub passes: usize,
     pub turn_m: f64,
     pub in_work_share: f64,
-    /// Mean draft in work and its fluctuation (± fraction).
+    /// Mean draft in work and its fluctuation along the distance.
     pub draft_kn: f64,
-    pub draft_fluct: f64,
+    pub draft_var: DraftVariation,
     /// Mean PTO power in work (kW, the peak below included) at a PTO speed (rpm).
     pub pto: Option<(f64, f64)>,
     /// A PTO power peak in the first pass (the implement digging in as the
     /// tractor moves off); it sets the PTO drive's size (docs/model.md §3).
     pub pto_peak: Option<PtoPeak>,
+}
+
+/// Draft fluctuation in work: a stationary Gaussian process over distance,
+/// exponentially correlated (Ornstein–Uhlenbeck): the soil's heterogeneity
+/// along a pass (docs/model.md §5 gives the sources, and why no part shorter
+/// than a metre: a 10 Hz recording does not carry it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DraftVariation {
+    /// Coefficient of variation of the draft (before the floor at
+    /// [`DRAFT_FACTOR_MIN`], 4 σ below the mean for tillage).
+    pub cv: f64,
+    /// Correlation length, m.
+    pub correlation_m: f64,
+}
+
+/// Grid of a draft path; far below the correlation length.
+const DRAFT_FIELD_DX_M: f64 = 0.05;
+/// Smallest draft factor: a Gaussian path can dip below zero, a draft cannot.
+pub const DRAFT_FACTOR_MIN: f64 = 0.2;
+
+/// One seeded sample path of a [`DraftVariation`]: the draft factor
+/// (mean ≈ 1) on a fine distance grid, interpolated linearly.
+struct DraftField {
+    values: Vec<f64>,
+}
+
+impl DraftField {
+    fn new(rng: &mut SplitMix64, length_m: f64, var: &DraftVariation) -> Self {
+        let n = (length_m / DRAFT_FIELD_DX_M).ceil() as usize + 2;
+        // exact discretisation of an Ornstein–Uhlenbeck path of unit variance
+        let a = (-DRAFT_FIELD_DX_M / var.correlation_m).exp();
+        let b = (1.0 - a * a).sqrt();
+        let mut z = rng.normal();
+        let mut values = Vec::with_capacity(n);
+        for _ in 0..n {
+            values.push((1.0 + var.cv * z).max(DRAFT_FACTOR_MIN));
+            z = a * z + b * rng.normal();
+        }
+        Self { values }
+    }
+
+    fn at(&self, x: f64) -> f64 {
+        let u = (x / DRAFT_FIELD_DX_M).max(0.0);
+        let i = (u as usize).min(self.values.len() - 2);
+        let f = (u - i as f64).min(1.0);
+        self.values[i] + f * (self.values[i + 1] - self.values[i])
+    }
 }
 
 /// A sin²-shaped PTO power peak over distance, at the start of the first pass.
@@ -456,10 +532,9 @@ struct Plan {
     v_high: f64,
     follow_omega: f64,
     brake_decel: f64,
-    draft_wiggle: Option<Wiggle>,
+    draft_field: Option<DraftField>,
     pto_wiggle: Option<Wiggle>,
     draft_scale_n: f64,
-    draft_fluct: f64,
     pto_scale_w: f64,
     pto_rpm: f64,
     /// PTO peak in the first pass (absolute, not scaled).
@@ -516,9 +591,8 @@ impl Plan {
         let Leg::Pass { start, end } = self.leg(x) else {
             return (0.0, 0.0, 0.0);
         };
-        let d = self.draft_wiggle.as_ref().map_or(0.0, |w| {
-            ramp((x - start) / RAMP_DRAFT_IN_M).min(ramp((end - x) / RAMP_DRAFT_OUT_M))
-                * (1.0 + self.draft_fluct * w.at(x))
+        let d = self.draft_field.as_ref().map_or(0.0, |w| {
+            ramp((x - start) / RAMP_DRAFT_IN_M).min(ramp((end - x) / RAMP_DRAFT_OUT_M)) * w.at(x)
         });
         let (p, n) = self.pto_wiggle.as_ref().map_or((0.0, 0.0), |w| {
             let r = ramp((x - start).min(end - x) / RAMP_PTO_M);
@@ -569,7 +643,8 @@ impl Plan {
                     in_work,
                 });
             }
-            if next_stop == self.stops.len() {
+            // a plan the tractor cannot drive (stuck on a climb) ends here
+            if next_stop == self.stops.len() || t > RUN_LIMIT_S {
                 break;
             }
             if in_work {
@@ -749,12 +824,11 @@ pub fn synthesize(op: Operation, seed: u64) -> Synthesized {
 /// the loads); the seed stream is the operation's, as in [`synthesize`].
 pub fn synthesize_spec(op: Operation, spec: &OpSpec, seed: u64) -> Synthesized {
     let mut rng = SplitMix64::new(seed ^ (0xA076_1D64_78BD_642F_u64.wrapping_mul(op as u64 + 1)));
-    let pp = PreprocessParams::default();
-    let sim = SimParams::default();
-    let duration = spec.duration_s();
     let source = format!(
         "synthesized by `tractor-sweep cycles synth --seed {seed}`: a stand-in for the \
-         unpublished recordings of the method paper (docs/model.md section 5), not a measurement"
+         method paper's recordings (docs/model.md section 5), not a measurement; the \
+         recordings are public: TUM Agricultural Load Cycles, doi 10.5281/zenodo.14619787, \
+         CC BY 4.0"
     );
     let meta = |trailer| CycleMeta {
         operation: spec.key.to_string(),
@@ -766,164 +840,179 @@ pub fn synthesize_spec(op: Operation, spec: &OpSpec, seed: u64) -> Synthesized {
         source: source.clone(),
         limits: Default::default(),
     };
-    let v_turn = TURN_SPEED_KMH / 3.6;
     match &spec.kind {
         OpKind::Field(f) => {
-            let terrain = Terrain {
-                base_m: rng.range(280.0, 340.0),
-                mean_grade: 0.0,
-                parts: vec![
-                    (
-                        0.008,
-                        2.0 * PI / rng.range(80.0, 140.0),
-                        rng.range(0.0, 2.0 * PI),
-                    ),
-                    (
-                        0.003,
-                        2.0 * PI / rng.range(30.0, 50.0),
-                        rng.range(0.0, 2.0 * PI),
-                    ),
-                ],
-            };
-            let draft_wiggle = Some(Wiggle::new(&mut rng, &[5.0, 11.0, 23.0]));
-            let pto_wiggle = f.pto.map(|_| Wiggle::new(&mut rng, &[4.0, 9.0, 17.0]));
-            let turns = f.passes - 1;
-            let pass_m = (spec.distance_m - turns as f64 * f.turn_m) / f.passes as f64;
-            let mut legs = Vec::new();
-            let mut x = 0.0;
-            for i in 0..f.passes {
-                legs.push((
-                    x,
-                    x + pass_m,
-                    Leg::Pass {
-                        start: x,
-                        end: x + pass_m,
-                    },
-                ));
-                x += pass_m;
-                if i < turns {
-                    legs.push((x, x + f.turn_m, Leg::Turn));
-                    x += f.turn_m;
-                }
-            }
-            let first_turn_mid = pass_m + 0.5 * f.turn_m;
-            let (pto_w, pto_rpm) = f.pto.map_or((0.0, 0.0), |(kw, rpm)| (kw * 1e3, rpm));
-            let mut plan = Plan {
-                rig: Rig {
-                    tractor: Tractor::default(),
-                    soil: sim.soil,
-                    ci_kpa: spec.cone_index_kpa,
-                    v_min: sim.v_min_mps,
-                    trailer_kg: None,
-                    pp: pp.clone(),
-                },
-                terrain,
-                legs,
-                stops: vec![(first_turn_mid, 0.0), (spec.distance_m, 0.0)],
-                dwell_at_start_s: 0.0,
-                v_low: v_turn,
-                v_high: 0.0,
-                follow_omega: 1.5,
-                brake_decel: 1.2,
-                draft_wiggle,
-                pto_wiggle,
-                draft_scale_n: f.draft_kn * 1e3,
-                draft_fluct: f.draft_fluct,
-                pto_scale_w: pto_w,
-                pto_rpm,
-                pto_peak: f.pto_peak,
-                pto_engine_ratio: if pto_rpm < 800.0 { 3.5 } else { 1.95 },
-            };
-            let in_work_target = f.in_work_share * duration;
-            let in_work_m = f.passes as f64 * pass_m;
-            let v_work = solve_speed(
-                |v| {
-                    plan.v_high = v;
-                    let r = plan.run();
-                    // keep the in-work means at the table's values
-                    plan.draft_scale_n = f.draft_kn * 1e3 / r.draft_shape_mean;
-                    if f.pto.is_some() {
-                        plan.pto_scale_w = (pto_w - r.pto_peak_mean_w) / r.pto_shape_mean;
-                    }
-                    r.in_work_s - in_work_target
-                },
-                in_work_m / in_work_target,
-            );
-            plan.v_high = v_work;
-            let r = plan.run();
-            let dwell = duration - r.duration_s;
-            assert!(
-                dwell >= 0.0,
-                "{}: the plan is too slow for {} km/h",
-                spec.key,
-                spec.mean_speed_kmh
-            );
-            plan.stops[0].1 = dwell;
-            let r = plan.run();
-            plan.finish(&r, meta(None))
+            let plan = field_plan(spec, f, &mut rng);
+            plan.finish(&plan.run(), meta(None))
         }
         OpKind::Road {
-            trailer_mass_kg,
-            stop_s,
-            mean_grade,
-            hill_grades,
+            trailer_mass_kg, ..
         } => {
-            // grade ≤ mean + hills: hills at 200 m and 600 m, a dip at 400 m
-            let k1 = 2.0 * PI / 400.0;
-            let terrain = Terrain {
-                base_m: rng.range(280.0, 340.0),
-                mean_grade: *mean_grade,
-                parts: vec![
-                    (hill_grades.0, k1, -k1 * 100.0),
-                    (
-                        hill_grades.1,
-                        2.0 * PI / rng.range(120.0, 180.0),
-                        rng.range(0.0, 2.0 * PI),
-                    ),
-                ],
-            };
-            let mut plan = Plan {
-                rig: Rig {
-                    tractor: Tractor::default(),
-                    soil: sim.soil,
-                    ci_kpa: spec.cone_index_kpa,
-                    v_min: sim.v_min_mps,
-                    trailer_kg: Some(*trailer_mass_kg),
-                    pp: pp.clone(),
-                },
-                terrain,
-                legs: vec![(0.0, spec.distance_m, Leg::Road)],
-                stops: vec![(spec.distance_m, 0.0)],
-                dwell_at_start_s: 0.0,
-                v_low: 0.0,
-                v_high: 0.0,
-                follow_omega: 0.4,
-                brake_decel: 1.5,
-                draft_wiggle: None,
-                pto_wiggle: None,
-                draft_scale_n: 0.0,
-                draft_fluct: 0.0,
-                pto_scale_w: 0.0,
-                pto_rpm: 0.0,
-                pto_peak: None,
-                pto_engine_ratio: 1.0,
-            };
-            let moving_target = duration - stop_s;
-            let v_cruise = solve_speed(
-                |v| {
-                    plan.v_high = v;
-                    plan.run().duration_s - moving_target
-                },
-                spec.distance_m / moving_target,
-            );
-            plan.v_high = v_cruise;
-            let r = plan.run();
-            plan.dwell_at_start_s = duration - r.duration_s;
-            assert!(plan.dwell_at_start_s >= 0.0, "transport plan too slow");
-            let r = plan.run();
-            plan.finish(&r, meta(Some(*trailer_mass_kg)))
+            let plan = road_plan(spec, &mut rng);
+            plan.finish(&plan.run(), meta(Some(*trailer_mass_kg)))
         }
     }
+}
+
+/// The recorded tractor on a cycle's soil.
+fn rig(spec: &OpSpec, trailer_kg: Option<f64>) -> Rig {
+    let sim = SimParams::default();
+    Rig {
+        tractor: Tractor::default(),
+        soil: sim.soil,
+        ci_kpa: spec.cone_index_kpa,
+        v_min: sim.v_min_mps,
+        trailer_kg,
+        pp: PreprocessParams::default(),
+    }
+}
+
+/// Passes and turns of a field operation, from the start.
+fn field_legs(spec: &OpSpec, f: &FieldSpec) -> (Vec<(f64, f64, Leg)>, f64) {
+    let turns = f.passes - 1;
+    let pass_m = (spec.distance_m - turns as f64 * f.turn_m) / f.passes as f64;
+    let mut legs = Vec::new();
+    let mut x = 0.0;
+    for i in 0..f.passes {
+        let pass = Leg::Pass {
+            start: x,
+            end: x + pass_m,
+        };
+        legs.push((x, x + pass_m, pass));
+        x += pass_m;
+        if i < turns {
+            legs.push((x, x + f.turn_m, Leg::Turn));
+            x += f.turn_m;
+        }
+    }
+    (legs, pass_m)
+}
+
+/// A field operation's plan with its in-work speed, load scales and stop solved.
+fn field_plan(spec: &OpSpec, f: &FieldSpec, rng: &mut SplitMix64) -> Plan {
+    let duration = spec.duration_s();
+    let terrain = Terrain {
+        base_m: rng.range(280.0, 340.0),
+        mean_grade: 0.0,
+        parts: vec![
+            (
+                0.008,
+                2.0 * PI / rng.range(80.0, 140.0),
+                rng.range(0.0, 2.0 * PI),
+            ),
+            (
+                0.003,
+                2.0 * PI / rng.range(30.0, 50.0),
+                rng.range(0.0, 2.0 * PI),
+            ),
+        ],
+    };
+    let draft_field = Some(DraftField::new(rng, spec.distance_m, &f.draft_var));
+    let pto_wiggle = f.pto.map(|_| Wiggle::new(rng, &[4.0, 9.0, 17.0]));
+    let (legs, pass_m) = field_legs(spec, f);
+    let first_turn_mid = pass_m + 0.5 * f.turn_m;
+    let (pto_w, pto_rpm) = f.pto.map_or((0.0, 0.0), |(kw, rpm)| (kw * 1e3, rpm));
+    let mut plan = Plan {
+        rig: rig(spec, None),
+        terrain,
+        legs,
+        stops: vec![(first_turn_mid, 0.0), (spec.distance_m, 0.0)],
+        dwell_at_start_s: 0.0,
+        v_low: TURN_SPEED_KMH / 3.6,
+        v_high: 0.0,
+        follow_omega: 1.5,
+        brake_decel: 1.2,
+        draft_field,
+        pto_wiggle,
+        draft_scale_n: f.draft_kn * 1e3,
+        pto_scale_w: pto_w,
+        pto_rpm,
+        pto_peak: f.pto_peak,
+        pto_engine_ratio: if pto_rpm < 800.0 { 3.5 } else { 1.95 },
+    };
+    let in_work_target = f.in_work_share * duration;
+    let in_work_m = f.passes as f64 * pass_m;
+    let v_work = solve_speed(
+        |v| {
+            plan.v_high = v;
+            let r = plan.run();
+            // keep the in-work means at the table's values
+            plan.draft_scale_n = f.draft_kn * 1e3 / r.draft_shape_mean;
+            if f.pto.is_some() {
+                plan.pto_scale_w = (pto_w - r.pto_peak_mean_w) / r.pto_shape_mean;
+            }
+            r.in_work_s - in_work_target
+        },
+        in_work_m / in_work_target,
+    );
+    plan.v_high = v_work;
+    let dwell = duration - plan.run().duration_s;
+    assert!(
+        dwell >= 0.0,
+        "{}: the plan is too slow for {} km/h",
+        spec.key,
+        spec.mean_speed_kmh
+    );
+    plan.stops[0].1 = dwell;
+    plan
+}
+
+/// The transport's plan with its cruise speed and the stop before moving off solved.
+fn road_plan(spec: &OpSpec, rng: &mut SplitMix64) -> Plan {
+    let OpKind::Road {
+        trailer_mass_kg,
+        stop_s,
+        mean_grade,
+        hill_grades,
+    } = &spec.kind
+    else {
+        unreachable!("road_plan of a field operation")
+    };
+    // grade ≤ mean + hills: hills at 200 m and 600 m, a dip at 400 m
+    let k1 = 2.0 * PI / 400.0;
+    let terrain = Terrain {
+        base_m: rng.range(280.0, 340.0),
+        mean_grade: *mean_grade,
+        parts: vec![
+            (hill_grades.0, k1, -k1 * 100.0),
+            (
+                hill_grades.1,
+                2.0 * PI / rng.range(120.0, 180.0),
+                rng.range(0.0, 2.0 * PI),
+            ),
+        ],
+    };
+    let mut plan = Plan {
+        rig: rig(spec, Some(*trailer_mass_kg)),
+        terrain,
+        legs: vec![(0.0, spec.distance_m, Leg::Road)],
+        stops: vec![(spec.distance_m, 0.0)],
+        dwell_at_start_s: 0.0,
+        v_low: 0.0,
+        v_high: 0.0,
+        follow_omega: 0.4,
+        brake_decel: 1.5,
+        draft_field: None,
+        pto_wiggle: None,
+        draft_scale_n: 0.0,
+        pto_scale_w: 0.0,
+        pto_rpm: 0.0,
+        pto_peak: None,
+        pto_engine_ratio: 1.0,
+    };
+    let duration = spec.duration_s();
+    let moving_target = duration - stop_s;
+    let v_cruise = solve_speed(
+        |v| {
+            plan.v_high = v;
+            plan.run().duration_s - moving_target
+        },
+        spec.distance_m / moving_target,
+    );
+    plan.v_high = v_cruise;
+    plan.dwell_at_start_s = duration - plan.run().duration_s;
+    assert!(plan.dwell_at_start_s >= 0.0, "transport plan too slow");
+    plan
 }
 
 #[cfg(test)]
@@ -936,6 +1025,38 @@ mod tests {
         let mut r = SplitMix64::new(0);
         assert_eq!(r.next_u64(), 0xE220_A839_7B1D_CDAF);
         assert_eq!(r.next_u64(), 0x6E78_9E6A_A1B9_65F4);
+    }
+
+    #[test]
+    fn draft_field_has_the_variation_and_correlation_of_its_spec() {
+        let var = TILLAGE_DRAFT;
+        let mut rng = SplitMix64::new(5);
+        let length = 30_000.0;
+        let f = DraftField::new(&mut rng, length, &var);
+        let dx = 0.5;
+        let v: Vec<f64> = (0..(length / dx) as usize)
+            .map(|i| f.at(i as f64 * dx))
+            .collect();
+        let n = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        let var_s = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
+        // 2000 correlation lengths of 15 m: the sample moments within a few per cent
+        assert!((mean - 1.0).abs() < 0.02, "{mean}");
+        assert!(
+            (var_s.sqrt() / var.cv - 1.0).abs() < 0.06,
+            "{}",
+            var_s.sqrt()
+        );
+        // exponential correlation: e⁻¹ at one correlation length, e⁻² at two
+        for k in [1.0, 2.0] {
+            let lag = (k * var.correlation_m / dx) as usize;
+            let acf = (0..v.len() - lag)
+                .map(|i| (v[i] - mean) * (v[i + lag] - mean))
+                .sum::<f64>()
+                / ((v.len() - lag) as f64 * var_s);
+            assert!((acf - (-k).exp()).abs() < 0.06, "lag {k}: acf {acf}");
+        }
+        assert!(v.iter().all(|&x| x >= DRAFT_FACTOR_MIN));
     }
 
     #[test]

@@ -92,6 +92,26 @@ pub struct HybridMetrics {
 }
 
 impl HybridMetrics {
+    /// The traction motor motoring: electric energy in and mechanical energy
+    /// out, kWh (electric in = the net electric energy + what it recovered).
+    pub fn motoring_kwh(&self) -> (f64, f64) {
+        let electric_in = self.motor_electric_kwh + self.motor_recovered_kwh;
+        (electric_in, self.motor_out_kwh - self.motor_recovered_kwh)
+    }
+
+    /// The traction motor generating: mechanical energy in and electric
+    /// energy out, kWh.
+    pub fn generating_kwh(&self) -> (f64, f64) {
+        let electric_in = self.motor_electric_kwh + self.motor_recovered_kwh;
+        (self.motor_in_kwh - electric_in, self.motor_recovered_kwh)
+    }
+
+    /// Loss and mean efficiency (out/in; NaN without energy) of a direction.
+    pub fn loss_and_efficiency((e_in, e_out): (f64, f64)) -> (f64, f64) {
+        let eta = if e_in > 0.0 { e_out / e_in } else { f64::NAN };
+        (e_in - e_out, eta)
+    }
+
     /// Field names and values in a fixed order (lanes.csv and sweep.csv).
     pub fn fields(&self) -> [(&'static str, f64); HYBRID_FIELDS] {
         [

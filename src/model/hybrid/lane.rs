@@ -51,7 +51,9 @@ use crate::model::lane::step::{
     vehicle_sums, wheel_loads, DemandAt, LaneConstants, StepLimits, TireForces, UnitLimit,
     UnitTorque, WheelLoads,
 };
-use crate::model::lane::{running, LaneState, Observer, PreparedCycle, StepRecord, Vehicle};
+use crate::model::lane::{
+    running, HybridRecord, LaneState, Observer, PreparedCycle, StepRecord, Vehicle,
+};
 use crate::model::metrics::{HybridMetrics, LaneMetrics};
 use crate::model::tire::wheel_speed_for_slip;
 use crate::params::SimParams;
@@ -99,6 +101,12 @@ pub struct HybridTrain {
     pub set: PlanetarySet,
     /// η_diff·η_FD·η_transfer: from the output shaft to the wheels.
     pub eta_axle: f64,
+    /// The traction motor's base speed over its map's (`hybrid.motor_base_speed_rpm`).
+    /// The lane runs the torque-scaled map: with ratios set by n_max at v_max and a
+    /// constant transmission efficiency, a map whose speed axis is scaled by s is
+    /// that motor behind a lossless ratio 1/s, the same at the wheels. Only the
+    /// motor's own speed (× s) and torque (÷ s) in [`HybridRecord`] are in its terms.
+    pub motor_speed_scale: f64,
 }
 
 /// What a hybrid lane carries between steps besides the vehicle's state.
@@ -450,15 +458,18 @@ fn hybrid_bus(
 
 /// The trace record of a hybrid step: the motor as unit 0, the engine as unit 1.
 #[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments)]
 fn hybrid_record(
     time_s: f64,
     x_m: f64,
     d: &DemandAt,
     dr: &HybridDrive,
     hs: &HybridState,
+    h: &HybridTrain,
     motor_rpm: f64,
     v_new: f64,
     p_bat_w: f64,
+    gen: (f64, f64, f64),
 ) -> StepRecord {
     let mut rec = StepRecord {
         time_s,
@@ -475,8 +486,17 @@ fn hybrid_record(
     rec.motor_torque_nm[0] = dr.t_m;
     rec.eta_chain[0] = dr.eta_m.chain();
     rec.control[0] = dr.factor;
-    rec.motor_speed_rpm[1] = hs.engine_speed_rpm;
-    rec.motor_torque_nm[1] = hs.engine_torque_nm;
+    rec.hybrid = Some(HybridRecord {
+        motor_speed_rpm: motor_rpm * h.motor_speed_scale,
+        motor_torque_nm: dr.t_m / h.motor_speed_scale,
+        engine_speed_rpm: hs.engine_speed_rpm,
+        engine_torque_nm: hs.engine_torque_nm,
+        engine_kw: gen.0 / 1e3,
+        generator_kw: gen.1 / 1e3,
+        ring_kw: gen.2 / 1e3,
+        soc: hs.soc,
+        mode: hs.mode as u8,
+    });
     rec
 }
 
@@ -563,7 +583,9 @@ pub fn hybrid_step<O: Observer>(
     );
     if O::ACTIVE {
         let time_s = st.sums.steps as f64 * k.dt_s;
-        obs.step(&hybrid_record(time_s, x, &d, &dr, hs, n_m, v_new, p_bat));
+        obs.step(&hybrid_record(
+            time_s, x, &d, &dr, hs, h, n_m, v_new, p_bat, gen,
+        ));
     }
     st.v_mps = v_new;
     st.sums.steps += 1;
@@ -614,6 +636,10 @@ pub fn finish_hybrid(
     dt_s: f64,
 ) {
     let kwh = 1.0 / 3.6e6;
+    // The last step is cut at the cycle's end (`m.time_s`): so is its mode's time.
+    let mut mode_s = s.mode_steps.map(|n| n as f64 * dt_s);
+    let cut = mode_s.iter().sum::<f64>() - m.time_s;
+    mode_s[hs.mode as usize] = (mode_s[hs.mode as usize] - cut).max(0.0);
     let fuel_j = s.fuel_kg * h.fuel_lhv_mj_kg * 1e6;
     let total = fuel_j + s.e_bat_chem_j;
     let hours = m.time_s / 3600.0;
@@ -654,6 +680,6 @@ pub fn finish_hybrid(
         transmission_loss_kwh: s.e_trans_loss_j * kwh,
         unserved_kwh: s.e_unserved_j * kwh,
         dumped_kwh: s.e_dumped_j * kwh,
-        mode_s: s.mode_steps.map(|n| n as f64 * dt_s),
+        mode_s,
     };
 }

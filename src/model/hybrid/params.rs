@@ -13,6 +13,9 @@ pub struct HybridParams {
     /// Traction motor rated power (the paper's 264 kW).
     pub motor_kw: f64,
     pub motor_machine: MachineType,
+    /// Traction motor base speed (the paper's 3,500 rpm; 0: the map's): the
+    /// map's speed axis is scaled to it as its torque axis is to `motor_kw`.
+    pub motor_base_speed_rpm: f64,
     pub engine: EngineParams,
     pub generator: GeneratorParams,
     pub battery: ShepherdParams,
@@ -27,6 +30,7 @@ impl Default for HybridParams {
         Self {
             motor_kw: 264.0,
             motor_machine: MachineType::Psm,
+            motor_base_speed_rpm: 3500.0,
             engine: EngineParams::default(),
             generator: GeneratorParams::default(),
             battery: ShepherdParams::default(),

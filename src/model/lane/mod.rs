@@ -16,7 +16,7 @@ pub mod observe;
 pub mod state;
 pub mod step;
 
-pub use observe::{Observer, StepRecord, Trace};
+pub use observe::{HybridRecord, Observer, StepRecord, Trace};
 pub use state::{lane_time_s, LaneState, LaneSums};
 
 use crate::cycle::Demand;

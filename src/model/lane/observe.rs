@@ -19,6 +19,27 @@ pub struct StepRecord {
     /// Slip-control factor on each unit's torque.
     pub control: [f64; MAX_UNITS],
     pub battery_power_kw: f64,
+    /// A hybrid lane's engine, generator and pack.
+    pub hybrid: Option<HybridRecord>,
+}
+
+/// What a hybrid step adds to its record.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct HybridRecord {
+    /// The traction motor's own speed and torque (its base speed's terms;
+    /// `motor_speed_rpm[0]` and `motor_torque_nm[0]` are the lane's).
+    pub motor_speed_rpm: f64,
+    pub motor_torque_nm: f64,
+    pub engine_speed_rpm: f64,
+    pub engine_torque_nm: f64,
+    pub engine_kw: f64,
+    /// Generator's electric power into the bus (a split's sun: negative motoring).
+    pub generator_kw: f64,
+    /// Engine power through the ring to the output shaft (power split).
+    pub ring_kw: f64,
+    pub soc: f64,
+    /// The supervisor's mode: 0 battery, 1 hybrid, 2 max.
+    pub mode: u8,
 }
 
 /// Watches the steps of a lane (a trace writer); the sweep uses `()`.
