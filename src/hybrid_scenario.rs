@@ -121,6 +121,7 @@ pub fn recording(cfg: &Config) -> Result<Recording> {
         trailer_mass_kg: None,
         source: "synthesized by `tractor-sweep scenario hybrid --write-cycles`".into(),
         limits: Default::default(),
+        import: None,
     };
     let name = format!("{CYCLE_NAME}.csv");
     let first = load_from_str(&name, &samples_to_csv(&samples), &meta_to_toml(&meta))?;

@@ -36,6 +36,47 @@ where
     Ok(())
 }
 
+/// Writes several files as one: every file goes to its `.tmp` first, and
+/// only when all are written are they renamed into place; a failure on the
+/// way removes the temporary files, so a refused or failed set leaves none
+/// of its files behind.
+pub fn write_set_atomic(files: &[(PathBuf, Vec<u8>)]) -> Result<()> {
+    let mut written: Vec<PathBuf> = Vec::new();
+    let cleanup = |tmps: &[PathBuf]| {
+        for t in tmps {
+            let _ = std::fs::remove_file(t);
+        }
+    };
+    for (path, bytes) in files {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            if let Err(e) = std::fs::create_dir_all(dir) {
+                cleanup(&written);
+                return Err(Error::io(dir, e));
+            }
+        }
+        let tmp = tmp_path(path);
+        let r = (|| {
+            let mut f = std::fs::File::create(&tmp)?;
+            f.write_all(bytes)?;
+            f.sync_all()
+        })();
+        written.push(tmp);
+        if let Err(e) = r {
+            cleanup(&written);
+            return Err(Error::io(path, e));
+        }
+        let name = path.file_name().unwrap_or_default().to_string_lossy();
+        crate::outset::fault(&format!("write:{name}"));
+    }
+    for (k, (path, _)) in files.iter().enumerate() {
+        if let Err(e) = std::fs::rename(&written[k], path) {
+            cleanup(&written[k..]);
+            return Err(Error::io(path, e));
+        }
+    }
+    Ok(())
+}
+
 fn tmp_path(path: &Path) -> PathBuf {
     let mut name = path.file_name().unwrap_or_default().to_os_string();
     name.push(format!(".{}.tmp", std::process::id()));
@@ -59,6 +100,19 @@ mod tests {
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
         write_atomic(&p, |w| w.write_all(b"whole")).unwrap();
         assert_eq!(std::fs::read_to_string(&p).unwrap(), "whole");
+        // a set with one file that cannot be written leaves none of them
+        let q = dir.join("y.csv");
+        let blocked = dir.join("sub");
+        std::fs::write(&blocked, "a file where a folder should be").unwrap();
+        let set = [
+            (q.clone(), b"y".to_vec()),
+            (blocked.join("z.csv"), b"z".to_vec()),
+        ];
+        assert!(write_set_atomic(&set).is_err());
+        assert!(!q.exists());
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 2);
+        write_set_atomic(&set[..1]).unwrap();
+        assert_eq!(std::fs::read_to_string(&q).unwrap(), "y");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

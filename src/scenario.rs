@@ -225,6 +225,7 @@ pub fn recording(case: &Case, cfg: &Config, lib: &Library) -> Result<Recording> 
         trailer_mass_kg: None,
         source: "synthesized by `tractor-sweep scenario 4wid --write-cycles`".into(),
         limits: Default::default(),
+        import: None,
     };
     let name = format!("{}.csv", case.name());
     let first = load_from_str(&name, &samples_to_csv(&samples), &meta_to_toml(&meta))?;

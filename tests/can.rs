@@ -14,6 +14,7 @@ use tractor_sweep::cycle::can::j1939::{
     id_for, Column, PGN_EEC1, PGN_GROUND_SPEED, PGN_TP_CM, PGN_TP_DT,
 };
 use tractor_sweep::cycle::can::log::Frame;
+use tractor_sweep::cycle::can::survey::OtherSender;
 use tractor_sweep::cycle::can::{
     dbc, import, pass_starts, Import, ImportOptions, DISTANCE_WRAP_M, TICK_US,
 };
@@ -269,7 +270,7 @@ fn out_of_order_timestamps_are_sorted_and_a_joined_log_is_refused() {
         )),
         "{err}"
     );
-    assert!(err.contains("two recordings joined"), "{err}");
+    assert!(err.contains("two recordings are joined"), "{err}");
 }
 
 #[test]
@@ -284,7 +285,7 @@ fn several_source_addresses_take_the_most_frequent_or_the_given_one() {
     for k in 0..52 {
         let id = id_for(3, PGN_EEC1, 0x01, 0xFF);
         let t = first_sample + k * 1_000_000 - 5_000;
-        f.push(Frame::extended(t, id, &encode::eec1(&second)));
+        f.push(Frame::extended(t, id, &encode::eec1(&second, 10.0)));
         // and a ground speed radar at a lower address than the TECU's
         let gbsd = id_for(3, PGN_GROUND_SPEED, 0x10, 0xFF);
         f.push(Frame::extended(
@@ -299,16 +300,21 @@ fn several_source_addresses_take_the_most_frequent_or_the_given_one() {
     assert_reproduces(only_cycle(&imp), &seed_drill().samples);
     let r = report_of(&imp, Column::EngineSpeed);
     assert_eq!(r.source_address, Some(ENGINE_SA));
-    assert_eq!(r.other_sources, vec![(0x01, 52)]);
+    let other = |name: &str, n: usize| OtherSender {
+        name: name.into(),
+        frames: n,
+        valid: n,
+    };
+    assert_eq!(r.other_sources, vec![other("0x01", 52)]);
     let g = report_of(&imp, Column::GroundSpeed);
     assert_eq!(
         (g.source_address, g.other_sources.clone()),
-        (Some(TECU_SA), vec![(0x10, 52)])
+        (Some(TECU_SA), vec![other("0x10", 52)])
     );
     assert!(imp
         .report
         .to_string()
-        .contains("PGN 61444 also from 0x01 (52 messages)"));
+        .contains("PGN 61444 also from 0x01 (52 messages, 52 valid)"));
     // --source-address 61444=1
     let given = ImportOptions {
         source_addresses: vec![(PGN_EEC1, 0x01)],
@@ -632,7 +638,7 @@ fn the_example_log_is_the_encoders_and_decodes() {
         "cycles/examples/seed_drill.candump.log differs: run `tractor-sweep cycles to-can \
          cycles/seed_drill.csv --out cycles/examples/seed_drill.candump.log`"
     );
-    assert!(text.len() < 200_000, "{} bytes", text.len());
+    assert!(text.len() < 250_000, "{} bytes", text.len());
     let imp = decode(&text, &ImportOptions::default());
     assert_reproduces(only_cycle(&imp), &seed_drill().samples);
     // one line as the candump format has it

@@ -7,9 +7,10 @@ use clap::{Subcommand, ValueEnum};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use tractor_sweep::cycle::can::j1939::Column;
-use tractor_sweep::cycle::can::{self, encode, ImportOptions};
+use tractor_sweep::cycle::can::{self, encode, ImportOptions, TorqueMode};
+use tractor_sweep::cycle::gaps::{GapMode, GapRules};
 use tractor_sweep::cycle::preprocess::PreprocessParams;
-use tractor_sweep::cycle::recording::{samples_to_csv, sidecar_path};
+use tractor_sweep::cycle::recording::{load_from_str, samples_to_csv, sidecar_path};
 use tractor_sweep::cycle::reference::reference_recordings;
 use tractor_sweep::cycle::stats::{cycle_stats, mix_stats, CycleStats};
 use tractor_sweep::cycle::synth::{recording_files, synthesize, Operation, REFERENCE_SEED};
@@ -47,7 +48,25 @@ pub enum CyclesCmd {
         /// Only the first S seconds of the cycle.
         #[arg(long, value_name = "S", value_parser = super::flags::seconds)]
         seconds: Option<f64>,
+        /// The cycle back and forth for H hours (a long synthetic log).
+        #[arg(long, value_name = "H", value_parser = super::flags::hours)]
+        hours: Option<f64>,
+        /// No EEC3: SPN 513 carries the net torque (the older example log's form).
+        #[arg(long)]
+        no_friction: bool,
     },
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TorqueArg {
+    Net,
+    Indicated,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum GapsArg {
+    Split,
+    Bridge,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -85,10 +104,33 @@ pub struct FromCanArgs {
     /// numbered `NAME_1`, `NAME_2`, … for several logs.
     #[arg(long)]
     name: Option<String>,
-    /// Take PGN from this source address, not the most frequent one:
-    /// PGN=SA, SA decimal or 0x-hex, e.g. 61444=0x00 (repeatable).
+    /// Take PGN from this source address, not the one with the most valid
+    /// values: PGN=SA, SA decimal or 0x-hex, e.g. 61444=0x00 (repeatable).
     #[arg(long = "source-address", value_name = "PGN=SA")]
     source_addresses: Vec<String>,
+    /// Only frames on this channel: a candump interface (can0) or an ASC
+    /// channel number (1).
+    #[arg(long, value_name = "NAME")]
+    channel: Option<String>,
+    /// engine_torque_pct: net = SPN 513 − SPN 514 (brake torque, the cycle
+    /// format's; needs EEC3), indicated = SPN 513 as sent (the friction included).
+    #[arg(long, value_enum, default_value_t = TorqueArg::Net)]
+    engine_torque: TorqueArg,
+    /// A held value older than S seconds is missing (default: five message
+    /// periods of each signal, at least 0.5 s).
+    #[arg(long, value_name = "S", value_parser = super::flags::stale_s)]
+    stale: Option<f64>,
+    /// A gap longer than --max-bridge: split = end the cycle and start the
+    /// next after it (NAME_01, NAME_02, …); bridge = refuse the log.
+    #[arg(long, value_enum, default_value_t = GapsArg::Split)]
+    gaps: GapsArg,
+    /// Gaps up to S seconds are bridged: every value interpolated.
+    #[arg(long, value_name = "S", default_value_t = 2.0, value_parser = super::flags::bridge_s)]
+    max_bridge: f64,
+    /// Relax a plausibility limit for the check and in the sidecar template's
+    /// [limits]: KEY=VALUE, e.g. step_speed_kmh_max=200 (repeatable).
+    #[arg(long = "limit", value_name = "KEY=VALUE")]
+    limits: Vec<String>,
     /// Skip and count malformed log lines instead of refusing the log.
     #[arg(long)]
     lenient: bool,
@@ -104,7 +146,9 @@ pub fn run(cmd: CyclesCmd) -> anyhow::Result<()> {
             out,
             format,
             seconds,
-        } => to_can(&csv, &out, format, seconds),
+            hours,
+            no_friction,
+        } => to_can(&csv, &out, format, (seconds, hours), no_friction),
     }
 }
 
@@ -293,18 +337,45 @@ fn import_options(a: &FromCanArgs) -> anyhow::Result<ImportOptions> {
                 };
                 println!("  {:<20} {}{assumed}", s.column.name(), s.describe());
             }
+            for n in &map.notes {
+                println!("  note: {n}");
+            }
             Some(map)
         }
         None if !overrides.is_empty() => bail!("--signal needs --dbc"),
         None => None,
     };
+    let mut limits = std::collections::BTreeMap::new();
+    for s in &a.limits {
+        let (k, v) = s
+            .split_once('=')
+            .and_then(|(k, v)| Some((k.trim(), v.trim().parse::<f64>().ok()?)))
+            .with_context(|| {
+                format!("--limit '{s}': expected KEY=VALUE, e.g. step_speed_kmh_max=200")
+            })?;
+        limits.insert(k.to_string(), v);
+    }
     Ok(ImportOptions {
         from_s: a.from,
         to_s: a.to,
         split_on_hitch: a.split_on_hitch,
         lenient: a.lenient,
         source_addresses,
+        channel: a.channel.clone(),
         dbc,
+        engine_torque: match a.engine_torque {
+            TorqueArg::Net => TorqueMode::Net,
+            TorqueArg::Indicated => TorqueMode::Indicated,
+        },
+        stale_s: a.stale,
+        gaps: GapRules {
+            mode: match a.gaps {
+                GapsArg::Split => GapMode::Split,
+                GapsArg::Bridge => GapMode::Bridge,
+            },
+            max_bridge_s: a.max_bridge,
+        },
+        limits,
     })
 }
 
@@ -337,58 +408,100 @@ fn from_can(a: FromCanArgs) -> anyhow::Result<()> {
             bail!("two logs would both write {s}.csv: give --name");
         }
     }
-    let mut written = Vec::new();
+    // Everything is decoded and checked before anything is written.
+    let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
+    let mut recordings = Vec::new();
     for (log, stem) in a.logs.iter().zip(&stems) {
-        let bytes = std::fs::read(log).with_context(|| format!("reading {}", log.display()))?;
-        let text = String::from_utf8_lossy(&bytes);
-        let imp = can::import(log, &text, stem, &opts)
-            .with_context(|| format!("decoding {} (nothing written for it)", log.display()))?;
+        let imp = can::import_file(log, stem, &opts)
+            .with_context(|| format!("decoding {} (nothing written)", log.display()))?;
         print!("{}", imp.report);
         let log_name = log.file_name().unwrap_or_default().to_string_lossy();
         for c in &imp.cycles {
             let csv_path = a.out.join(format!("{}.csv", c.name));
             let csv = samples_to_csv(&c.samples);
-            tractor_sweep::io::write_atomic(&csv_path, |w| w.write_all(csv.as_bytes()))?;
-            let (n, last) = (c.samples.len(), c.samples[c.samples.len() - 1]);
+            let toml_path = sidecar_path(&csv_path);
+            let record = can::import_record(&imp.report, c, &opts, &log_name);
+            let (toml, kept) = sidecar_text(&toml_path, &c.name, &log_name, &opts.limits, &record)?;
+            let rec = load_from_str(&csv_path.to_string_lossy(), &csv, &toml)
+                .with_context(|| format!("checking {} (nothing written)", csv_path.display()))?;
+            let last = c.samples[c.samples.len() - 1];
             println!(
-                "wrote {} ({n} samples, {:.1} s, {:.1} m, from {:.1} s of the log)",
+                "{} ({} samples, {:.1} s, {:.1} m, from {:.1} s of the log); {}",
                 csv_path.display(),
+                c.samples.len(),
                 last.time_s,
                 last.distance_m,
-                c.start_s
+                c.start_s,
+                if kept {
+                    format!("{} kept, its [import] table updated", toml_path.display())
+                } else {
+                    format!(
+                        "{} (template: set the fields marked SET)",
+                        toml_path.display()
+                    )
+                }
             );
-            let toml_path = sidecar_path(&csv_path);
-            if toml_path.exists() {
-                println!("kept {} (already there)", toml_path.display());
-            } else {
-                let toml = can::sidecar_template(&c.name, &log_name);
-                tractor_sweep::io::write_atomic(&toml_path, |w| w.write_all(toml.as_bytes()))?;
-                println!(
-                    "wrote {} (template: set the fields marked SET)",
-                    toml_path.display()
-                );
-            }
-            written.push(csv_path);
+            recordings.push(rec);
+            files.push((csv_path, csv.into_bytes()));
+            files.push((toml_path, toml.into_bytes()));
         }
     }
-    let recordings: Vec<Recording> = written
-        .iter()
-        .map(|f| load(f).with_context(|| format!("reading cycle {}", f.display())))
-        .collect::<anyhow::Result<_>>()?;
     println!("\ncheck (as `cycles info`):");
-    print_stats(&recordings)
+    print_stats(&recordings)?;
+    tractor_sweep::io::write_set_atomic(&files)?;
+    println!("wrote {} files into {}", files.len(), a.out.display());
+    Ok(())
 }
 
-fn to_can(csv: &Path, out: &Path, kind: LogKind, seconds: Option<f64>) -> anyhow::Result<()> {
+/// The sidecar to write: the existing one with its `[import]` table
+/// replaced (true), or a new template with `--limit`'s `[limits]`.
+fn sidecar_text(
+    path: &Path,
+    stem: &str,
+    log_name: &str,
+    limits: &std::collections::BTreeMap<String, f64>,
+    record: &str,
+) -> anyhow::Result<(String, bool)> {
+    if path.exists() {
+        let old =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        return Ok((can::set_import_table(&old, record), true));
+    }
+    let mut t = can::sidecar_template(stem, log_name);
+    if !limits.is_empty() {
+        t.push_str("\n[limits]  # from --limit\n");
+        for (k, v) in limits {
+            t.push_str(&format!("{k} = {v:?}\n"));
+        }
+    }
+    t.push('\n');
+    t.push_str(record);
+    Ok((t, false))
+}
+
+fn to_can(
+    csv: &Path,
+    out: &Path,
+    kind: LogKind,
+    (seconds, hours): (Option<f64>, Option<f64>),
+    no_friction: bool,
+) -> anyhow::Result<()> {
     let rec = load(csv).with_context(|| format!("reading cycle {}", csv.display()))?;
     let t0 = rec.samples[0].time_s;
-    let samples: Vec<_> = rec
+    let mut samples: Vec<_> = rec
         .samples
         .iter()
         .filter(|s| seconds.is_none_or(|m| s.time_s - t0 <= m + 1e-9))
         .copied()
         .collect();
-    if let Some((k, column, v)) = encode::misfit(&samples) {
+    if let Some(h) = hours {
+        samples = encode::repeat(&samples, h);
+    }
+    let o = encode::EncodeOptions {
+        friction: (!no_friction).then_some(encode::EXAMPLE_FRICTION),
+        ..Default::default()
+    };
+    if let Some((k, column, v)) = encode::misfit(&samples, o.friction) {
         bail!(
             "{}: row {}: {} = {v} does not fit its J1939 field",
             csv.display(),
@@ -396,7 +509,7 @@ fn to_can(csv: &Path, out: &Path, kind: LogKind, seconds: Option<f64>) -> anyhow
             column.name()
         );
     }
-    let frames = encode::encode(&samples, &encode::EncodeOptions::default());
+    let frames = encode::encode(&samples, &o);
     let text = match kind {
         LogKind::Candump => encode::to_candump(&frames, "can0"),
         LogKind::Asc => encode::to_asc(&frames, false),

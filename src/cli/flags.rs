@@ -108,3 +108,18 @@ mod tests {
         assert!(gear_step("0.9").unwrap_err().contains("[1, 10]"));
     }
 }
+
+/// `--stale`: a staleness limit, s.
+pub fn stale_s(s: &str) -> Result<f64, String> {
+    finite_in(s, 0.05, 3600.0, "s")
+}
+
+/// `--max-bridge`: the longest gap bridged, s.
+pub fn bridge_s(s: &str) -> Result<f64, String> {
+    finite_in(s, 0.0, tractor_sweep::cycle::gaps::MAX_BRIDGE_S, "s")
+}
+
+/// `to-can --hours`.
+pub fn hours(s: &str) -> Result<f64, String> {
+    finite_in(s, 0.001, 24.0, "h")
+}

@@ -8,6 +8,7 @@
 
 pub mod can;
 pub mod demand;
+pub mod gaps;
 pub mod limits;
 pub mod preprocess;
 pub mod recording;

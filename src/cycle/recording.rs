@@ -51,6 +51,10 @@ pub struct CycleMeta {
     /// [`super::limits::LIMITS`]).
     #[serde(default)]
     pub limits: BTreeMap<String, f64>,
+    /// How an importer made the cycle (`cycles from-can`, `from-tum`):
+    /// informational, nothing reads it.
+    #[serde(default)]
+    pub import: Option<toml::Table>,
 }
 
 /// Documented ranges of the sidecar's numbers (cycles/README.md).
@@ -393,6 +397,10 @@ pub fn meta_to_toml(meta: &CycleMeta) -> String {
         for (k, v) in &meta.limits {
             writeln!(out, "{k} = {v:?}").unwrap();
         }
+    }
+    if let Some(t) = &meta.import {
+        out.push_str("\n[import]\n");
+        out.push_str(&toml::to_string(t).expect("a TOML table serializes"));
     }
     out
 }

@@ -765,6 +765,7 @@ pub fn synthesize_spec(op: Operation, spec: &OpSpec, seed: u64) -> Synthesized {
         trailer_mass_kg: trailer,
         source: source.clone(),
         limits: Default::default(),
+        import: None,
     };
     let v_turn = TURN_SPEED_KMH / 3.6;
     match &spec.kind {

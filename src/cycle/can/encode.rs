@@ -2,13 +2,15 @@
 //! decoder reads: the round-trip tests and the example log in
 //! cycles/examples/ (`tractor-sweep cycles to-can`) are made with it. Not a
 //! bus simulation: every signal's group is sent once per sample, a few
-//! milliseconds after the sample's time (EEC1 every `eec1_period_us`), and
-//! EC1 as a BAM before the first sample and every 5 s, so decoding lands each
-//! 10 Hz tick on exactly one sample.
+//! milliseconds after the sample's time (EEC1 every `eec1_period_us`, EEC3
+//! with it once per sample), and EC1 as a BAM before the first sample and
+//! every 5 s, so decoding lands each 10 Hz tick on exactly one sample. The
+//! cycle's torque is net (brake) torque: SPN 513 carries it plus the
+//! friction that EEC3's SPN 514 carries, as an engine sends them.
 
 use super::j1939::{
-    id_for, standard, Column, PGN_EC1, PGN_EEC1, PGN_GROUND_SPEED, PGN_REAR_HITCH, PGN_REAR_PTO,
-    PGN_TP_CM, PGN_TP_DT, PGN_VEHICLE_DIRECTION_SPEED, PGN_WHEEL_SPEED,
+    id_for, standard, Column, PGN_EC1, PGN_EEC1, PGN_EEC3, PGN_GROUND_SPEED, PGN_REAR_HITCH,
+    PGN_REAR_PTO, PGN_TP_CM, PGN_TP_DT, PGN_VEHICLE_DIRECTION_SPEED, PGN_WHEEL_SPEED,
 };
 use super::log::{format_us, Frame};
 use super::{DISTANCE_WRAP_M, TICK_US};
@@ -34,6 +36,28 @@ pub const OFFSETS_US: [(u32, i64); 5] = [
 /// EC1's length (the Vector J1939 DBC's); SPN 544 sits in bytes 20-21.
 pub const EC1_LEN: usize = 40;
 
+/// The engine's nominal friction (SPN 514) the encoder sends, in whole
+/// percent of the reference torque: `idle_pct + per_1000_rpm_pct · n/1000`.
+/// A plausible figure for a tractor diesel (about 11 % at 2000 rpm), not a
+/// measurement.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Friction {
+    pub idle_pct: f64,
+    pub per_1000_rpm_pct: f64,
+}
+
+impl Friction {
+    pub fn at(&self, rpm: f64) -> f64 {
+        (self.idle_pct + self.per_1000_rpm_pct * rpm / 1000.0).round()
+    }
+}
+
+/// The friction of the example log and of the default encoding.
+pub const EXAMPLE_FRICTION: Friction = Friction {
+    idle_pct: 3.0,
+    per_1000_rpm_pct: 4.0,
+};
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EncodeOptions {
     /// Time of the first frame: Unix time for candump, 0 for an ASC measurement.
@@ -44,6 +68,10 @@ pub struct EncodeOptions {
     pub distance_start_m: f64,
     /// Address claims and ET1 at 1 Hz, which the decoder does not use.
     pub other_groups: bool,
+    /// EEC3 with this friction (SPN 513 = net + friction); None: no EEC3,
+    /// SPN 513 carries the net torque (a log only `--engine-torque
+    /// indicated` imports).
+    pub friction: Option<Friction>,
 }
 
 impl Default for EncodeOptions {
@@ -53,6 +81,7 @@ impl Default for EncodeOptions {
             eec1_period_us: 50_000,
             distance_start_m: 0.0,
             other_groups: true,
+            friction: Some(EXAMPLE_FRICTION),
         }
     }
 }
@@ -77,10 +106,11 @@ fn put_signal(data: &mut [u8], column: Column, value: f64) {
     put(data, d.start_byte, d.start_bit, d.bits, d.raw_of(value));
 }
 
-/// EEC1 of a sample: SPN 513 in 1 % steps plus SPN 4154 in 0.125 % steps.
-pub fn eec1(s: &Sample) -> [u8; 8] {
+/// EEC1 of a sample: SPN 513 (net torque + `friction_pct`) in 1 % steps
+/// plus SPN 4154 in 0.125 % steps.
+pub fn eec1(s: &Sample, friction_pct: f64) -> [u8; 8] {
     let mut d = [0xFF; 8];
-    let eighths = (s.engine_torque_pct * 8.0).round() as i64;
+    let eighths = ((s.engine_torque_pct + friction_pct) * 8.0).round() as i64;
     let (whole, fine) = (eighths.div_euclid(8), eighths.rem_euclid(8));
     d[0] = (fine as u8) << 4; // torque mode 0 (low idle governor) below
     d[2] = u8::try_from(whole + 125).expect("torque within -125..125 %");
@@ -91,6 +121,13 @@ pub fn eec1(s: &Sample) -> [u8; 8] {
 
 fn counter_raw(m: f64) -> u64 {
     ((m.rem_euclid(DISTANCE_WRAP_M)) * 1000.0).round() as u64 % 0xFB00_0000
+}
+
+/// EEC3: SPN 514 nominal friction, the rest not available.
+pub fn eec3(friction_pct: f64) -> [u8; 8] {
+    let mut d = [0xFF; 8];
+    put_signal(&mut d, Column::EngineFriction, friction_pct);
+    d
 }
 
 /// Ground-based speed and distance; direction forward.
@@ -178,12 +215,14 @@ pub fn bam(t_us: i64, sa: u8, pgn: u32, data: &[u8]) -> Vec<Frame> {
 
 /// The first sample with a value its field cannot hold (e.g. altitude above
 /// 5531.875 m), if any.
-pub fn misfit(samples: &[Sample]) -> Option<(usize, Column, f64)> {
+pub fn misfit(samples: &[Sample], friction: Option<Friction>) -> Option<(usize, Column, f64)> {
     samples.iter().enumerate().find_map(|(k, s)| {
+        let f = friction.map_or(0.0, |f| f.at(s.engine_speed_rpm));
         let values = [
             (Column::EngineSpeed, s.engine_speed_rpm),
             (Column::EngineRefTorque, s.engine_ref_torque_nm),
-            (Column::EngineTorque, s.engine_torque_pct.floor()),
+            (Column::EngineTorque, (s.engine_torque_pct + f).floor()),
+            (Column::EngineFriction, f),
             (Column::GroundSpeed, s.ground_speed_kmh),
             (Column::WheelSpeed, s.wheel_speed_kmh),
             (Column::RearDraft, s.rear_draft_kn),
@@ -220,9 +259,18 @@ pub fn encode(samples: &[Sample], o: &EncodeOptions) -> Vec<Frame> {
     let mut wheel_m = 0.0;
     for (k, s) in samples.iter().enumerate() {
         let t = sample_time_us(o, k);
+        let friction = o.friction.map_or(0.0, |f| f.at(s.engine_speed_rpm));
         for j in 0..TICK_US / o.eec1_period_us {
             let id = id_for(3, PGN_EEC1, ENGINE_SA, 0xFF);
-            frames.push(Frame::extended(t + j * o.eec1_period_us, id, &eec1(s)));
+            frames.push(Frame::extended(
+                t + j * o.eec1_period_us,
+                id,
+                &eec1(s, friction),
+            ));
+        }
+        if o.friction.is_some() {
+            let id = id_for(6, PGN_EEC3, ENGINE_SA, 0xFF);
+            frames.push(Frame::extended(t + 1_000, id, &eec3(friction)));
         }
         let counter_m = o.distance_start_m + s.distance_m;
         if k > 0 {
@@ -258,6 +306,33 @@ pub fn encode(samples: &[Sample], o: &EncodeOptions) -> Vec<Frame> {
     }
     frames.sort_by_key(|f| f.time_us);
     frames
+}
+
+/// `samples` back and forth (forward, then backward in time with the same
+/// steps) until `hours` are covered: a long synthetic recording without a
+/// jump where one pass joins the next.
+pub fn repeat(samples: &[Sample], hours: f64) -> Vec<Sample> {
+    let n = ((hours * 36_000.0).round() as usize).max(1);
+    let mut out: Vec<Sample> = Vec::with_capacity(n);
+    let (mut k, mut step) = (0usize, 1isize);
+    let last = samples.len() - 1;
+    while out.len() < n {
+        let s = samples[k];
+        let d = out.last().map_or(0.0, |p| {
+            let prev = samples[(k as isize - step) as usize];
+            p.distance_m + (s.distance_m - prev.distance_m).abs()
+        });
+        out.push(Sample {
+            time_s: out.len() as f64 * 0.1,
+            distance_m: d,
+            ..s
+        });
+        if (step > 0 && k == last) || (step < 0 && k == 0) {
+            step = -step;
+        }
+        k = (k as isize + step) as usize;
+    }
+    out
 }
 
 /// One `candump -l` line.

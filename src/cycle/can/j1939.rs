@@ -12,6 +12,7 @@ pub const PGN_TP_CM: u32 = 60416;
 pub const PGN_TP_DT: u32 = 60160;
 pub const PGN_EEC1: u32 = 61444;
 pub const PGN_EC1: u32 = 65251;
+pub const PGN_EEC3: u32 = 65247;
 pub const PGN_GROUND_SPEED: u32 = 65097;
 pub const PGN_WHEEL_SPEED: u32 = 65096;
 pub const PGN_REAR_HITCH: u32 = 65093;
@@ -70,6 +71,8 @@ pub struct Message {
     pub time_us: i64,
     pub pgn: u32,
     pub source_address: u8,
+    /// The channel (interface) it came on, as [`Frame::channel`].
+    pub channel: u16,
     pub data: Vec<u8>,
     pub line: usize,
 }
@@ -92,92 +95,119 @@ struct Session {
     last_us: i64,
 }
 
-/// The parameter groups in `frames` (time order): single frames as they are,
-/// TP.CM/TP.DT frames reassembled; 11-bit frames are skipped.
-pub fn messages(frames: &[Frame]) -> (Vec<Message>, TpStats) {
-    let mut out = Vec::with_capacity(frames.len());
-    let mut stats = TpStats::default();
-    // One session per (sender, receiver); a BAM's receiver is 0xFF.
-    let mut sessions: HashMap<(u8, u8), Session> = HashMap::new();
-    for f in frames.iter().filter(|f| f.extended) {
+/// Parameter groups from frames in time order, one frame at a time: single
+/// frames as they are, TP.CM/TP.DT frames reassembled (one session per
+/// channel, sender and receiver; a BAM's receiver is 0xFF); 11-bit frames
+/// are skipped. Memory: at most one 1785-byte session per sender and receiver.
+#[derive(Default)]
+pub struct Assembler {
+    sessions: HashMap<(u16, u8, u8), Session>,
+    pub stats: TpStats,
+}
+
+impl Assembler {
+    /// The message `f` completes, if any.
+    pub fn push(&mut self, f: &Frame) -> Option<Message> {
+        if !f.extended {
+            return None;
+        }
         let id = parse_id(f.id);
         let d = f.data();
-        let sa = id.source_address;
-        let da = id.destination_address.unwrap_or(0xFF);
+        let key = (
+            f.channel,
+            id.source_address,
+            id.destination_address.unwrap_or(0xFF),
+        );
+        let message = |pgn, data| Message {
+            time_us: f.time_us,
+            pgn,
+            source_address: id.source_address,
+            channel: f.channel,
+            data,
+            line: f.line,
+        };
         match id.pgn {
             PGN_TP_CM if d.len() == 8 => {
-                let control = d[0];
-                if control == 32 || control == 16 {
-                    let size = usize::from(u16::from_le_bytes([d[1], d[2]]));
-                    let packets = usize::from(d[3]);
-                    let pgn = u32::from_le_bytes([d[5], d[6], d[7], 0]);
-                    if sessions.remove(&(sa, da)).is_some() {
-                        stats.incomplete += 1;
-                    }
-                    if size < 9 || packets != size.div_ceil(7) {
-                        stats.incomplete += 1;
-                        continue;
-                    }
-                    sessions.insert(
-                        (sa, da),
-                        Session {
-                            pgn,
-                            size,
-                            packets,
-                            broadcast: control == 32,
-                            data: vec![0xFF; packets * 7],
-                            received: vec![false; packets],
-                            next_seq: 1,
-                            last_us: f.time_us,
-                        },
-                    );
-                } else if control == 255 && sessions.remove(&(sa, da)).is_some() {
-                    stats.incomplete += 1;
-                }
-                // 17 (CTS) and 19 (end of message ack) come from the receiver.
+                self.control(key, d, f.time_us);
+                None
             }
             PGN_TP_DT if d.len() == 8 => {
-                let Some(s) = sessions.get_mut(&(sa, da)) else {
-                    continue;
-                };
-                let seq = usize::from(d[0]);
-                let late = f.time_us - s.last_us > TP_TIMEOUT_US;
-                let bad = seq == 0 || seq > s.packets || (s.broadcast && seq != s.next_seq);
-                if late || bad {
-                    sessions.remove(&(sa, da));
-                    stats.incomplete += 1;
-                    continue;
-                }
-                s.data[(seq - 1) * 7..seq * 7].copy_from_slice(&d[1..8]);
-                s.received[seq - 1] = true;
-                s.next_seq = seq + 1;
-                s.last_us = f.time_us;
-                if s.received.iter().all(|&r| r) {
-                    let s = sessions.remove(&(sa, da)).unwrap();
-                    let mut data = s.data;
-                    data.truncate(s.size);
-                    out.push(Message {
-                        time_us: f.time_us,
-                        pgn: s.pgn,
-                        source_address: sa,
-                        data,
-                        line: f.line,
-                    });
-                    stats.complete += 1;
-                }
+                let (pgn, data) = self.packet(key, d, f.time_us)?;
+                Some(message(pgn, data))
             }
-            PGN_TP_CM | PGN_TP_DT => {}
-            pgn => out.push(Message {
-                time_us: f.time_us,
-                pgn,
-                source_address: sa,
-                data: d.to_vec(),
-                line: f.line,
-            }),
+            PGN_TP_CM | PGN_TP_DT => None,
+            pgn => Some(message(pgn, d.to_vec())),
         }
     }
-    stats.incomplete += sessions.len();
-    (out, stats)
+
+    fn control(&mut self, key: (u16, u8, u8), d: &[u8], time_us: i64) {
+        let control = d[0];
+        if control == 32 || control == 16 {
+            let size = usize::from(u16::from_le_bytes([d[1], d[2]]));
+            let packets = usize::from(d[3]);
+            let pgn = u32::from_le_bytes([d[5], d[6], d[7], 0]);
+            if self.sessions.remove(&key).is_some() {
+                self.stats.incomplete += 1;
+            }
+            if size < 9 || packets != size.div_ceil(7) {
+                self.stats.incomplete += 1;
+                return;
+            }
+            let session = Session {
+                pgn,
+                size,
+                packets,
+                broadcast: control == 32,
+                data: vec![0xFF; packets * 7],
+                received: vec![false; packets],
+                next_seq: 1,
+                last_us: time_us,
+            };
+            self.sessions.insert(key, session);
+        } else if control == 255 && self.sessions.remove(&key).is_some() {
+            self.stats.incomplete += 1;
+        }
+        // 17 (CTS) and 19 (end of message ack) come from the receiver.
+    }
+
+    fn packet(&mut self, key: (u16, u8, u8), d: &[u8], time_us: i64) -> Option<(u32, Vec<u8>)> {
+        let s = self.sessions.get_mut(&key)?;
+        let seq = usize::from(d[0]);
+        let late = time_us - s.last_us > TP_TIMEOUT_US;
+        let bad = seq == 0 || seq > s.packets || (s.broadcast && seq != s.next_seq);
+        if late || bad {
+            self.sessions.remove(&key);
+            self.stats.incomplete += 1;
+            return None;
+        }
+        s.data[(seq - 1) * 7..seq * 7].copy_from_slice(&d[1..8]);
+        s.received[seq - 1] = true;
+        s.next_seq = seq + 1;
+        s.last_us = time_us;
+        if !s.received.iter().all(|&r| r) {
+            return None;
+        }
+        let s = self.sessions.remove(&key).unwrap();
+        let mut data = s.data;
+        data.truncate(s.size);
+        self.stats.complete += 1;
+        Some((s.pgn, data))
+    }
+
+    /// The counts, with the sessions still open counted as incomplete.
+    pub fn finish(self) -> TpStats {
+        TpStats {
+            complete: self.stats.complete,
+            incomplete: self.stats.incomplete + self.sessions.len(),
+        }
+    }
+}
+
+/// The parameter groups in `frames` (time order), as [`Assembler`] gives them.
+pub fn messages(frames: &[Frame]) -> (Vec<Message>, TpStats) {
+    let mut a = Assembler::default();
+    let out = frames.iter().filter_map(|f| a.push(f)).collect();
+    (out, a.finish())
 }
 
 /// A field's raw value, or why there is none (J1939-71 parameter ranges).
@@ -221,7 +251,10 @@ pub fn classify(raw: u64, bits: u32, max: u64) -> Raw {
 /// Little-endian (Intel) bits `start..start+bits` of `data`, `start`
 /// counted from bit 0 of byte 0; None when the data is too short.
 pub fn bits_le(data: &[u8], start: u32, bits: u32) -> Option<u64> {
-    if bits == 0 || bits > 64 || (start + bits).div_ceil(8) as usize > data.len() {
+    if bits == 0
+        || bits > 64
+        || (u64::from(start) + u64::from(bits)).div_ceil(8) > data.len() as u64
+    {
         return None;
     }
     let mut raw = 0u64;
@@ -239,6 +272,8 @@ pub enum Column {
     EngineSpeed,
     EngineRefTorque,
     EngineTorque,
+    /// SPN 514, subtracted from SPN 513 for the net torque; not a CSV column.
+    EngineFriction,
     GroundSpeed,
     WheelSpeed,
     Distance,
@@ -249,10 +284,11 @@ pub enum Column {
 }
 
 impl Column {
-    pub const ALL: [Column; 10] = [
+    pub const ALL: [Column; 11] = [
         Column::EngineSpeed,
         Column::EngineRefTorque,
         Column::EngineTorque,
+        Column::EngineFriction,
         Column::GroundSpeed,
         Column::WheelSpeed,
         Column::Distance,
@@ -268,6 +304,7 @@ impl Column {
             Column::EngineSpeed => "engine_speed_rpm",
             Column::EngineRefTorque => "engine_ref_torque_nm",
             Column::EngineTorque => "engine_torque_pct",
+            Column::EngineFriction => "engine_friction_pct",
             Column::GroundSpeed => "ground_speed_kmh",
             Column::WheelSpeed => "wheel_speed_kmh",
             Column::Distance => "distance_m",
@@ -282,11 +319,17 @@ impl Column {
         Column::ALL.into_iter().find(|c| c.name() == name)
     }
 
-    /// A log without this signal is refused; the others get [`Column::default_value`].
+    /// A log without this signal is refused (the friction only for net
+    /// torque, see `can::TorqueMode`); the optional ones get
+    /// [`Column::default_value`].
     pub fn required(self) -> bool {
         !matches!(
             self,
-            Column::RearDraft | Column::PtoSpeed | Column::HitchInWork | Column::Altitude
+            Column::EngineFriction
+                | Column::RearDraft
+                | Column::PtoSpeed
+                | Column::HitchInWork
+                | Column::Altitude
         )
     }
 
@@ -383,7 +426,7 @@ pub enum Reading {
 
 /// The standard definitions, one per column (cycles/README.md lists them
 /// with their sources and where those disagree).
-pub const STANDARD: [SignalDef; 10] = [
+pub const STANDARD: [SignalDef; 11] = [
     SignalDef {
         column: Column::EngineSpeed,
         pgn: PGN_EEC1,
@@ -432,6 +475,20 @@ pub const STANDARD: [SignalDef; 10] = [
             resolution: 0.125,
             valid_max: 7,
         }),
+    },
+    SignalDef {
+        column: Column::EngineFriction,
+        pgn: PGN_EEC3,
+        group: "EEC3",
+        spn: 514,
+        start_byte: 1,
+        start_bit: 1,
+        bits: 8,
+        resolution: 1.0,
+        offset: -125.0,
+        unit: "%",
+        to_column: 1.0,
+        fine: None,
     },
     SignalDef {
         column: Column::GroundSpeed,

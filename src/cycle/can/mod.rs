@@ -5,30 +5,39 @@
 //! samples the cycle loader accepts. cycles/README.md, "From a CAN log",
 //! gives the definitions, their sources and the rules chosen here.
 //!
-//! Rules, in short: per parameter group the most frequent source address is
-//! used unless one is given; "not available"/"error" values are missing and
-//! the last valid value is held; the clock starts when every signal the log
-//! carries has a value; a log without one of the six required signals is
-//! refused, naming PGN and SPN; the optional ones (draft, PTO, hitch,
-//! altitude) default to 0 when the log has none.
+//! The log is read twice as a stream ([`survey`] then [`clock`]): memory is
+//! the output samples plus a fixed amount, whatever the log's length. Rules,
+//! in short: each signal from the sender with the most valid values (or
+//! `--source-address`, `--channel`); engine torque net, SPN 513 − SPN 514;
+//! a held value older than its staleness limit is a gap, and gaps follow
+//! [`crate::cycle::gaps`]; the clock starts when the required signals are
+//! there (the constant reference torque is taken from anywhere in the log,
+//! optional signals never delay it); whatever is cut is reported.
 
+pub mod clock;
 pub mod dbc;
 #[doc(hidden)]
 pub mod encode;
 pub mod j1939;
 pub mod log;
+mod report;
+pub mod survey;
 
+use self::clock::{resample, Track};
 use self::dbc::{DbcMap, DbcSignal};
-use self::j1939::{messages, standard, Column, Message, Reading, SignalDef, TpStats};
-use self::log::{parse_log, LogFormat, LogStats};
+use self::j1939::{standard, Column, Reading, SignalDef, TpStats};
+use self::log::{LogFormat, LogStats};
+use self::survey::{stale_us, survey, OtherSender, Survey};
+use super::gaps::{rebase, Gap, GapAction, GapRules, Piece};
 use super::limits::{Lim, Limits};
 use super::recording::{parse_samples, samples_to_csv, Sample};
 use crate::error::{Error, Result};
 use std::collections::BTreeMap;
-use std::fmt;
+use std::io::BufRead;
 use std::path::{Path, PathBuf};
 
 pub use self::j1939::DISTANCE_WRAP_M;
+pub use self::report::{import_record, set_import_table, sidecar_template};
 
 /// The output clock: 10 Hz, as the reference cycles.
 pub const TICK_US: i64 = 100_000;
@@ -38,6 +47,56 @@ pub const MIN_PASS_US: i64 = 2_000_000;
 /// A step back of the distance counter by which it could have crossed its
 /// wrap point (within this many metres) is a wrap; any other step back a reset.
 pub const WRAP_WINDOW_M: f64 = 100.0;
+/// The default staleness limit is five message periods, at least this.
+pub const STALE_MIN_S: f64 = 0.5;
+/// The clock waits this long after the required signals for optional ones
+/// that start with them (their first message in the same bus cycle).
+pub const START_GRACE_US: i64 = 1_000_000;
+
+/// Opens the log (again): the import reads it twice.
+pub type Opener<'a> = dyn Fn() -> Result<Box<dyn BufRead + 'a>> + 'a;
+
+/// What `engine_torque_pct` is made of.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum TorqueMode {
+    /// SPN 513 − SPN 514: the brake torque the cycle format holds.
+    #[default]
+    Net,
+    /// SPN 513 as sent (indicated: includes the engine's friction).
+    Indicated,
+}
+
+impl TorqueMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            TorqueMode::Net => "net",
+            TorqueMode::Indicated => "indicated",
+        }
+    }
+}
+
+/// How the import treats a signal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// Refused when absent; stale → gap; the clock waits for it.
+    Required,
+    /// One value per engine (reference torque): taken from anywhere in the log.
+    Constant,
+    /// Filled when absent or not yet sent; stale once sent → gap.
+    Optional,
+    /// Not read (the friction for indicated torque).
+    Unused,
+}
+
+pub fn role(column: Column, mode: TorqueMode) -> Role {
+    match column {
+        Column::EngineRefTorque => Role::Constant,
+        Column::EngineFriction if mode == TorqueMode::Indicated => Role::Unused,
+        Column::EngineFriction => Role::Required,
+        c if c.required() => Role::Required,
+        _ => Role::Optional,
+    }
+}
 
 /// How to turn one log into cycles.
 #[derive(Debug, Clone, Default)]
@@ -49,9 +108,17 @@ pub struct ImportOptions {
     pub split_on_hitch: bool,
     /// Skip and count malformed lines instead of refusing the log.
     pub lenient: bool,
-    /// (PGN, source address) pairs that override the most-frequent rule.
+    /// (PGN, source address) pairs that override the most-valid rule.
     pub source_addresses: Vec<(u32, u8)>,
+    /// Only frames on this channel (candump interface, ASC channel number).
+    pub channel: Option<String>,
     pub dbc: Option<DbcMap>,
+    pub engine_torque: TorqueMode,
+    /// Staleness limit for every signal, s (default: five message periods).
+    pub stale_s: Option<f64>,
+    pub gaps: GapRules,
+    /// `[limits]` overrides for the check (and the sidecar template).
+    pub limits: BTreeMap<String, f64>,
 }
 
 /// Where a column's values come from.
@@ -92,11 +159,14 @@ impl Source {
 #[derive(Debug, Clone, PartialEq)]
 pub struct SignalReport {
     pub column: Column,
+    pub role: Role,
     pub source: String,
     pub pgn: u32,
     /// The source address used; None when no message of the PGN was seen.
     pub source_address: Option<u8>,
-    /// Messages of the PGN from that address.
+    /// "0x00", or "can0/0x00" when the log has several channels.
+    pub sender: Option<String>,
+    /// Messages of the PGN from that sender.
     pub frames: usize,
     pub valid: usize,
     pub not_available: usize,
@@ -108,8 +178,10 @@ pub struct SignalReport {
     pub first_valid_s: Option<f64>,
     /// Longest time between two valid values.
     pub max_gap_s: f64,
-    /// Other addresses that sent the PGN, with their message counts.
-    pub other_sources: Vec<(u8, usize)>,
+    /// A held value older than this is missing (None: never, a constant).
+    pub stale_s: Option<f64>,
+    /// Other senders of the signal, most valid values first.
+    pub other_sources: Vec<OtherSender>,
 }
 
 impl SignalReport {
@@ -140,13 +212,18 @@ pub struct Report {
     pub signals: Vec<SignalReport>,
     /// Parameter groups no column uses, with message counts (most first).
     pub ignored_pgns: Vec<(u32, usize)>,
-    /// The resampled window, seconds since the first frame.
+    /// Frames on other channels than `--channel`.
+    pub other_channel_frames: usize,
+    /// The clock's window, seconds since the first frame.
     pub start_s: f64,
     pub end_s: f64,
+    pub engine_torque: TorqueMode,
     pub torque_below_range: usize,
     pub torque_above_range: usize,
     pub distance_wraps: usize,
     pub distance_resets: usize,
+    /// Every stretch cut, bridged or split at, in time order.
+    pub gaps: Vec<Gap>,
     pub notes: Vec<String>,
 }
 
@@ -155,10 +232,13 @@ pub struct Report {
 pub struct Cycle {
     /// File stem: the log's (or `--name`), `_01`, `_02`, … when split.
     pub name: String,
-    /// Start, seconds since the log's first frame.
+    /// First and last sample, seconds since the log's first frame.
     pub start_s: f64,
+    pub end_s: f64,
     /// As the loader reads them back from the CSV.
     pub samples: Vec<Sample>,
+    /// Gaps bridged inside it.
+    pub bridged: Vec<Gap>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -169,21 +249,21 @@ pub struct Import {
 
 /// Decodes the log `text` (read from `path`) into cycles named after `name`.
 pub fn import(path: &Path, text: &str, name: &str, opts: &ImportOptions) -> Result<Import> {
-    let log = parse_log(path, text, opts.lenient)?;
-    let (Some(first), Some(last)) = (log.frames.first(), log.frames.last()) else {
-        return Err(Error::input(
-            path,
-            0,
-            "frame",
-            "",
-            "the log has no CAN data frame",
-        ));
-    };
-    let (t_ref, t_last) = (first.time_us, last.time_us);
-    let rel_s = |t: i64| (t - t_ref) as f64 * 1e-6;
-    let (msgs, tp) = messages(&log.frames);
+    let open = || -> Result<Box<dyn BufRead + '_>> { Ok(Box::new(text.as_bytes())) };
+    import_with(path, &open, name, opts)
+}
 
-    let sources: Vec<(Column, Source)> = Column::ALL
+/// As [`import`], streaming the file at `path`.
+pub fn import_file(path: &Path, name: &str, opts: &ImportOptions) -> Result<Import> {
+    let open = || -> Result<Box<dyn BufRead>> {
+        let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+        Ok(Box::new(std::io::BufReader::with_capacity(1 << 18, f)))
+    };
+    import_with(path, &open, name, opts)
+}
+
+fn sources(opts: &ImportOptions) -> Vec<(Column, Source)> {
+    Column::ALL
         .iter()
         .map(|&c| {
             let s = match opts.dbc.as_ref().and_then(|d| d.signals.get(&c)) {
@@ -192,125 +272,129 @@ pub fn import(path: &Path, text: &str, name: &str, opts: &ImportOptions) -> Resu
             };
             (c, s)
         })
-        .collect();
+        .collect()
+}
 
-    // Messages per PGN and source address, for the PGNs the columns use.
-    let mut per_pgn: BTreeMap<u32, BTreeMap<u8, usize>> = BTreeMap::new();
-    let mut ignored: BTreeMap<u32, usize> = BTreeMap::new();
-    for m in &msgs {
-        if sources.iter().any(|(_, s)| s.pgn() == m.pgn) {
-            *per_pgn
-                .entry(m.pgn)
-                .or_default()
-                .entry(m.source_address)
-                .or_default() += 1;
-        } else {
-            *ignored.entry(m.pgn).or_default() += 1;
-        }
+/// The log's `[limits]` for the check, from `--limit`.
+fn limits_of(path: &Path, opts: &ImportOptions) -> Result<Limits> {
+    Limits::with_overrides(&opts.limits).map_err(|(key, reason)| {
+        let v = opts.limits.get(&key).copied().unwrap_or(f64::NAN);
+        Error::input(path, 0, "--limit", format!("{key}={v}"), reason)
+    })
+}
+
+fn import_with(path: &Path, open: &Opener, name: &str, opts: &ImportOptions) -> Result<Import> {
+    let limits = limits_of(path, opts)?;
+    let sources = sources(opts);
+    let survey = survey(path, open, &sources, opts)?;
+    let rel_s = |t: i64| (t - survey.first_us) as f64 * 1e-6;
+    let (tracks, signals) = choose_all(path, &survey, &sources, opts)?;
+    let (t0, to_us, waited) = window(path, &survey, &tracks, opts)?;
+    let mut notes = fill_notes(&signals, &tracks, rel_s(t0));
+    let (pieces, mut gaps, cs) = resample(path, open, &survey, tracks, (t0, to_us), opts, &limits)?;
+    if let Some(g) = waited {
+        gaps.insert(0, g);
     }
-    for &(pgn, sa) in &opts.source_addresses {
-        let seen = per_pgn.get(&pgn);
-        if !seen.is_some_and(|s| s.contains_key(&sa)) {
-            let list = seen.map_or("none".to_string(), |s| {
-                s.iter()
-                    .map(|(a, n)| format!("0x{a:02X} ({n})"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            });
-            return Err(Error::input(
-                path,
-                0,
-                "source_address",
-                format!("{pgn}=0x{sa:02X}"),
-                format!("no message of PGN {pgn} from this source address; seen: {list}"),
-            ));
-        }
-    }
-    let chosen = |pgn: u32| -> Option<u8> {
-        if let Some(&(_, sa)) = opts.source_addresses.iter().find(|(p, _)| *p == pgn) {
-            return Some(sa);
-        }
-        // Most messages; the lower address on a tie.
-        let counts = per_pgn.get(&pgn)?;
-        counts
-            .iter()
-            .max_by_key(|(sa, n)| (**n, std::cmp::Reverse(**sa)))
-            .map(|(sa, _)| *sa)
+    let last_tick = t0 + (to_us - t0) / TICK_US * TICK_US;
+    let cycles = cut_cycles(path, name, pieces, opts, &limits, &mut notes)?;
+    let mut ignored_pgns: Vec<(u32, usize)> = survey.ignored.clone().into_iter().collect();
+    ignored_pgns.sort_by_key(|&(p, n)| (std::cmp::Reverse(n), p));
+    let report = Report {
+        log: path.to_path_buf(),
+        format: survey.format,
+        log_stats: survey.stats.clone(),
+        tp: survey.tp,
+        span_s: rel_s(survey.last_us),
+        signals,
+        ignored_pgns,
+        other_channel_frames: survey.other_channel_frames,
+        start_s: rel_s(t0),
+        end_s: rel_s(last_tick),
+        engine_torque: opts.engine_torque,
+        torque_below_range: cs.torque_below_range,
+        torque_above_range: cs.torque_above_range,
+        distance_wraps: cs.distance_wraps,
+        distance_resets: cs.distance_resets,
+        gaps,
+        notes,
     };
+    Ok(Import { cycles, report })
+}
 
-    let mut series: BTreeMap<Column, Vec<(i64, f64)>> = BTreeMap::new();
+/// The sender, staleness and fill of every column, and the refusal of a log
+/// without a required signal.
+fn choose_all(
+    path: &Path,
+    survey: &Survey,
+    sources: &[(Column, Source)],
+    opts: &ImportOptions,
+) -> Result<(Vec<Track>, Vec<SignalReport>)> {
+    let mut tracks = Vec::new();
     let mut signals = Vec::new();
-    let (mut wraps, mut resets) = (0, 0);
-    for (column, source) in &sources {
-        let pgn = source.pgn();
-        let sa = chosen(pgn);
-        let mine: Vec<&Message> = msgs
-            .iter()
-            .filter(|m| m.pgn == pgn && Some(m.source_address) == sa)
-            .collect();
-        let mut valid = Vec::new();
-        let (mut na, mut err, mut short) = (0, 0, 0);
-        for m in &mine {
-            match source.decode(&m.data) {
-                Some(Reading::Value(v)) => valid.push((m.time_us, v)),
-                Some(Reading::NotAvailable) => na += 1,
-                Some(Reading::Error) => err += 1,
-                None => short += 1,
-            }
-        }
-        if *column == Column::Distance {
-            // The counter starts again at 0 after its largest valid value.
-            let modulus = match source {
-                Source::Standard(_) => Some(DISTANCE_WRAP_M),
-                Source::Dbc(s) if !s.signed => {
-                    Some((j1939::valid_max(s.bits) + 1) as f64 * s.factor * s.to_column)
-                }
-                Source::Dbc(_) => None,
-            };
-            let (odo, w, r) = odometer(&valid, modulus);
-            valid = odo;
-            wraps += w;
-            resets += r;
-        }
-        let rate_hz = match (mine.first(), mine.last()) {
-            (Some(a), Some(b)) if b.time_us > a.time_us => {
-                (mine.len() - 1) as f64 / ((b.time_us - a.time_us) as f64 * 1e-6)
-            }
-            _ => 0.0,
+    for (column, source) in sources {
+        let role = role(*column, opts.engine_torque);
+        let sender = match role {
+            Role::Unused => None,
+            _ => survey.choose(path, *column, source.pgn(), opts)?,
         };
-        let max_gap_us = valid.windows(2).map(|w| w[1].0 - w[0].0).max().unwrap_or(0);
-        let other_sources = per_pgn
-            .get(&pgn)
-            .map(|c| {
-                c.iter()
-                    .filter(|(a, _)| Some(**a) != sa)
-                    .map(|(a, n)| (*a, *n))
-                    .collect()
+        let tally = sender.and_then(|s| survey.tallies.get(&(*column, s)));
+        let mut track = Track::new(*column, role, source.clone(), sender);
+        if let Some(t) = tally {
+            track.stale_us = stale_us(role, t, opts);
+            track.present = t.valid > 0;
+            let keeps_first = role == Role::Constant || *column == Column::Altitude;
+            if let (true, Some((_, v))) = (keeps_first, t.first_valid) {
+                track.fill = v;
+            }
+        }
+        let rel = |us: i64| (us - survey.first_us) as f64 * 1e-6;
+        let others = survey
+            .senders(*column)
+            .into_iter()
+            .filter(|(s, _)| Some(*s) != sender)
+            .map(|(s, t)| OtherSender {
+                name: survey.sender_name(s),
+                frames: t.frames,
+                valid: t.valid,
             })
-            .unwrap_or_default();
+            .collect();
         signals.push(SignalReport {
             column: *column,
+            role,
             source: source.describe(),
-            pgn,
-            source_address: sa,
-            frames: mine.len(),
-            valid: valid.len(),
-            not_available: na,
-            error: err,
-            short,
-            rate_hz,
-            first_valid_s: valid.first().map(|v| rel_s(v.0)),
-            max_gap_s: max_gap_us as f64 * 1e-6,
-            other_sources,
+            pgn: source.pgn(),
+            source_address: sender.map(|s| s.1),
+            sender: sender.map(|s| survey.sender_name(s)),
+            frames: tally.map_or(0, |t| t.frames),
+            valid: tally.map_or(0, |t| t.valid),
+            not_available: tally.map_or(0, |t| t.not_available),
+            error: tally.map_or(0, |t| t.error),
+            short: tally.map_or(0, |t| t.short),
+            rate_hz: tally.map_or(0.0, |t| t.rate_hz()),
+            first_valid_s: tally.and_then(|t| t.first_valid).map(|v| rel(v.0)),
+            max_gap_s: tally.map_or(0.0, |t| t.max_gap_us as f64 * 1e-6),
+            stale_s: (track.stale_us < i64::MAX).then(|| track.stale_us as f64 * 1e-6),
+            other_sources: others,
         });
-        series.insert(*column, valid);
+        tracks.push(track);
     }
+    refuse_missing(path, &signals, opts)?;
+    Ok((tracks, signals))
+}
 
-    let missing: Vec<String> = signals
+fn refuse_missing(path: &Path, signals: &[SignalReport], opts: &ImportOptions) -> Result<()> {
+    let needed = |r: &&SignalReport| matches!(r.role, Role::Required | Role::Constant);
+    let missing: Vec<&SignalReport> = signals
         .iter()
-        .zip(&sources)
-        .filter(|(r, _)| r.column.required() && r.valid == 0)
-        .map(|(r, (_, s))| {
+        .filter(needed)
+        .filter(|r| r.valid == 0)
+        .collect();
+    let Some(first) = missing.first() else {
+        return Ok(());
+    };
+    let text: Vec<String> = missing
+        .iter()
+        .map(|r| {
             let seen = if r.frames == 0 {
                 "no message".to_string()
             } else {
@@ -319,48 +403,58 @@ pub fn import(path: &Path, text: &str, name: &str, opts: &ImportOptions) -> Resu
                     r.frames, r.not_available, r.error
                 )
             };
-            format!("{}: {}: {seen}", r.column.name(), s.describe())
+            format!("{}: {}: {seen}", r.column.name(), r.source)
         })
         .collect();
-    if !missing.is_empty() {
-        let first = signals
-            .iter()
-            .find(|r| r.column.required() && r.valid == 0)
-            .unwrap();
-        return Err(Error::input(
-            path,
-            0,
-            first.column.name(),
-            "",
-            format!(
-                "required signal missing from the log: {}",
-                missing.join("; ")
-            ),
-        ));
+    let mut reason = format!("required signal missing from the log: {}", text.join("; "));
+    if missing.iter().any(|r| r.column == Column::EngineFriction) {
+        reason.push_str(
+            "; the net (brake) torque the cycle format holds is SPN 513 − SPN 514 (J1939-71): \
+             give --engine-torque indicated to write SPN 513 as it is (engine power then \
+             includes the engine's friction, and the sidecar says so)",
+        );
     }
+    if opts.channel.is_none() && opts.source_addresses.is_empty() {
+        reason.push_str("; --channel and --source-address pick another sender");
+    }
+    Err(Error::input(path, 0, first.column.name(), "", reason))
+}
 
-    let mut notes = Vec::new();
-    for r in &signals {
-        if r.valid == 0 {
-            notes.push(format!(
-                "{}: no valid {} in the log, written as {}",
-                r.column.name(),
-                r.source,
-                r.column.default_value()
-            ));
-        }
-    }
-    let start_all = series
-        .values()
-        .filter_map(|v| v.first())
-        .map(|v| v.0)
+/// The first tick (when the required signals are there, and those optional
+/// ones that start with them), the last, and the cut before the first.
+fn window(
+    path: &Path,
+    survey: &Survey,
+    tracks: &[Track],
+    opts: &ImportOptions,
+) -> Result<(i64, i64, Option<Gap>)> {
+    let first_valid = |t: &Track| {
+        let tally = survey.tallies.get(&(t.column, t.sender?))?;
+        tally.first_valid.map(|v| v.0)
+    };
+    let required: Vec<(&Track, i64)> = tracks
+        .iter()
+        .filter(|t| t.role == Role::Required)
+        .filter_map(|t| Some((t, first_valid(t)?)))
+        .collect();
+    let t_req = required
+        .iter()
+        .map(|r| r.1)
         .max()
-        .unwrap();
-    let from_us = t_ref + opts.from_s.map_or(0, |s| (s * 1e6).round() as i64);
-    let to_us = opts
-        .to_s
-        .map_or(t_last, |s| t_last.min(t_ref + (s * 1e6).round() as i64));
-    let t0 = start_all.max(from_us);
+        .unwrap_or(survey.first_us);
+    let with_them = tracks
+        .iter()
+        .filter(|t| t.role == Role::Optional)
+        .filter_map(first_valid)
+        .filter(|&f| f <= t_req + START_GRACE_US);
+    let rel_s = |t: i64| (t - survey.first_us) as f64 * 1e-6;
+    let from_us = survey.first_us + opts.from_s.map_or(0, |s| (s * 1e6).round() as i64);
+    let to_us = opts.to_s.map_or(survey.last_us, |s| {
+        survey
+            .last_us
+            .min(survey.first_us + (s * 1e6).round() as i64)
+    });
+    let t0 = with_them.fold(t_req, i64::max).max(from_us);
     if t0 > to_us {
         return Err(Error::input(
             path,
@@ -368,114 +462,113 @@ pub fn import(path: &Path, text: &str, name: &str, opts: &ImportOptions) -> Resu
             "time",
             format!("{:.3}", rel_s(to_us)),
             format!(
-                "no 10 Hz sample in the window: every signal has a value only from {:.3} s \
-                 (seconds since the first frame; log spans {:.3} s)",
-                rel_s(start_all),
-                rel_s(t_last)
+                "no 10 Hz sample in the window: the required signals have a value only from \
+                 {:.3} s (seconds since the first frame; log spans {:.3} s): widen --from/--to",
+                rel_s(t_req),
+                rel_s(survey.last_us)
             ),
         ));
     }
-    let n_ticks = ((to_us - t0) / TICK_US + 1) as usize;
-
-    // Sample-and-hold: at each tick the latest valid value at or before it.
-    let mut held: BTreeMap<Column, Vec<f64>> = BTreeMap::new();
-    for (column, values) in &series {
-        let mut out = Vec::with_capacity(n_ticks);
-        let mut i = 0;
-        for k in 0..n_ticks {
-            let t = t0 + k as i64 * TICK_US;
-            while i + 1 < values.len() && values[i + 1].0 <= t {
-                i += 1;
-            }
-            out.push(values.get(i).map_or(column.default_value(), |v| v.1));
-        }
-        held.insert(*column, out);
-    }
-    let col = |c: Column, k: usize| held[&c][k];
-    // The default plausibility range of percent torque: what the loader accepts.
-    let (lo, hi) = (0.0, Limits::default().get(Lim::TorquePctMax));
-    let (mut below, mut above) = (0, 0);
-    let samples: Vec<Sample> = (0..n_ticks)
-        .map(|k| {
-            let pct = col(Column::EngineTorque, k);
-            below += usize::from(pct < lo);
-            above += usize::from(pct > hi);
-            Sample {
-                time_s: k as f64 * 0.1,
-                engine_speed_rpm: col(Column::EngineSpeed, k),
-                engine_ref_torque_nm: col(Column::EngineRefTorque, k),
-                engine_torque_pct: pct.clamp(lo, hi),
-                ground_speed_kmh: col(Column::GroundSpeed, k),
-                wheel_speed_kmh: col(Column::WheelSpeed, k),
-                distance_m: col(Column::Distance, k) - col(Column::Distance, 0),
-                rear_draft_kn: col(Column::RearDraft, k),
-                pto_speed_rpm: col(Column::PtoSpeed, k),
-                hitch_in_work: col(Column::HitchInWork, k).round() == 1.0,
-                altitude_m: col(Column::Altitude, k),
-            }
-        })
+    let waited: Vec<String> = required
+        .iter()
+        .filter(|r| r.1 > from_us)
+        .map(|(t, f)| format!("{} (first at {:.3} s)", t.column.name(), rel_s(*f)))
         .collect();
+    let cut = (t0 > from_us).then(|| Gap {
+        from_s: rel_s(from_us),
+        to_s: rel_s(t0),
+        action: GapAction::CutStart,
+        why: if waited.is_empty() {
+            "the first message of the optional signals".to_string()
+        } else {
+            format!("waiting for {}", waited.join(", "))
+        },
+    });
+    Ok((t0, to_us, cut))
+}
 
-    let pieces: Vec<(String, usize, usize)> = if opts.split_on_hitch {
-        let flags: Vec<bool> = samples.iter().map(|s| s.hitch_in_work).collect();
-        let starts = pass_starts(&flags, (MIN_PASS_US / TICK_US) as usize);
-        if starts.is_empty() {
-            return Err(Error::input(
-                path,
-                0,
-                Column::HitchInWork.name(),
-                "",
-                format!(
-                    "--split-on-hitch: the hitch is never in work for {} s in the window ({})",
-                    MIN_PASS_US as f64 * 1e-6,
-                    standard(Column::HitchInWork).spn_text()
-                ),
-            ));
+/// Notes on values the log did not give where they were needed.
+fn fill_notes(signals: &[SignalReport], tracks: &[Track], t0_s: f64) -> Vec<String> {
+    let mut notes = Vec::new();
+    for (r, t) in signals.iter().zip(tracks) {
+        match r.role {
+            Role::Optional if r.valid == 0 => notes.push(format!(
+                "{}: no valid {} in the log, written as {}",
+                r.column.name(),
+                r.source,
+                r.column.default_value()
+            )),
+            Role::Optional | Role::Constant => {
+                let Some(first) = r.first_valid_s.filter(|&f| f > t0_s + 1e-9) else {
+                    continue;
+                };
+                let what = if r.role == Role::Constant {
+                    "a constant of the engine, used from the start"
+                } else {
+                    "the value before it"
+                };
+                notes.push(format!(
+                    "{}: first valid value at {first:.1} s; {} written as {} ({what})",
+                    r.column.name(),
+                    format_args!("{:.1}–{first:.1} s", t0_s),
+                    t.fill
+                ));
+            }
+            _ => {}
         }
-        if starts[0] > 0 {
-            notes.push(format!(
-                "--split-on-hitch: the first {:.1} s before the first pass are left out",
-                starts[0] as f64 * 0.1
-            ));
-        }
-        starts
-            .iter()
-            .enumerate()
-            .map(|(i, &a)| {
-                let b = starts.get(i + 1).copied().unwrap_or(n_ticks);
-                (format!("{name}_{:02}", i + 1), a, b)
-            })
-            .collect()
-    } else {
-        vec![(name.to_string(), 0, n_ticks)]
-    };
+    }
+    notes
+}
 
+/// Cycles from the pieces: per hitch pass with `--split-on-hitch`, too
+/// short ones left out (when there are others), each checked as the loader would.
+fn cut_cycles(
+    path: &Path,
+    name: &str,
+    pieces: Vec<Piece>,
+    opts: &ImportOptions,
+    limits: &Limits,
+    notes: &mut Vec<String>,
+) -> Result<Vec<Cycle>> {
+    let mut parts: Vec<(Vec<Sample>, Vec<Gap>)> = Vec::new();
+    for p in &pieces {
+        if opts.split_on_hitch {
+            parts.extend(passes(p, notes));
+        } else {
+            parts.push((p.samples.clone(), p.bridged.clone()));
+        }
+    }
+    drop(pieces);
+    let several = parts.len() > 1 || opts.split_on_hitch;
     let mut cycles = Vec::new();
-    for (stem, a, b) in pieces {
-        let part: Vec<Sample> = samples[a..b]
-            .iter()
-            .enumerate()
-            .map(|(k, s)| Sample {
-                time_s: k as f64 * 0.1,
-                distance_m: s.distance_m - samples[a].distance_m,
-                ..*s
-            })
-            .collect();
-        let csv_name = PathBuf::from(format!("{stem}.csv"));
-        let too_short = part.len() < 2 || part.last().unwrap().distance_m <= 0.0;
-        if too_short && opts.split_on_hitch {
+    for (i, (part, bridged)) in parts.into_iter().enumerate() {
+        let stem = if several {
+            format!("{name}_{:02}", i + 1)
+        } else {
+            name.to_string()
+        };
+        let local = rebase(&part);
+        let span = |s: &[Sample]| s.last().map_or((0.0, 0.0), |l| (l.time_s, l.distance_m));
+        let (secs, metres) = span(&local);
+        let short = local.len() < 2
+            || secs < limits.get(Lim::DurationMin)
+            || metres < limits.get(Lim::LengthMin);
+        if short && several {
             notes.push(format!(
-                "{stem}: {:.1} s without distance, left out",
-                (b - a) as f64 * 0.1
+                "{stem}: {:.1} s from {:.1} s, {metres:.1} m: too short for a cycle, left out",
+                secs, part[0].time_s
             ));
             continue;
         }
-        // Exactly what the loader will read back from the file.
-        let samples = parse_samples(&csv_name, &samples_to_csv(&part), &Limits::default())?;
+        let csv_name = PathBuf::from(format!("{stem}.csv"));
+        let samples = parse_samples(&csv_name, &samples_to_csv(&local), limits)
+            .map_err(|e| with_limit_hint(path, e))?;
         cycles.push(Cycle {
             name: stem,
-            start_s: rel_s(t0) + a as f64 * 0.1,
+            start_s: part[0].time_s,
+            end_s: part[part.len() - 1].time_s,
             samples,
+            bridged,
         });
     }
     if cycles.is_empty() {
@@ -484,60 +577,134 @@ pub fn import(path: &Path, text: &str, name: &str, opts: &ImportOptions) -> Resu
             0,
             "distance_m",
             "",
-            "--split-on-hitch: no pass covers any distance",
+            format!("no stretch of the log makes a cycle: {}", notes.join("; ")),
         ));
     }
+    Ok(cycles)
+}
 
-    let mut ignored_pgns: Vec<(u32, usize)> = ignored.into_iter().collect();
-    ignored_pgns.sort_by_key(|&(p, n)| (std::cmp::Reverse(n), p));
-    let report = Report {
-        log: path.to_path_buf(),
-        format: log.format,
-        log_stats: log.stats,
-        tp,
-        span_s: rel_s(t_last),
-        signals,
-        ignored_pgns,
-        start_s: rel_s(t0),
-        end_s: rel_s(t0 + (n_ticks as i64 - 1) * TICK_US),
-        torque_below_range: below,
-        torque_above_range: above,
-        distance_wraps: wraps,
-        distance_resets: resets,
-        notes,
-    };
-    Ok(Import { cycles, report })
+/// The loader's refusal of a decoded cycle, with `--limit` as the fix.
+fn with_limit_hint(path: &Path, e: Error) -> Error {
+    match e {
+        Error::Input {
+            file,
+            row,
+            column,
+            value,
+            reason,
+        } => Error::Input {
+            file: PathBuf::from(format!("{} → {}", path.display(), file.display())),
+            row,
+            column,
+            value,
+            reason: reason.replace("a sidecar `[limits] ", "`--limit ").replace(
+                " = …` relaxes it",
+                "=…` relaxes it (and writes it into the sidecar)",
+            ),
+        },
+        e => e,
+    }
+}
+
+/// `--split-on-hitch`: one part per hitch pass of a piece.
+fn passes(p: &Piece, notes: &mut Vec<String>) -> Vec<(Vec<Sample>, Vec<Gap>)> {
+    let flags: Vec<bool> = p.samples.iter().map(|s| s.hitch_in_work).collect();
+    let starts = pass_starts(&flags, (MIN_PASS_US / TICK_US) as usize);
+    if starts.first().is_some_and(|&a| a > 0) {
+        notes.push(format!(
+            "--split-on-hitch: the {:.1} s from {:.1} s before the first pass are left out",
+            starts[0] as f64 * 0.1,
+            p.samples[0].time_s
+        ));
+    }
+    if starts.is_empty() {
+        notes.push(format!(
+            "--split-on-hitch: the hitch is never in work for {} s in {:.1}–{:.1} s ({})",
+            MIN_PASS_US as f64 * 1e-6,
+            p.samples[0].time_s,
+            p.samples[p.samples.len() - 1].time_s,
+            standard(Column::HitchInWork).spn_text()
+        ));
+    }
+    starts
+        .iter()
+        .enumerate()
+        .map(|(i, &a)| {
+            let b = starts.get(i + 1).copied().unwrap_or(p.samples.len());
+            let (t_a, t_b) = (p.samples[a].time_s, p.samples[b - 1].time_s);
+            let bridged = p
+                .bridged
+                .iter()
+                .filter(|g| g.from_s >= t_a && g.to_s <= t_b + 1e-9)
+                .cloned()
+                .collect();
+            (p.samples[a..b].to_vec(), bridged)
+        })
+        .collect()
+}
+
+/// A continuous distance from a counter, one value at a time: steps back
+/// across the wrap point (within [`WRAP_WINDOW_M`]) count the way round,
+/// other steps back (a reset, e.g. after key-off) add nothing.
+#[derive(Debug, Clone)]
+pub struct Odometer {
+    modulus: Option<f64>,
+    prev: Option<f64>,
+    odo: f64,
+    pub wraps: usize,
+    pub resets: usize,
+}
+
+impl Odometer {
+    pub fn with_modulus(modulus: Option<f64>) -> Odometer {
+        Odometer {
+            modulus,
+            prev: None,
+            odo: 0.0,
+            wraps: 0,
+            resets: 0,
+        }
+    }
+
+    /// The counter's modulus: it starts again at 0 after its largest valid value.
+    pub fn new(source: &Source) -> Odometer {
+        Odometer::with_modulus(match source {
+            Source::Standard(_) => Some(DISTANCE_WRAP_M),
+            Source::Dbc(s) if !s.signed => {
+                Some((j1939::valid_max(s.bits) + 1) as f64 * s.factor * s.to_column)
+            }
+            Source::Dbc(_) => None,
+        })
+    }
+
+    pub fn next(&mut self, x: f64) -> f64 {
+        if let Some(prev) = self.prev {
+            let step = x - prev;
+            if step >= 0.0 {
+                self.odo += step;
+            } else if let Some(m) = self.modulus.filter(|m| m - prev + x <= WRAP_WINDOW_M) {
+                self.odo += m - prev + x;
+                self.wraps += 1;
+            } else {
+                self.resets += 1;
+            }
+        }
+        self.prev = Some(x);
+        self.odo
+    }
+}
+
+/// [`Odometer`] over a series. Returns the odometer, wraps and resets.
+pub fn odometer(raw: &[(i64, f64)], modulus: Option<f64>) -> (Vec<(i64, f64)>, usize, usize) {
+    let mut o = Odometer::with_modulus(modulus);
+    let out = raw.iter().map(|&(t, x)| (t, o.next(x))).collect();
+    (out, o.wraps, o.resets)
 }
 
 impl SignalDef {
     fn spn_text(&self) -> String {
         format!("SPN {} ({}, PGN {})", self.spn, self.group, self.pgn)
     }
-}
-
-/// A continuous distance from a counter: steps back across the wrap point
-/// (within [`WRAP_WINDOW_M`]) count the way round, other steps back (a reset,
-/// e.g. after key-off) add nothing. Returns the odometer, wraps and resets.
-pub fn odometer(raw: &[(i64, f64)], modulus: Option<f64>) -> (Vec<(i64, f64)>, usize, usize) {
-    let (mut wraps, mut resets) = (0, 0);
-    let mut odo = 0.0;
-    let mut out = Vec::with_capacity(raw.len());
-    for (i, &(t, x)) in raw.iter().enumerate() {
-        if i > 0 {
-            let prev = raw[i - 1].1;
-            let step = x - prev;
-            if step >= 0.0 {
-                odo += step;
-            } else if let Some(m) = modulus.filter(|m| m - prev + x <= WRAP_WINDOW_M) {
-                odo += m - prev + x;
-                wraps += 1;
-            } else {
-                resets += 1;
-            }
-        }
-        out.push((t, odo));
-    }
-    (out, wraps, resets)
 }
 
 /// Tick indices where a pass starts: in-work runs at least `min` ticks long,
@@ -582,156 +749,6 @@ pub fn operation_key(stem: &str) -> String {
         "cycle".into()
     } else {
         key
-    }
-}
-
-/// The sidecar `<stem>.toml` written beside a decoded cycle: valid as it
-/// stands (so the cycle can be checked and run), with every value the log
-/// cannot tell marked for the user.
-pub fn sidecar_template(stem: &str, log_name: &str) -> String {
-    let op = operation_key(stem);
-    format!(
-        "# Sidecar template written by `tractor-sweep cycles from-can`: the log cannot tell\n\
-         # these values. Set the ones marked SET before a sweep (cycles/README.md, \"The sidecar\").\n\
-         operation = \"{op}\"  # SET: operation key (lower-case letters, digits, '_'), e.g. \"tillage\"\n\
-         description = \"decoded from {log}\"  # free text\n\
-         # width_m = 3.0  # SET: implement working width, m (omit for transport)\n\
-         cone_index_kpa = 1000.0  # SET: soil cone index CI, kPa (placeholder)\n\
-         time_share = 1.0  # SET: share of this operation's time in the mix, 0..1\n\
-         # trailer_mass_kg = 10600.0  # SET for transport: towed trailer mass, kg (replaces the draft)\n\
-         source = \"CAN log {log}\"  # SET: where the recording comes from (tractor, field, date)\n",
-        log = log_name.replace(['"', '\\'], "_"),
-    )
-}
-
-impl fmt::Display for Report {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let s = &self.log_stats;
-        writeln!(
-            f,
-            "{}: {}, {} lines, {} frames over {:.1} s",
-            self.log.display(),
-            self.format.name(),
-            s.lines,
-            s.frames,
-            self.span_s
-        )?;
-        if !s.malformed_lines.is_empty() {
-            let shown: Vec<String> = s
-                .malformed_lines
-                .iter()
-                .take(10)
-                .map(|l| l.to_string())
-                .collect();
-            let more = if s.malformed_lines.len() > 10 {
-                ", …"
-            } else {
-                ""
-            };
-            writeln!(
-                f,
-                "  --lenient: {} malformed lines skipped (lines {}{more})",
-                s.malformed_lines.len(),
-                shown.join(", ")
-            )?;
-        }
-        if s.out_of_order > 0 {
-            writeln!(
-                f,
-                "  {} frames out of time order sorted into place (largest step back {:.3} s)",
-                s.out_of_order,
-                s.max_backward_us as f64 * 1e-6
-            )?;
-        }
-        writeln!(
-            f,
-            "  transport protocol: {} messages reassembled, {} incomplete",
-            self.tp.complete, self.tp.incomplete
-        )?;
-        writeln!(
-            f,
-            "  {:<20} {:<40} {:>4} {:>7} {:>7} {:>6} {:>6} {:>9}",
-            "column", "source", "SA", "frames", "rate_Hz", "n/a_%", "err_%", "max_gap_s"
-        )?;
-        for r in &self.signals {
-            writeln!(
-                f,
-                "  {:<20} {:<40} {:>4} {:>7} {:>7.1} {:>6.1} {:>6.1} {:>9.2}",
-                r.column.name(),
-                r.source,
-                r.source_address.map_or("-".into(), |a| format!("{a:02X}")),
-                r.frames,
-                r.rate_hz,
-                100.0 * r.not_available_share(),
-                100.0 * r.error_share(),
-                r.max_gap_s
-            )?;
-            if r.short > 0 {
-                writeln!(f, "    {} messages too short for the field", r.short)?;
-            }
-            if !r.other_sources.is_empty() {
-                let list: Vec<String> = r
-                    .other_sources
-                    .iter()
-                    .map(|(a, n)| format!("0x{a:02X} ({n} messages)"))
-                    .collect();
-                writeln!(
-                    f,
-                    "    PGN {} also from {} (not used)",
-                    r.pgn,
-                    list.join(", ")
-                )?;
-            }
-        }
-        let shown: Vec<String> = self
-            .ignored_pgns
-            .iter()
-            .take(8)
-            .map(|(p, n)| format!("{p} ({n})"))
-            .collect();
-        let more = self.ignored_pgns.len().saturating_sub(8);
-        writeln!(
-            f,
-            "  ignored: PGNs {}{}; 11-bit {}, remote {}, error {}, CAN FD {}, other events {}",
-            if shown.is_empty() {
-                "none".into()
-            } else {
-                shown.join(", ")
-            },
-            if more > 0 {
-                format!(" and {more} more")
-            } else {
-                String::new()
-            },
-            s.standard_frames,
-            s.remote_frames,
-            s.error_frames,
-            s.fd_frames,
-            s.other_events
-        )?;
-        writeln!(
-            f,
-            "  10 Hz samples from {:.3} s to {:.3} s since the first frame",
-            self.start_s, self.end_s
-        )?;
-        if self.torque_below_range + self.torque_above_range > 0 {
-            writeln!(
-                f,
-                "  engine_torque_pct: {} samples below 0 % and {} above 110 % clamped",
-                self.torque_below_range, self.torque_above_range
-            )?;
-        }
-        if self.distance_wraps + self.distance_resets > 0 {
-            writeln!(
-                f,
-                "  distance counter: {} wraps, {} resets",
-                self.distance_wraps, self.distance_resets
-            )?;
-        }
-        for n in &self.notes {
-            writeln!(f, "  note: {n}")?;
-        }
-        Ok(())
     }
 }
 

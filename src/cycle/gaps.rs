@@ -1,0 +1,398 @@
+//! Gaps in a recording on the 10 Hz clock, the same rules for every importer
+//! (`cycles from-can`, `cycles from-tum`): a tick without a fresh value of a
+//! signal the cycle needs is missing. A stretch of missing ticks between two
+//! good ones is bridged when it is at most `max_bridge_s` long (every value
+//! interpolated linearly between the samples either side, the hitch state
+//! held: distance and speed run on, they do not step); a longer one ends the
+//! cycle and starts the next (`GapMode::Split`) or refuses the recording
+//! (`GapMode::Bridge`, the fix named). Missing ticks before the first good one
+//! and after the last are cut. Every gap is reported with its times and what
+//! was done.
+
+use super::recording::Sample;
+
+/// The clock's step.
+pub const TICK_S: f64 = 0.1;
+/// The largest `max_bridge_s` (a longer bridge invents the data).
+pub const MAX_BRIDGE_S: f64 = 600.0;
+/// Samples one import may hold (27.8 h at 10 Hz, about 400 MB on the way
+/// through the checks): refused beyond, before memory runs out.
+pub const MAX_SAMPLES: usize = 1_000_000;
+
+/// What to do with a gap longer than the bridge limit.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum GapMode {
+    /// End the cycle at the gap and start the next after it.
+    #[default]
+    Split,
+    /// Refuse the recording (every gap must be bridged).
+    Bridge,
+}
+
+impl GapMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            GapMode::Split => "split",
+            GapMode::Bridge => "bridge",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GapRules {
+    pub mode: GapMode,
+    /// Gaps up to this long are bridged, s.
+    pub max_bridge_s: f64,
+}
+
+impl Default for GapRules {
+    fn default() -> Self {
+        GapRules {
+            mode: GapMode::Split,
+            max_bridge_s: 2.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GapAction {
+    Bridged,
+    Split,
+    /// Before the first good sample.
+    CutStart,
+    /// After the last good sample.
+    CutEnd,
+}
+
+impl GapAction {
+    pub fn name(self) -> &'static str {
+        match self {
+            GapAction::Bridged => "bridged",
+            GapAction::Split => "split",
+            GapAction::CutStart => "cut (start)",
+            GapAction::CutEnd => "cut (end)",
+        }
+    }
+}
+
+/// One stretch of missing ticks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gap {
+    /// Time of the first missing tick, s (the importer's time base).
+    pub from_s: f64,
+    /// Time of the first tick after it (the next good sample, or the end).
+    pub to_s: f64,
+    pub action: GapAction,
+    /// Which signals were missing, as the importer says it.
+    pub why: String,
+}
+
+impl Gap {
+    pub fn seconds(&self) -> f64 {
+        self.to_s - self.from_s
+    }
+
+    /// "123.4–193.6 s (70.2 s) bridged: why".
+    pub fn describe(&self) -> String {
+        format!(
+            "{:.1}–{:.1} s ({:.1} s) {}: {}",
+            self.from_s,
+            self.to_s,
+            self.seconds(),
+            self.action.name(),
+            self.why
+        )
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum GapError {
+    /// A gap above the bridge limit in `GapMode::Bridge`.
+    Unbridged(Gap),
+    /// More than [`MAX_SAMPLES`] at this time.
+    TooMany { at_s: f64 },
+}
+
+impl GapError {
+    /// The reason for a refusal, with the fix.
+    pub fn reason(&self, rules: &GapRules) -> String {
+        match self {
+            GapError::Unbridged(g) => format!(
+                "a gap of {:.1} s from {:.1} s to {:.1} s ({}), longer than --max-bridge {} s: \
+                 give --gaps split to end the cycle there, or a --max-bridge of at least {:.1} s \
+                 to bridge it (up to {MAX_BRIDGE_S} s)",
+                g.seconds(),
+                g.from_s,
+                g.to_s,
+                g.why,
+                rules.max_bridge_s,
+                g.seconds()
+            ),
+            GapError::TooMany { at_s } => format!(
+                "more than {MAX_SAMPLES} samples ({:.1} h at 10 Hz) at {at_s:.1} s: cut the \
+                 recording with --from/--to",
+                MAX_SAMPLES as f64 * TICK_S / 3600.0
+            ),
+        }
+    }
+}
+
+/// A stretch of good (and bridged) samples.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Piece {
+    /// `time_s` on the importer's time base; distance as it came.
+    pub samples: Vec<Sample>,
+    /// Gaps bridged inside it.
+    pub bridged: Vec<Gap>,
+}
+
+/// Collects ticks, good or missing, into pieces by [`GapRules`].
+pub struct Assembler {
+    rules: GapRules,
+    origin_s: f64,
+    pieces: Vec<Piece>,
+    current: Piece,
+    /// (first missing tick, count, why) not yet resolved.
+    pending: Option<(i64, i64, String)>,
+    last: Option<(i64, Sample)>,
+    gaps: Vec<Gap>,
+    total: usize,
+}
+
+impl Assembler {
+    /// Tick `k` is at `origin_s + k·0.1 s`.
+    pub fn new(rules: GapRules, origin_s: f64) -> Assembler {
+        Assembler {
+            rules,
+            origin_s,
+            pieces: Vec::new(),
+            current: Piece::default(),
+            pending: None,
+            last: None,
+            gaps: Vec::new(),
+            total: 0,
+        }
+    }
+
+    fn time(&self, tick: i64) -> f64 {
+        self.origin_s + tick as f64 * TICK_S
+    }
+
+    /// `n` missing ticks from `tick` on (a later call continuing them merges).
+    pub fn gap(&mut self, tick: i64, n: i64, why: impl FnOnce() -> String) {
+        match &mut self.pending {
+            Some((a, m, _)) if *a + *m == tick => *m += n,
+            _ => self.pending = Some((tick, n, why())),
+        }
+    }
+
+    /// A good sample at `tick` (after every earlier tick); its `time_s` is set.
+    pub fn row(&mut self, tick: i64, mut s: Sample) -> Result<(), GapError> {
+        s.time_s = self.time(tick);
+        if let Some((last, _)) = self.last {
+            let expected = last + 1;
+            if tick > expected && self.pending.is_none() {
+                self.pending = Some((expected, tick - expected, "no sample".into()));
+            }
+        }
+        if let Some((a, n, why)) = self.pending.take() {
+            self.resolve(a, n, why, tick, &s)?;
+        }
+        self.push(s)?;
+        self.last = Some((tick, s));
+        Ok(())
+    }
+
+    fn resolve(
+        &mut self,
+        a: i64,
+        n: i64,
+        why: String,
+        tick: i64,
+        next: &Sample,
+    ) -> Result<(), GapError> {
+        let mut gap = Gap {
+            from_s: self.time(a),
+            to_s: self.time(tick),
+            action: GapAction::CutStart,
+            why,
+        };
+        let Some((last_tick, before)) = self.last else {
+            self.gaps.push(gap);
+            return Ok(());
+        };
+        let hole = (tick - last_tick - 1).max(n);
+        if hole as f64 * TICK_S <= self.rules.max_bridge_s + 1e-9 {
+            gap.action = GapAction::Bridged;
+            for k in 1..=hole {
+                let f = k as f64 / (hole + 1) as f64;
+                let mut s = lerp(&before, next, f);
+                s.time_s = self.time(last_tick + k);
+                self.push(s)?;
+            }
+            self.current.bridged.push(gap.clone());
+        } else if self.rules.mode == GapMode::Split {
+            gap.action = GapAction::Split;
+            let done = std::mem::take(&mut self.current);
+            self.pieces.push(done);
+        } else {
+            return Err(GapError::Unbridged(gap));
+        }
+        self.gaps.push(gap);
+        Ok(())
+    }
+
+    fn push(&mut self, s: Sample) -> Result<(), GapError> {
+        self.total += 1;
+        if self.total > MAX_SAMPLES {
+            return Err(GapError::TooMany { at_s: s.time_s });
+        }
+        self.current.samples.push(s);
+        Ok(())
+    }
+
+    /// The pieces (non-empty) and every gap, in time order.
+    pub fn finish(mut self) -> (Vec<Piece>, Vec<Gap>) {
+        if let Some((a, n, why)) = self.pending.take() {
+            let action = if self.last.is_some() {
+                GapAction::CutEnd
+            } else {
+                GapAction::CutStart
+            };
+            self.gaps.push(Gap {
+                from_s: self.time(a),
+                to_s: self.time(a + n),
+                action,
+                why,
+            });
+        }
+        self.pieces.push(self.current);
+        self.pieces.retain(|p| !p.samples.is_empty());
+        (self.pieces, self.gaps)
+    }
+}
+
+/// `a + f·(b − a)` for every value; the hitch as in `a`.
+fn lerp(a: &Sample, b: &Sample, f: f64) -> Sample {
+    let l = |x: f64, y: f64| x + f * (y - x);
+    Sample {
+        time_s: l(a.time_s, b.time_s),
+        engine_speed_rpm: l(a.engine_speed_rpm, b.engine_speed_rpm),
+        engine_ref_torque_nm: l(a.engine_ref_torque_nm, b.engine_ref_torque_nm),
+        engine_torque_pct: l(a.engine_torque_pct, b.engine_torque_pct),
+        ground_speed_kmh: l(a.ground_speed_kmh, b.ground_speed_kmh),
+        wheel_speed_kmh: l(a.wheel_speed_kmh, b.wheel_speed_kmh),
+        distance_m: l(a.distance_m, b.distance_m),
+        rear_draft_kn: l(a.rear_draft_kn, b.rear_draft_kn),
+        pto_speed_rpm: l(a.pto_speed_rpm, b.pto_speed_rpm),
+        hitch_in_work: a.hitch_in_work,
+        altitude_m: l(a.altitude_m, b.altitude_m),
+    }
+}
+
+/// A piece on its own clock: time from 0, distance from 0.
+pub fn rebase(samples: &[Sample]) -> Vec<Sample> {
+    let Some(first) = samples.first() else {
+        return Vec::new();
+    };
+    samples
+        .iter()
+        .enumerate()
+        .map(|(k, s)| Sample {
+            time_s: k as f64 * TICK_S,
+            distance_m: s.distance_m - first.distance_m,
+            ..*s
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at(d: f64, v: f64) -> Sample {
+        Sample {
+            time_s: 0.0,
+            engine_speed_rpm: 1500.0,
+            engine_ref_torque_nm: 600.0,
+            engine_torque_pct: 40.0,
+            ground_speed_kmh: v,
+            wheel_speed_kmh: v,
+            distance_m: d,
+            rear_draft_kn: 0.0,
+            pto_speed_rpm: 0.0,
+            hitch_in_work: true,
+            altitude_m: 100.0,
+        }
+    }
+
+    #[test]
+    fn short_gaps_are_interpolated_long_ones_split_or_refused() {
+        let rules = GapRules {
+            mode: GapMode::Split,
+            max_bridge_s: 0.5,
+        };
+        let mut a = Assembler::new(rules, 10.0);
+        a.gap(0, 3, || "waiting".into());
+        a.row(3, at(0.0, 3.6)).unwrap();
+        a.gap(4, 3, || "x stale".into());
+        a.row(7, at(0.4, 7.2)).unwrap();
+        a.gap(8, 10, || "y stale".into());
+        a.row(18, at(5.0, 3.6)).unwrap();
+        a.row(20, at(5.2, 3.6)).unwrap(); // tick 19 missing: no sample
+        a.gap(21, 5, || "end".into());
+        let (pieces, gaps) = a.finish();
+        assert_eq!(pieces.len(), 2);
+        let d: Vec<f64> = pieces[0].samples.iter().map(|s| s.distance_m).collect();
+        assert_eq!(d, vec![0.0, 0.1, 0.2, 0.30000000000000004, 0.4]);
+        assert!((pieces[0].samples[2].ground_speed_kmh - 5.4).abs() < 1e-12);
+        assert!((pieces[0].samples[4].time_s - 10.7).abs() < 1e-9);
+        assert_eq!(pieces[1].samples.len(), 3);
+        let actions: Vec<GapAction> = gaps.iter().map(|g| g.action).collect();
+        use GapAction::*;
+        assert_eq!(actions, vec![CutStart, Bridged, Split, Bridged, CutEnd]);
+        assert!((gaps[2].from_s - 10.8).abs() < 1e-9 && (gaps[2].to_s - 11.8).abs() < 1e-9);
+        assert_eq!(gaps[3].why, "no sample");
+        assert_eq!(pieces[1].bridged.len(), 1);
+
+        let mut b = Assembler::new(
+            GapRules {
+                mode: GapMode::Bridge,
+                ..rules
+            },
+            0.0,
+        );
+        b.row(0, at(0.0, 3.6)).unwrap();
+        b.gap(1, 10, || "y stale".into());
+        let err = b.row(11, at(1.0, 3.6)).unwrap_err();
+        let text = err.reason(&rules);
+        assert!(
+            text.contains("a gap of 1.0 s from 0.1 s to 1.1 s (y stale)"),
+            "{text}"
+        );
+        assert!(
+            text.contains("--gaps split") && text.contains("--max-bridge"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn the_sample_count_is_bounded() {
+        let mut a = Assembler::new(
+            GapRules {
+                mode: GapMode::Bridge,
+                max_bridge_s: MAX_BRIDGE_S,
+            },
+            0.0,
+        );
+        let mut k = 0;
+        let err = loop {
+            if let Err(e) = a.row(k, at(k as f64, 3.6)) {
+                break e;
+            }
+            k += 6000;
+        };
+        assert!(matches!(err, GapError::TooMany { .. }));
+        assert!(k as usize <= MAX_SAMPLES + 6000);
+    }
+}
