@@ -16,8 +16,10 @@ use tractor_sweep::cycle::can::j1939::{
 use tractor_sweep::cycle::can::log::Frame;
 use tractor_sweep::cycle::can::survey::OtherSender;
 use tractor_sweep::cycle::can::{
-    dbc, import, pass_starts, Import, ImportOptions, DISTANCE_WRAP_M, TICK_US,
+    dbc, import, import_record, log, pass_starts, Import, ImportOptions, TorqueMode,
+    DISTANCE_WRAP_M, TICK_US,
 };
+use tractor_sweep::cycle::gaps::{GapAction, GapMode, GapRules};
 use tractor_sweep::cycle::recording::Sample;
 use tractor_sweep::cycle::{load, Recording};
 
@@ -712,5 +714,516 @@ fn cli_from_can_writes_cycle_and_template_and_checks_them() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("expected PGN=SA"));
     let out = run(&["--signal", "rear_draft_kn=X"]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("--signal needs --dbc"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+// ---------- issue 23: what users' real logs need ----------
+
+fn options(f: impl FnOnce(&mut ImportOptions)) -> ImportOptions {
+    let mut o = ImportOptions::default();
+    f(&mut o);
+    o
+}
+
+fn pgn_of(f: &Frame) -> u32 {
+    tractor_sweep::cycle::can::j1939::parse_id(f.id).pgn
+}
+
+/// Sample k's time on the bus.
+fn sample_k(f: &Frame) -> i64 {
+    (f.time_us - encode::sample_time_us(&EncodeOptions::default(), 0)).div_euclid(TICK_US)
+}
+
+#[test]
+fn engine_torque_is_net_of_the_nominal_friction() {
+    // 15 % friction at every speed: SPN 513 = net + 15, SPN 514 = 15.
+    let o = EncodeOptions {
+        friction: Some(encode::Friction {
+            idle_pct: 15.0,
+            per_1000_rpm_pct: 0.0,
+        }),
+        ..Default::default()
+    };
+    let text = to_candump(&frames(&o), "can0");
+    let net = decode(&text, &ImportOptions::default());
+    assert_reproduces(only_cycle(&net), &seed_drill().samples);
+    assert_eq!(report_of(&net, Column::EngineFriction).valid, 515);
+    let ind = decode(&text, &options(|o| o.engine_torque = TorqueMode::Indicated));
+    for (i, n) in only_cycle(&ind).iter().zip(only_cycle(&net)) {
+        assert!((i.engine_torque_pct - (n.engine_torque_pct + 15.0).min(110.0)).abs() < 1e-9);
+    }
+    let power = |s: &[Sample]| -> f64 {
+        s.iter()
+            .map(|x| x.engine_ref_torque_nm * x.engine_torque_pct / 100.0 * x.engine_speed_rpm)
+            .sum()
+    };
+    let over = power(only_cycle(&ind)) / power(only_cycle(&net));
+    assert!(over > 1.2, "indicated torque over-loads by {over}");
+    // a log without EEC3 (the example log's form before): refused naming
+    // SPN 514 and the flag; with the flag it imports as it did
+    let old = to_candump(
+        &frames(&EncodeOptions {
+            friction: None,
+            ..Default::default()
+        }),
+        "can0",
+    );
+    let err = refusal(&old, &ImportOptions::default());
+    assert!(
+        err.contains("engine_friction_pct: SPN 514 (EEC3, PGN 65247): no message")
+            && err.contains("--engine-torque indicated"),
+        "{err}"
+    );
+    let imp = decode(&old, &options(|o| o.engine_torque = TorqueMode::Indicated));
+    assert_reproduces(only_cycle(&imp), &seed_drill().samples);
+    let table = import_record(&imp.report, &imp.cycles[0], &Default::default(), "x.log");
+    assert!(
+        table.contains("engine_torque = \"net: SPN 513 − SPN 514"),
+        "{table}"
+    );
+}
+
+#[test]
+fn the_clock_waits_only_for_required_signals() {
+    // EC1 only from 30 s on, altitude only from 20 s on: nothing is cut.
+    let o = EncodeOptions::default();
+    let f: Vec<Frame> = frames(&o)
+        .into_iter()
+        .filter(|f| {
+            let tp = matches!(pgn_of(f), PGN_TP_CM | PGN_TP_DT);
+            let vds = pgn_of(f) == 65256;
+            !(tp && sample_k(f) < 300) && !(vds && sample_k(f) < 200)
+        })
+        .collect();
+    let imp = decode(&to_candump(&f, "can0"), &ImportOptions::default());
+    let got = only_cycle(&imp);
+    let want = &seed_drill().samples;
+    assert_eq!(got.len(), want.len());
+    assert!(got.iter().all(|s| s.engine_ref_torque_nm == 600.0));
+    // without VDS at the start the ticks fall before its frames: each holds
+    // the altitude of the sample before
+    let strip = |s: &[Sample]| -> Vec<Sample> {
+        s.iter()
+            .map(|x| Sample {
+                altitude_m: 0.0,
+                ..*x
+            })
+            .collect()
+    };
+    assert_reproduces(&strip(got), &strip(want));
+    for k in 201..want.len() {
+        assert!((got[k].altitude_m - want[k - 1].altitude_m).abs() <= tolerance("altitude_m"));
+    }
+    assert!(got[..200]
+        .iter()
+        .all(|s| s.altitude_m == got[200].altitude_m));
+    let text = imp.report.to_string();
+    for key in [
+        "engine_ref_torque_nm: first valid value at 30.",
+        "(a constant of the engine, used from the start)",
+        "altitude_m: first valid value at 20.5 s; 0.5–20.5 s written as",
+        "gap: 0.0–0.5 s (0.5 s) cut (start): waiting for engine_speed_rpm (first at 0.500 s)",
+    ] {
+        assert!(text.contains(key), "{key}: {text}");
+    }
+}
+
+#[test]
+fn each_signal_comes_from_the_sender_with_most_valid_values() {
+    // 0x01 sends EEC1 at 100 Hz, all "not available": more messages, no value.
+    let mut f = frames(&EncodeOptions::default());
+    let t0 = f[0].time_us;
+    for k in 0..5_300 {
+        let d = [0xFF; 8];
+        f.push(Frame::extended(
+            t0 + k * 10_000,
+            id_for(3, PGN_EEC1, 0x01, 0xFF),
+            &d,
+        ));
+    }
+    f.sort_by_key(|f| f.time_us);
+    let imp = decode(&to_candump(&f, "can0"), &ImportOptions::default());
+    // the log runs on 1 s: the last values are held for their staleness limit
+    let got = only_cycle(&imp);
+    assert!((515..=521).contains(&got.len()), "{}", got.len());
+    assert_reproduces(&got[..515], &seed_drill().samples);
+    let r = report_of(&imp, Column::EngineSpeed);
+    assert_eq!((r.source_address, r.valid), (Some(ENGINE_SA), 1030));
+    assert_eq!(
+        r.other_sources,
+        vec![OtherSender {
+            name: "0x01".into(),
+            frames: 5_300,
+            valid: 0
+        }]
+    );
+}
+
+#[test]
+fn a_second_channel_is_another_sender_and_channel_picks_one() {
+    // can1 carries a second engine at 1000 rpm with the same addresses.
+    let f = frames(&EncodeOptions::default());
+    let second: Vec<Sample> = seed_drill()
+        .samples
+        .iter()
+        .map(|s| Sample {
+            engine_speed_rpm: 1000.0,
+            ..*s
+        })
+        .collect();
+    let g = encode::encode(&second[..300], &EncodeOptions::default());
+    let mut lines: Vec<(i64, String)> = f
+        .iter()
+        .map(|x| (x.time_us, candump_line(x, "can0")))
+        .chain(g.iter().map(|x| (x.time_us + 3, candump_line(x, "can1"))))
+        .collect();
+    lines.sort();
+    let text: String = lines.into_iter().map(|l| l.1 + "\n").collect();
+    let imp = decode(&text, &ImportOptions::default());
+    assert_reproduces(only_cycle(&imp), &seed_drill().samples);
+    let r = report_of(&imp, Column::EngineSpeed);
+    assert_eq!(r.sender.as_deref(), Some("can0/0x00"));
+    assert_eq!(r.other_sources[0].name, "can1/0x00");
+    assert!(imp.report.to_string().contains("channels: can0, can1"));
+    let one = decode(&text, &options(|o| o.channel = Some("can1".into())));
+    let got = only_cycle(&one);
+    assert!(got.iter().all(|s| s.engine_speed_rpm == 1000.0));
+    // the last values are held for their staleness limit (0.55 s)
+    assert!((300..=306).contains(&got.len()), "{}", got.len());
+    assert_eq!(one.report.other_channel_frames, f.len());
+    let err = refusal(&text, &options(|o| o.channel = Some("can7".into())));
+    assert!(
+        err.contains("--channel can7: no frame on this channel; the log has can0, can1"),
+        "{err}"
+    );
+    // ASC channels by number
+    let asc = to_asc(&f, false);
+    let two = asc.replace(" 1  CF00400x", " 2  CF00400x");
+    let err = refusal(&two, &options(|o| o.channel = Some("2".into())));
+    assert!(err.contains("required signal missing"), "{err}");
+}
+
+/// Frames of `pgn` from sample `a` to `b` (exclusive) say "not available".
+fn not_available(f: &mut [Frame], pgn: u32, a: i64, b: i64) {
+    for fr in f.iter_mut().filter(|x| pgn_of(x) == pgn) {
+        if (a..b).contains(&sample_k(fr)) {
+            fr.data = [0xFF; 8];
+        }
+    }
+}
+
+#[test]
+fn a_stale_value_is_a_gap_split_bridged_or_refused() {
+    // The PTO says "not available" for 20 s (samples 150..350) while it runs.
+    let mut f = frames(&EncodeOptions::default());
+    not_available(&mut f, 0xFE43, 150, 350);
+    let text = to_candump(&f, "can0");
+    let want = &seed_drill().samples;
+    assert!(want[150..350].iter().any(|s| s.pto_speed_rpm > 100.0));
+    let imp = decode(&text, &ImportOptions::default());
+    assert_eq!(imp.cycles.len(), 2);
+    assert_eq!(imp.cycles[0].name, "test_01");
+    assert_reproduces(&imp.cycles[0].samples, &rebased(&want[..155]));
+    let gap = imp
+        .report
+        .gaps
+        .iter()
+        .find(|g| g.action == GapAction::Split)
+        .unwrap();
+    // the last PTO value at 15.402 s goes stale 0.55 s later
+    assert!(
+        (gap.from_s - 16.01).abs() < 0.051 && (gap.to_s - 35.51).abs() < 0.051,
+        "{gap:?}"
+    );
+    assert!(
+        gap.why.contains("pto_speed_rpm (last at 15.4 s)"),
+        "{}",
+        gap.why
+    );
+    // refused when every gap must be bridged, naming the times and the fix
+    let bridge = |s: f64| {
+        options(|o| {
+            o.gaps = GapRules {
+                mode: GapMode::Bridge,
+                max_bridge_s: s,
+            }
+        })
+    };
+    let err = refusal(&text, &bridge(2.0));
+    assert!(
+        err.contains("a gap of 19.5 s from 16.0 s to 35.5 s")
+            && err.contains("--gaps split")
+            && err.contains("--max-bridge of at least 19.5 s"),
+        "{err}"
+    );
+    // bridged: the PTO runs on between the values either side, and the sidecar says so
+    let imp = decode(&text, &bridge(30.0));
+    let got = only_cycle(&imp);
+    assert_eq!(got.len(), want.len());
+    let k = 250;
+    let (a, b) = (got[155].pto_speed_rpm, got[350].pto_speed_rpm);
+    assert!(got[k].pto_speed_rpm > a.min(b) - 1e-9 && got[k].pto_speed_rpm < a.max(b) + 1e-9);
+    assert_reproduces(&got[..155], &want[..155]);
+    let table = import_record(&imp.report, &imp.cycles[0], &bridge(30.0), "test.log");
+    assert!(
+        table.contains("bridged = [\n  \"16.0–35.5 s (19.5 s) bridged"),
+        "{table}"
+    );
+    // --stale: a tighter limit finds the 0.1 s steps of the GBSD fine
+    let tight = decode(&text, &options(|o| o.stale_s = Some(0.15)));
+    assert_eq!(tight.cycles.len(), 2);
+}
+
+fn rebased(s: &[Sample]) -> Vec<Sample> {
+    tractor_sweep::cycle::gaps::rebase(s)
+}
+
+#[test]
+fn a_short_dropout_is_bridged_distance_and_speed_interpolated() {
+    // GBSD (speed and distance) missing for 1.5 s: bridged by default.
+    let mut f = frames(&EncodeOptions::default());
+    f.retain(|x| !(pgn_of(x) == PGN_GROUND_SPEED && (200..215).contains(&sample_k(x))));
+    let imp = decode(&to_candump(&f, "can0"), &ImportOptions::default());
+    let got = only_cycle(&imp);
+    let want = &seed_drill().samples;
+    assert_eq!(got.len(), want.len());
+    let bridged: Vec<_> = imp
+        .report
+        .gaps
+        .iter()
+        .filter(|g| g.action == GapAction::Bridged)
+        .collect();
+    assert_eq!(bridged.len(), 1, "{:?}", imp.report.gaps);
+    let (a, b) = (got[204].distance_m, got[215].distance_m);
+    for k in 205..215 {
+        let expect = a + (b - a) * (k - 204) as f64 / 11.0;
+        assert!((got[k].distance_m - expect).abs() < 0.002, "sample {k}");
+    }
+    assert_reproduces(&got[215..], &want[215..]);
+    assert_eq!(imp.cycles[0].bridged.len(), 1);
+}
+
+#[test]
+fn no_log_crashes_or_allocates_from_its_timestamps() {
+    let f = frames(&EncodeOptions::default());
+    let text = to_candump(&f, "can0");
+    // the log resumes after 10^7 s: split, the second part too short
+    let later: Vec<Frame> = f
+        .iter()
+        .take(200)
+        .map(|x| Frame {
+            time_us: x.time_us + 10_000_000_000_000,
+            ..*x
+        })
+        .collect();
+    let joined = format!("{text}{}", to_candump(&later, "can0"));
+    let start = std::time::Instant::now();
+    let imp = decode(&joined, &ImportOptions::default());
+    assert_eq!(imp.cycles.len(), 1);
+    assert!(imp
+        .report
+        .to_string()
+        .contains("too short for a cycle, left out"));
+    let err = refusal(&joined, &options(|o| o.gaps.mode = GapMode::Bridge));
+    assert!(
+        err.contains("a gap of 9999948.0 s from 52.5 s") && err.contains("--gaps split"),
+        "{err}"
+    );
+    // one stray frame with a 12-digit timestamp at the end: cut, said
+    let stray = format!("{text}(999999999999.000000) can0 0CF00400#FFFFFFFFFFFFFFFF\n");
+    let imp = decode(&stray, &ImportOptions::default());
+    let got = only_cycle(&imp);
+    assert!((515..=521).contains(&got.len()), "{}", got.len());
+    assert_reproduces(&got[..515], &seed_drill().samples);
+    assert!(imp
+        .report
+        .gaps
+        .iter()
+        .any(|g| g.action == GapAction::CutEnd));
+    // … in the middle: refused naming both lines
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines.insert(100, "(999999999999.000000) can0 0CF00400#FFFFFFFFFFFFFFFF");
+    let err = refusal(&(lines.join("\n") + "\n"), &ImportOptions::default());
+    assert!(
+        err.contains("row 102") && err.contains("from line 101") && err.contains("stray"),
+        "{err}"
+    );
+    // ASC relative times that add up past the range: a line error, not a panic
+    let mut asc = "base hex  timestamps relative\n".to_string();
+    for _ in 0..20 {
+        asc += "999999999999.0 1  CF00400x  Rx   d 8 00 00 00 00 00 00 00 00\n";
+    }
+    let err = refusal(&asc, &ImportOptions::default());
+    assert!(err.contains("relative times add up"), "{err}");
+    assert!(start.elapsed().as_secs() < 10);
+}
+
+#[test]
+fn a_dbc_field_out_of_range_is_refused_with_file_and_line() {
+    for start in ["4294967290", "4294967320"] {
+        let bad = J1939_DBC.replace(
+            "SG_ EngSpeed : 24|16",
+            &format!("SG_ EngSpeed : {start}|16"),
+        );
+        let err = dbc::load(Path::new("t.dbc"), &bad, &[])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with("t.dbc: row 10, column 'engine_speed_rpm'")
+                && err.contains(&format!(
+                    "start bit {start} with 16 bits lies outside the message's 8 bytes"
+                )),
+            "{err}"
+        );
+    }
+}
+
+#[test]
+fn a_dbc_with_bare_pgn_ids_is_mapped_and_says_so() {
+    // public agricultural DBCs write "BO_ 61444 EEC1" (the PGN) or the PGN
+    // with the extended flag: both are the PGN
+    let bare = J1939_DBC
+        .replace("BO_ 2364540158 EEC1", "BO_ 61444 EEC1")
+        .replace(
+            "BO_ 2566841342 EC1",
+            &format!("BO_ {} EC1", 0x8000_0000u32 | 65251),
+        );
+    let opts = dbc_options(&bare, &[]);
+    let notes = &opts.dbc.as_ref().unwrap().notes;
+    assert_eq!(notes.len(), 2, "{notes:?}");
+    assert!(notes[0].contains("id 61444 is a bare PGN"), "{notes:?}");
+    let text = to_candump(&frames(&EncodeOptions::default()), "can0");
+    let with_ids = decode(&text, &dbc_options(J1939_DBC, &[]));
+    assert_eq!(decode(&text, &opts).cycles, with_ids.cycles);
+    let neither = J1939_DBC.replace("BO_ 2364540158 EEC1", "BO_ 61202 EEC1");
+    let err = dbc::load(Path::new("t.dbc"), &neither, &[])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("row 10") && err.contains("neither a 29-bit J1939 id"),
+        "{err}"
+    );
+}
+
+/// candump's display format of a frame with `stamp` in front.
+fn display_line(f: &Frame, stamp: &str) -> String {
+    let bytes: Vec<String> = f.data().iter().map(|b| format!("{b:02X}")).collect();
+    format!(
+        "{stamp}  can0  {:08X}   [{}]  {}",
+        f.id,
+        f.len,
+        bytes.join(" ")
+    )
+}
+
+#[test]
+fn candumps_display_format_with_every_kind_of_timestamp() {
+    let f = frames(&EncodeOptions::default());
+    let t0 = f[0].time_us;
+    let forms: [(&str, Box<dyn Fn(usize, &Frame) -> String>); 4] = [
+        (
+            "-ta",
+            Box::new(|_, x| format!("({})", log::format_us(x.time_us))),
+        ),
+        (
+            "-tz",
+            Box::new(|_, x| format!("({})", log::format_us(x.time_us - t0))),
+        ),
+        (
+            "-td",
+            Box::new(|k, x| {
+                let prev = if k == 0 { x.time_us } else { f[k - 1].time_us };
+                format!("({})", log::format_us(x.time_us - prev))
+            }),
+        ),
+        (
+            "-tA",
+            Box::new(|_, x| {
+                // 1700000000 s is 2023-11-14 22:13:20 UTC
+                let us = x.time_us - 1_700_000_000_000_000 + 20_000_000;
+                let (s, frac) = (us / 1_000_000, us % 1_000_000);
+                format!("(2023-11-14 22:{:02}:{:02}.{frac:06})", 13 + s / 60, s % 60)
+            }),
+        ),
+    ];
+    for (flag, stamp) in &forms {
+        let text: String = f
+            .iter()
+            .enumerate()
+            .map(|(k, x)| display_line(x, &stamp(k, x)) + "\n")
+            .collect();
+        let imp = import(Path::new("t.log"), &text, "t", &ImportOptions::default())
+            .unwrap_or_else(|e| panic!("{flag}: {e}"));
+        assert_reproduces(only_cycle(&imp), &seed_drill().samples);
+        assert_eq!(imp.report.format, log::LogFormat::CandumpDisplay, "{flag}");
+        if *flag == "-td" {
+            assert!(imp.report.log_stats.time_form.contains("-td"));
+        }
+    }
+    // without timestamps there is no clock: refused with the way to record one
+    let bare: String = f
+        .iter()
+        .take(50)
+        .map(|x| display_line(x, "") + "\n")
+        .collect();
+    let err = refusal(&bare, &ImportOptions::default());
+    assert!(
+        err.contains("row 1") && err.contains("candump -ta"),
+        "{err}"
+    );
+}
+
+#[test]
+fn vector_hex_dlcs_and_transmit_requests() {
+    let f = frames(&EncodeOptions::default());
+    let asc = to_asc(&f, false);
+    // DLC 13 ('D') on classical CAN: 8 bytes; every frame also as a TxRq line
+    let mut out = String::new();
+    for l in asc.lines() {
+        if l.contains(" Rx   d 8 ") {
+            out += &(l.replace(" Rx   d 8 ", " TxRq d 8 ") + "\n");
+            out += &(l.replace(" Rx   d 8 ", " Rx   d D ") + "\n");
+        } else {
+            out += &(l.to_string() + "\n");
+        }
+    }
+    let imp = decode(&out, &ImportOptions::default());
+    assert_reproduces(only_cycle(&imp), &seed_drill().samples);
+    assert_eq!(
+        imp.report.log_stats.tx_requests,
+        imp.report.log_stats.frames
+    );
+    // a DLC of 4 with 8 bytes listed is refused naming the line, not cut
+    let bad = asc.replacen(" Rx   d 8 ", " Rx   d 4 ", 1);
+    let err = refusal(&bad, &ImportOptions::default());
+    assert!(
+        err.contains("DLC 4 means 4 data bytes but the line lists 8") && err.contains("--lenient"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_failed_import_leaves_no_files() {
+    let exe = env!("CARGO_BIN_EXE_tractor-sweep");
+    let dir = std::env::temp_dir().join(format!("ts-can-fail-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.log");
+    std::fs::write(&bad, "(1.0) can0 18FEF1#00\n").unwrap();
+    let out_dir = dir.join("out");
+    let out = std::process::Command::new(exe)
+        .args(["cycles", "from-can"])
+        .arg(example_log())
+        .arg(&bad)
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.log: row 1, column 'id'") && err.contains("--lenient"),
+        "{err}"
+    );
+    assert!(!out_dir.exists(), "a failed import wrote files");
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -1,9 +1,10 @@
 //! Gaps in a recording on the 10 Hz clock, the same rules for every importer
 //! (`cycles from-can`, `cycles from-tum`): a tick without a fresh value of a
 //! signal the cycle needs is missing. A stretch of missing ticks between two
-//! good ones is bridged when it is at most `max_bridge_s` long (every value
-//! interpolated linearly between the samples either side, the hitch state
-//! held: distance and speed run on, they do not step); a longer one ends the
+//! good ones is bridged when it is at most `max_bridge_s` long (each missing
+//! value interpolated linearly between the samples either side, the values
+//! the tick has kept, a missing hitch state held: distance and speed run on,
+//! they do not step); a longer one ends the
 //! cycle and starts the next (`GapMode::Split`) or refuses the recording
 //! (`GapMode::Bridge`, the fix named). Missing ticks before the first good one
 //! and after the last are cut. Every gap is reported with its times and what
@@ -146,14 +147,91 @@ pub struct Piece {
     pub bridged: Vec<Gap>,
 }
 
+/// The values a missing tick lacks: bit `i` for the `i`-th of [`FIELDS`].
+pub type Missing = u16;
+/// The fields of a sample, time aside, in the order of the mask.
+pub const FIELDS: [&str; 10] = [
+    "engine_speed_rpm",
+    "engine_ref_torque_nm",
+    "engine_torque_pct",
+    "ground_speed_kmh",
+    "wheel_speed_kmh",
+    "distance_m",
+    "rear_draft_kn",
+    "pto_speed_rpm",
+    "hitch_in_work",
+    "altitude_m",
+];
+pub const ALL_MISSING: Missing = (1 << FIELDS.len()) - 1;
+
+/// The mask bit of a field (by its CSV column name).
+pub fn field_bit(name: &str) -> Missing {
+    FIELDS.iter().position(|f| *f == name).map_or(0, |i| 1 << i)
+}
+
+fn values(s: &Sample) -> [f64; 10] {
+    [
+        s.engine_speed_rpm,
+        s.engine_ref_torque_nm,
+        s.engine_torque_pct,
+        s.ground_speed_kmh,
+        s.wheel_speed_kmh,
+        s.distance_m,
+        s.rear_draft_kn,
+        s.pto_speed_rpm,
+        f64::from(u8::from(s.hitch_in_work)),
+        s.altitude_m,
+    ]
+}
+
+fn from_values(time_s: f64, v: [f64; 10]) -> Sample {
+    Sample {
+        time_s,
+        engine_speed_rpm: v[0],
+        engine_ref_torque_nm: v[1],
+        engine_torque_pct: v[2],
+        ground_speed_kmh: v[3],
+        wheel_speed_kmh: v[4],
+        distance_m: v[5],
+        rear_draft_kn: v[6],
+        pto_speed_rpm: v[7],
+        hitch_in_work: v[8] == 1.0,
+        altitude_m: v[9],
+    }
+}
+
+/// A missing tick's sample: the missing values interpolated at `f` between
+/// `a` and `b` (the hitch as in `a`), the others as `kept` has them.
+fn bridge(a: &Sample, b: &Sample, kept: Option<&(Sample, Missing)>, f: f64) -> Sample {
+    let (va, vb) = (values(a), values(b));
+    let (vk, missing) = kept.map_or(([0.0; 10], ALL_MISSING), |(s, m)| (values(s), *m));
+    let mut v = [0.0; 10];
+    for i in 0..10 {
+        v[i] = match (missing >> i & 1 == 1, i) {
+            (false, _) => vk[i],
+            (true, 8) => va[8],
+            (true, _) => va[i] + f * (vb[i] - va[i]),
+        };
+    }
+    from_values(0.0, v)
+}
+
+/// A stretch of missing ticks not yet resolved.
+struct Pending {
+    first: i64,
+    n: i64,
+    why: String,
+    /// What each tick kept, while the stretch can still be bridged.
+    kept: Vec<Option<(Sample, Missing)>>,
+}
+
 /// Collects ticks, good or missing, into pieces by [`GapRules`].
 pub struct Assembler {
     rules: GapRules,
     origin_s: f64,
     pieces: Vec<Piece>,
     current: Piece,
-    /// (first missing tick, count, why) not yet resolved.
-    pending: Option<(i64, i64, String)>,
+    pending: Option<Pending>,
     last: Option<(i64, Sample)>,
     gaps: Vec<Gap>,
     total: usize,
@@ -178,11 +256,55 @@ impl Assembler {
         self.origin_s + tick as f64 * TICK_S
     }
 
-    /// `n` missing ticks from `tick` on (a later call continuing them merges).
-    pub fn gap(&mut self, tick: i64, n: i64, why: impl FnOnce() -> String) {
+    fn bridge_ticks(&self) -> i64 {
+        (self.rules.max_bridge_s / TICK_S + 1e-6).floor() as i64
+    }
+
+    /// Whether the stretch being collected could still be bridged (if not,
+    /// the caller may hand the rest over in one count, without values).
+    pub fn bridgeable(&self) -> bool {
+        self.pending
+            .as_ref()
+            .is_none_or(|p| p.n < self.bridge_ticks())
+    }
+
+    /// `n` missing ticks from `tick` on, each with what it `kept` (its fresh
+    /// values and the mask of the missing ones) where known; a later call
+    /// continuing them merges.
+    pub fn gap(
+        &mut self,
+        tick: i64,
+        n: i64,
+        kept: Option<(Sample, Missing)>,
+        why: impl FnOnce() -> String,
+    ) {
+        let limit = self.bridge_ticks();
         match &mut self.pending {
-            Some((a, m, _)) if *a + *m == tick => *m += n,
-            _ => self.pending = Some((tick, n, why())),
+            // ticks skipped between two calls are missing too
+            Some(p) if tick >= p.first + p.n => {
+                let hole = tick - (p.first + p.n);
+                p.n += hole;
+                if p.n <= limit {
+                    p.kept.extend(std::iter::repeat_n(None, hole as usize));
+                }
+            }
+            _ => {
+                self.pending = Some(Pending {
+                    first: tick,
+                    n: 0,
+                    why: why(),
+                    kept: Vec::new(),
+                })
+            }
+        }
+        let Some(p) = self.pending.as_mut() else {
+            return;
+        };
+        p.n += n;
+        if p.n <= limit {
+            p.kept.extend(std::iter::repeat_n(kept, n as usize));
+        } else {
+            p.kept = Vec::new();
         }
     }
 
@@ -192,41 +314,36 @@ impl Assembler {
         if let Some((last, _)) = self.last {
             let expected = last + 1;
             if tick > expected && self.pending.is_none() {
-                self.pending = Some((expected, tick - expected, "no sample".into()));
+                self.gap(expected, tick - expected, None, || "no sample".into());
             }
         }
-        if let Some((a, n, why)) = self.pending.take() {
-            self.resolve(a, n, why, tick, &s)?;
+        if let Some(p) = self.pending.take() {
+            self.resolve(p, tick, &s)?;
         }
         self.push(s)?;
         self.last = Some((tick, s));
         Ok(())
     }
 
-    fn resolve(
-        &mut self,
-        a: i64,
-        n: i64,
-        why: String,
-        tick: i64,
-        next: &Sample,
-    ) -> Result<(), GapError> {
+    fn resolve(&mut self, p: Pending, tick: i64, next: &Sample) -> Result<(), GapError> {
         let mut gap = Gap {
-            from_s: self.time(a),
+            from_s: self.time(p.first),
             to_s: self.time(tick),
             action: GapAction::CutStart,
-            why,
+            why: p.why,
         };
         let Some((last_tick, before)) = self.last else {
             self.gaps.push(gap);
             return Ok(());
         };
-        let hole = (tick - last_tick - 1).max(n);
-        if hole as f64 * TICK_S <= self.rules.max_bridge_s + 1e-9 {
+        let hole = tick - last_tick - 1;
+        if hole <= self.bridge_ticks() {
             gap.action = GapAction::Bridged;
             for k in 1..=hole {
                 let f = k as f64 / (hole + 1) as f64;
-                let mut s = lerp(&before, next, f);
+                let at = (last_tick + k - p.first) as usize;
+                let kept = p.kept.get(at).and_then(Option::as_ref);
+                let mut s = bridge(&before, next, kept, f);
                 s.time_s = self.time(last_tick + k);
                 self.push(s)?;
             }
@@ -253,40 +370,22 @@ impl Assembler {
 
     /// The pieces (non-empty) and every gap, in time order.
     pub fn finish(mut self) -> (Vec<Piece>, Vec<Gap>) {
-        if let Some((a, n, why)) = self.pending.take() {
+        if let Some(p) = self.pending.take() {
             let action = if self.last.is_some() {
                 GapAction::CutEnd
             } else {
                 GapAction::CutStart
             };
             self.gaps.push(Gap {
-                from_s: self.time(a),
-                to_s: self.time(a + n),
+                from_s: self.time(p.first),
+                to_s: self.time(p.first + p.n),
                 action,
-                why,
+                why: p.why,
             });
         }
         self.pieces.push(self.current);
         self.pieces.retain(|p| !p.samples.is_empty());
         (self.pieces, self.gaps)
-    }
-}
-
-/// `a + f·(b − a)` for every value; the hitch as in `a`.
-fn lerp(a: &Sample, b: &Sample, f: f64) -> Sample {
-    let l = |x: f64, y: f64| x + f * (y - x);
-    Sample {
-        time_s: l(a.time_s, b.time_s),
-        engine_speed_rpm: l(a.engine_speed_rpm, b.engine_speed_rpm),
-        engine_ref_torque_nm: l(a.engine_ref_torque_nm, b.engine_ref_torque_nm),
-        engine_torque_pct: l(a.engine_torque_pct, b.engine_torque_pct),
-        ground_speed_kmh: l(a.ground_speed_kmh, b.ground_speed_kmh),
-        wheel_speed_kmh: l(a.wheel_speed_kmh, b.wheel_speed_kmh),
-        distance_m: l(a.distance_m, b.distance_m),
-        rear_draft_kn: l(a.rear_draft_kn, b.rear_draft_kn),
-        pto_speed_rpm: l(a.pto_speed_rpm, b.pto_speed_rpm),
-        hitch_in_work: a.hitch_in_work,
-        altitude_m: l(a.altitude_m, b.altitude_m),
     }
 }
 
@@ -333,19 +432,31 @@ mod tests {
             max_bridge_s: 0.5,
         };
         let mut a = Assembler::new(rules, 10.0);
-        a.gap(0, 3, || "waiting".into());
+        a.gap(0, 3, None, || "waiting".into());
         a.row(3, at(0.0, 3.6)).unwrap();
-        a.gap(4, 3, || "x stale".into());
+        // tick 5 kept all but the PTO
+        a.gap(4, 1, None, || "x stale".into());
+        let mut kept = at(9.0, 99.0);
+        kept.pto_speed_rpm = 12345.0;
+        a.gap(
+            5,
+            1,
+            Some((kept, field_bit("pto_speed_rpm"))),
+            || unreachable!(),
+        );
+        a.gap(6, 1, None, || unreachable!());
         a.row(7, at(0.4, 7.2)).unwrap();
-        a.gap(8, 10, || "y stale".into());
+        a.gap(8, 10, None, || "y stale".into());
         a.row(18, at(5.0, 3.6)).unwrap();
         a.row(20, at(5.2, 3.6)).unwrap(); // tick 19 missing: no sample
-        a.gap(21, 5, || "end".into());
+        a.gap(21, 5, None, || "end".into());
         let (pieces, gaps) = a.finish();
         assert_eq!(pieces.len(), 2);
         let d: Vec<f64> = pieces[0].samples.iter().map(|s| s.distance_m).collect();
-        assert_eq!(d, vec![0.0, 0.1, 0.2, 0.30000000000000004, 0.4]);
-        assert!((pieces[0].samples[2].ground_speed_kmh - 5.4).abs() < 1e-12);
+        assert_eq!(d, vec![0.0, 0.1, 9.0, 0.30000000000000004, 0.4]);
+        assert!((pieces[0].samples[1].ground_speed_kmh - 4.5).abs() < 1e-12);
+        assert_eq!(pieces[0].samples[2].ground_speed_kmh, 99.0);
+        assert_eq!(pieces[0].samples[2].pto_speed_rpm, 0.0);
         assert!((pieces[0].samples[4].time_s - 10.7).abs() < 1e-9);
         assert_eq!(pieces[1].samples.len(), 3);
         let actions: Vec<GapAction> = gaps.iter().map(|g| g.action).collect();
@@ -363,7 +474,8 @@ mod tests {
             0.0,
         );
         b.row(0, at(0.0, 3.6)).unwrap();
-        b.gap(1, 10, || "y stale".into());
+        b.gap(1, 10, None, || "y stale".into());
+        assert!(!b.bridgeable());
         let err = b.row(11, at(1.0, 3.6)).unwrap_err();
         let text = err.reason(&rules);
         assert!(

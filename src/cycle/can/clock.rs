@@ -9,7 +9,7 @@ use super::j1939::{Assembler, Column, Reading};
 use super::log::LogReader;
 use super::survey::{Sender, Survey};
 use super::{ImportOptions, Odometer, Opener, Role, Source, TorqueMode, TICK_US};
-use crate::cycle::gaps::{Assembler as Gaps, Gap, GapError, Piece};
+use crate::cycle::gaps::{field_bit, Assembler as Gaps, Gap, GapError, Missing, Piece};
 use crate::cycle::limits::{Lim, Limits};
 use crate::cycle::recording::Sample;
 use crate::error::{Error, Result};
@@ -150,26 +150,30 @@ impl Clock<'_> {
         let end = (t_us - 1).min(self.to_us);
         while self.tick_time(self.k) <= end {
             let t = self.tick_time(self.k);
-            match self.row(t) {
-                Ok(s) => {
-                    self.gaps.row(self.k, s)?;
-                    self.k += 1;
-                }
-                Err(why) => {
-                    // Nothing changes before the next message: missing up to it.
-                    let n = (end - t) / TICK_US + 1;
-                    self.gaps.gap(self.k, n, || why);
-                    self.k += n;
-                }
+            let (s, missing, why) = self.row(t);
+            if missing == 0 {
+                self.gaps.row(self.k, s)?;
+                self.k += 1;
+            } else if self.gaps.bridgeable() {
+                self.gaps.gap(self.k, 1, Some((s, missing)), || why);
+                self.k += 1;
+            } else {
+                // Too long to bridge, and nothing changes before the next
+                // message: missing up to it, in one count.
+                let n = (end - t) / TICK_US + 1;
+                self.gaps.gap(self.k, n, None, || why);
+                self.k += n;
             }
         }
         Ok(())
     }
 
-    /// The value of every column at `t`, or which ones are stale.
-    fn row(&mut self, t: i64) -> Result<Sample, String> {
+    /// The value of every column at `t`; the mask of the stale ones and
+    /// what they are (empty when none).
+    fn row(&mut self, t: i64) -> (Sample, Missing, String) {
         let mut v = [0.0; Column::ALL.len()];
         let mut stale = Vec::new();
+        let mut missing: Missing = 0;
         for (i, track) in self.tracks.iter().enumerate() {
             v[i] = match (track.role, track.last) {
                 (Role::Unused, _) => 0.0,
@@ -181,12 +185,13 @@ impl Clock<'_> {
                         format!("last at {:.1} s", (at - self.t_ref) as f64 * 1e-6)
                     });
                     stale.push(format!("{} ({since})", track.column.name()));
+                    missing |= match track.column {
+                        Column::EngineFriction => field_bit(Column::EngineTorque.name()),
+                        c => field_bit(c.name()),
+                    };
                     0.0
                 }
             };
-        }
-        if !stale.is_empty() {
-            return Err(format!("no fresh {}", stale.join(", ")));
         }
         let at = |c: Column| v[Column::ALL.iter().position(|&x| x == c).unwrap()];
         let mut pct = at(Column::EngineTorque);
@@ -194,9 +199,12 @@ impl Clock<'_> {
             pct -= at(Column::EngineFriction);
         }
         let (lo, hi) = (0.0, self.limits.get(Lim::TorquePctMax));
-        self.stats.torque_below_range += usize::from(pct < lo);
-        self.stats.torque_above_range += usize::from(pct > hi);
-        Ok(Sample {
+        if missing == 0 {
+            self.stats.torque_below_range += usize::from(pct < lo);
+            self.stats.torque_above_range += usize::from(pct > hi);
+        }
+        let why = format!("no fresh {}", stale.join(", "));
+        let s = Sample {
             time_s: 0.0,
             engine_speed_rpm: at(Column::EngineSpeed),
             engine_ref_torque_nm: at(Column::EngineRefTorque),
@@ -208,6 +216,7 @@ impl Clock<'_> {
             pto_speed_rpm: at(Column::PtoSpeed),
             hitch_in_work: at(Column::HitchInWork).round() == 1.0,
             altitude_m: at(Column::Altitude),
-        })
+        };
+        (s, missing, why)
     }
 }

@@ -199,7 +199,7 @@ fn message_pgn(
     if looks_bare {
         if !pgn_form(bare) {
             return Err(format!(
-                "id {raw} is neither a 29-bit J1939 id (priority, PGN, source address) nor a                  bare PGN ({bare:#X} has a PDU1 format with a destination byte): write the                  29-bit id, e.g. {} for PGN {} from address 0",
+                "id {raw} is neither a 29-bit J1939 id (priority, PGN, source address) nor a bare PGN ({bare:#X} has a PDU1 format with a destination byte): write the 29-bit id, e.g. {} for PGN {} from address 0",
                 0x8000_0000u64 | (6 << 26) | (bare & 0x3_FF00) << 8,
                 bare & 0x3_FF00
             ));
@@ -245,7 +245,7 @@ fn check_position(
     match last {
         Some(l) if start < bits && l < bits => Ok(()),
         _ => Err(format!(
-            "start bit {start} with {size} bits lies outside the message's {msg_bytes} bytes              ({bits} bits)"
+            "start bit {start} with {size} bits lies outside the message's {msg_bytes} bytes ({bits} bits)"
         )),
     }
 }

@@ -274,7 +274,8 @@ impl<R: BufRead> LogReader<R> {
     }
 
     /// How the timestamps are written; for the display format, `-td` deltas
-    /// are told from the others by going back on many lines.
+    /// are told from the others by going back by more than 1 ms on more than
+    /// one line in 20 of the probe.
     fn probe_times(&mut self) -> Result<&'static str> {
         Ok(match self.format {
             LogFormat::Candump => "absolute (candump -l)",
@@ -288,8 +289,10 @@ impl<R: BufRead> LogReader<R> {
                     .collect();
                 let Some(&(n, _)) = stamps.iter().find(|(_, t)| t.is_none()) else {
                     let t: Vec<i64> = stamps.iter().filter_map(|s| s.1).collect();
-                    let back = t.windows(2).filter(|w| w[1] < w[0]).count();
-                    self.delta = t.len() > 4 && back * 5 > t.len();
+                    // Deltas fall back on many lines (after each long
+                    // interval); a log of times goes back rarely and little.
+                    let back = t.windows(2).filter(|w| w[1] < w[0] - 1_000).count();
+                    self.delta = t.len() > 20 && back * 20 > t.len();
                     return Ok(if self.delta {
                         "deltas (candump -td), summed"
                     } else {
