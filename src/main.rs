@@ -56,13 +56,21 @@ fn main() -> ExitCode {
     if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
         std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir());
     }
-    match run(Cli::parse()) {
+    let code = match run(Cli::parse()) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
         }
+    };
+    // For the memory tests: this process's own peak (a child's rusage
+    // includes the parent's memory before exec).
+    if std::env::var_os("TRACTOR_SWEEP_PEAK_RSS").is_some() {
+        if let Some(kb) = tractor_sweep::io::peak_rss_kb() {
+            eprintln!("peak RSS: {kb} kB");
+        }
     }
+    code
 }
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {

@@ -714,6 +714,44 @@ fn cli_from_can_writes_cycle_and_template_and_checks_them() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("expected PGN=SA"));
     let out = run(&["--signal", "rear_draft_kn=X"]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("--signal needs --dbc"));
+    // the loader's refusal names --limit, which relaxes it into the new sidecar
+    let out = run(&["--to", "6", "--name", "short"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(
+            "below the limit duration_s_min = 10 s; `--limit duration_s_min=…` relaxes it"
+        ),
+        "{err}"
+    );
+    assert!(!dir.join("short.csv").exists());
+    let out = run(&[
+        "--to",
+        "6",
+        "--name",
+        "short",
+        "--limit",
+        "duration_s_min=2",
+        "--limit",
+        "length_m_min=1",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rec = load(&dir.join("short.csv")).unwrap();
+    assert_eq!(
+        rec.relaxed_limits(),
+        [
+            "duration_s_min = 2 s (default 10 s)",
+            "length_m_min = 1 m (default 10 m)"
+        ]
+    );
+    let table = rec.meta.import.unwrap();
+    assert_eq!(
+        table["engine_torque"].as_str().unwrap().split(':').next(),
+        Some("net")
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -792,7 +830,7 @@ fn the_clock_waits_only_for_required_signals() {
         .filter(|f| {
             let tp = matches!(pgn_of(f), PGN_TP_CM | PGN_TP_DT);
             let vds = pgn_of(f) == 65256;
-            !(tp && sample_k(f) < 300) && !(vds && sample_k(f) < 200)
+            !(tp && sample_k(f) < 300 || vds && sample_k(f) < 200)
         })
         .collect();
     let imp = decode(&to_candump(&f, "can0"), &ImportOptions::default());
@@ -995,9 +1033,9 @@ fn a_short_dropout_is_bridged_distance_and_speed_interpolated() {
         .collect();
     assert_eq!(bridged.len(), 1, "{:?}", imp.report.gaps);
     let (a, b) = (got[204].distance_m, got[215].distance_m);
-    for k in 205..215 {
+    for (k, s) in got.iter().enumerate().take(215).skip(205) {
         let expect = a + (b - a) * (k - 204) as f64 / 11.0;
-        assert!((got[k].distance_m - expect).abs() < 0.002, "sample {k}");
+        assert!((s.distance_m - expect).abs() < 0.002, "sample {k}");
     }
     assert_reproduces(&got[215..], &want[215..]);
     assert_eq!(imp.cycles[0].bridged.len(), 1);
@@ -1120,7 +1158,8 @@ fn display_line(f: &Frame, stamp: &str) -> String {
 fn candumps_display_format_with_every_kind_of_timestamp() {
     let f = frames(&EncodeOptions::default());
     let t0 = f[0].time_us;
-    let forms: [(&str, Box<dyn Fn(usize, &Frame) -> String>); 4] = [
+    type Stamp<'a> = Box<dyn Fn(usize, &Frame) -> String + 'a>;
+    let forms: [(&str, Stamp); 4] = [
         (
             "-ta",
             Box::new(|_, x| format!("({})", log::format_us(x.time_us))),
@@ -1225,5 +1264,46 @@ fn a_failed_import_leaves_no_files() {
         "{err}"
     );
     assert!(!out_dir.exists(), "a failed import wrote files");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn memory_is_bounded_by_the_output_not_the_log() {
+    // 30 minutes of log (7.5 MB, 150 000 frames): the import's peak
+    // resident memory, check included, stays within 25 MB (the 50 MB per
+    // hour of the target; BENCHMARKS.md has the 10-hour figure).
+    let samples = encode::repeat(&seed_drill().samples, 0.5);
+    let text = to_candump(&encode::encode(&samples, &EncodeOptions::default()), "can0");
+    let dir = std::env::temp_dir().join(format!("ts-can-rss-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let log = dir.join("half_hour.log");
+    std::fs::write(&log, &text).unwrap();
+    drop(text);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_tractor-sweep"))
+        .args(["cycles", "from-can"])
+        .arg(&log)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .env("TRACTOR_SWEEP_PEAK_RSS", "1")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let kb: f64 = err
+        .lines()
+        .find_map(|l| {
+            l.strip_prefix("peak RSS: ")?
+                .strip_suffix(" kB")?
+                .parse()
+                .ok()
+        })
+        .unwrap_or_else(|| panic!("no peak RSS in {err}"));
+    let rss_mb = kb / 1024.0;
+    assert!(
+        rss_mb < 25.0,
+        "peak RSS {rss_mb:.1} MB for 30 minutes of log"
+    );
+    let rec = load(&dir.join("out/half_hour.csv")).unwrap();
+    assert_eq!(rec.samples.len(), 18_000);
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -270,6 +270,44 @@ fn synth(out: &std::path::Path, seed: u64) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `--source-address PGN=SA` flags.
+fn source_addresses(flags: &[String]) -> anyhow::Result<Vec<(u32, u8)>> {
+    let mut source_addresses: Vec<(u32, u8)> = Vec::new();
+    for s in flags {
+        let parse = |t: &str| match t.strip_prefix("0x").or_else(|| t.strip_prefix("0X")) {
+            Some(h) => u32::from_str_radix(h, 16).ok(),
+            None => t.parse().ok(),
+        };
+        let (pgn, sa) = s
+            .split_once('=')
+            .and_then(|(p, a)| Some((parse(p.trim())?, parse(a.trim())?)))
+            .with_context(|| format!("--source-address '{s}': expected PGN=SA, e.g. 61444=0x00"))?;
+        if pgn > 0x3_FFFF || sa > 0xFD {
+            bail!("--source-address '{s}': PGN must be < 262144 and SA <= 0xFD");
+        }
+        if source_addresses.iter().any(|(p, _)| *p == pgn) {
+            bail!("--source-address: PGN {pgn} given twice");
+        }
+        source_addresses.push((pgn, sa as u8));
+    }
+    Ok(source_addresses)
+}
+
+/// `--limit KEY=VALUE` flags (checked against the limits table by the import).
+fn limit_flags(flags: &[String]) -> anyhow::Result<std::collections::BTreeMap<String, f64>> {
+    let mut limits = std::collections::BTreeMap::new();
+    for s in flags {
+        let (k, v) = s
+            .split_once('=')
+            .and_then(|(k, v)| Some((k.trim(), v.trim().parse::<f64>().ok()?)))
+            .with_context(|| {
+                format!("--limit '{s}': expected KEY=VALUE, e.g. step_speed_kmh_max=200")
+            })?;
+        limits.insert(k.to_string(), v);
+    }
+    Ok(limits)
+}
+
 /// Raw flags → import options, refusing what cannot be right.
 fn import_options(a: &FromCanArgs) -> anyhow::Result<ImportOptions> {
     if let Some(from) = a.from {
@@ -287,24 +325,7 @@ fn import_options(a: &FromCanArgs) -> anyhow::Result<ImportOptions> {
             bail!("--name '{name}': must be a plain file stem");
         }
     }
-    let mut source_addresses: Vec<(u32, u8)> = Vec::new();
-    for s in &a.source_addresses {
-        let parse = |t: &str| match t.strip_prefix("0x").or_else(|| t.strip_prefix("0X")) {
-            Some(h) => u32::from_str_radix(h, 16).ok(),
-            None => t.parse().ok(),
-        };
-        let (pgn, sa) = s
-            .split_once('=')
-            .and_then(|(p, a)| Some((parse(p.trim())?, parse(a.trim())?)))
-            .with_context(|| format!("--source-address '{s}': expected PGN=SA, e.g. 61444=0x00"))?;
-        if pgn > 0x3_FFFF || sa > 0xFD {
-            bail!("--source-address '{s}': PGN must be < 262144 and SA <= 0xFD");
-        }
-        if source_addresses.iter().any(|(p, _)| *p == pgn) {
-            bail!("--source-address: PGN {pgn} given twice");
-        }
-        source_addresses.push((pgn, sa as u8));
-    }
+    let source_addresses = source_addresses(&a.source_addresses)?;
     let mut overrides = Vec::new();
     for s in &a.signals {
         let (col, name) = s
@@ -345,16 +366,7 @@ fn import_options(a: &FromCanArgs) -> anyhow::Result<ImportOptions> {
         None if !overrides.is_empty() => bail!("--signal needs --dbc"),
         None => None,
     };
-    let mut limits = std::collections::BTreeMap::new();
-    for s in &a.limits {
-        let (k, v) = s
-            .split_once('=')
-            .and_then(|(k, v)| Some((k.trim(), v.trim().parse::<f64>().ok()?)))
-            .with_context(|| {
-                format!("--limit '{s}': expected KEY=VALUE, e.g. step_speed_kmh_max=200")
-            })?;
-        limits.insert(k.to_string(), v);
-    }
+    let limits = limit_flags(&a.limits)?;
     Ok(ImportOptions {
         from_s: a.from,
         to_s: a.to,

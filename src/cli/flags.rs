@@ -88,6 +88,21 @@ pub fn workgroup_size() -> RangedU64ValueParser<u32> {
     RangedU64ValueParser::<u32>::new().range(1..=1024)
 }
 
+/// `--stale`: a staleness limit, s.
+pub fn stale_s(s: &str) -> Result<f64, String> {
+    finite_in(s, 0.05, 3600.0, "s")
+}
+
+/// `--max-bridge`: the longest gap bridged, s.
+pub fn bridge_s(s: &str) -> Result<f64, String> {
+    finite_in(s, 0.0, tractor_sweep::cycle::gaps::MAX_BRIDGE_S, "s")
+}
+
+/// `to-can --hours`.
+pub fn hours(s: &str) -> Result<f64, String> {
+    finite_in(s, 0.001, 24.0, "h")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -107,19 +122,4 @@ mod tests {
         assert_eq!(every_s("0.1"), Ok(0.1));
         assert!(gear_step("0.9").unwrap_err().contains("[1, 10]"));
     }
-}
-
-/// `--stale`: a staleness limit, s.
-pub fn stale_s(s: &str) -> Result<f64, String> {
-    finite_in(s, 0.05, 3600.0, "s")
-}
-
-/// `--max-bridge`: the longest gap bridged, s.
-pub fn bridge_s(s: &str) -> Result<f64, String> {
-    finite_in(s, 0.0, tractor_sweep::cycle::gaps::MAX_BRIDGE_S, "s")
-}
-
-/// `to-can --hours`.
-pub fn hours(s: &str) -> Result<f64, String> {
-    finite_in(s, 0.001, 24.0, "h")
 }

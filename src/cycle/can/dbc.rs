@@ -299,15 +299,8 @@ pub fn load(path: &Path, text: &str, overrides: &[(Column, String)]) -> Result<D
     Ok(map)
 }
 
-/// The signal `name` (`SIGNAL` or `MESSAGE.SIGNAL`, case-insensitive) in an
-/// extended-id message; an error when it is ambiguous or cannot be used.
-fn find(
-    path: &Path,
-    dbc: &Dbc,
-    lines: &Lines,
-    column: Column,
-    name: &str,
-) -> Result<Option<(DbcSignal, Option<String>)>> {
+/// The signals `name` (`SIGNAL` or `MESSAGE.SIGNAL`, case-insensitive) names.
+fn matches<'a>(dbc: &'a Dbc, name: &str) -> Vec<(&'a can_dbc::Message, &'a can_dbc::Signal)> {
     let (msg_name, sig_name) = match name.split_once('.') {
         Some((m, s)) => (Some(m), s),
         None => (None, name),
@@ -323,6 +316,19 @@ fn find(
             }
         }
     }
+    hits
+}
+
+/// The signal `name` (`SIGNAL` or `MESSAGE.SIGNAL`, case-insensitive) in an
+/// extended-id message; an error when it is ambiguous or cannot be used.
+fn find(
+    path: &Path,
+    dbc: &Dbc,
+    lines: &Lines,
+    column: Column,
+    name: &str,
+) -> Result<Option<(DbcSignal, Option<String>)>> {
+    let hits = matches(dbc, name);
     let Some(&(m, s)) = hits.first() else {
         return Ok(None);
     };
@@ -332,15 +338,8 @@ fn find(
         .get(&(m.name.clone(), s.name.clone()))
         .copied()
         .unwrap_or(msg_line);
-    let bad = |value: String, reason: String| {
-        Error::input(
-            path,
-            line,
-            column.name(),
-            value,
-            format!("{reason} (line {line} of the DBC)"),
-        )
-    };
+    let bad =
+        |value: String, reason: String| Error::input(path, line, column.name(), value, reason);
     if hits.len() > 1 {
         let names: Vec<String> = hits
             .iter()

@@ -373,7 +373,7 @@ fn choose_all(
             rate_hz: tally.map_or(0.0, |t| t.rate_hz()),
             first_valid_s: tally.and_then(|t| t.first_valid).map(|v| rel(v.0)),
             max_gap_s: tally.map_or(0.0, |t| t.max_gap_us as f64 * 1e-6),
-            stale_s: (track.stale_us < i64::MAX).then(|| track.stale_us as f64 * 1e-6),
+            stale_s: (track.stale_us < i64::MAX).then_some(track.stale_us as f64 * 1e-6),
             other_sources: others,
         });
         tracks.push(track);
