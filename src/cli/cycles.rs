@@ -21,7 +21,8 @@ use tractor_sweep::params::{SimParams, Tractor};
 pub enum CyclesCmd {
     /// Print statistics of cycle files (default: the embedded reference cycles).
     Info {
-        /// Cycle CSV files, each with its `<stem>.toml` sidecar beside it.
+        /// Cycle CSV files, each with its `<stem>.toml` sidecar beside it, or
+        /// folders of them.
         files: Vec<PathBuf>,
     },
     /// Write the five synthesized reference cycles (CSV + TOML sidecar each).
@@ -36,6 +37,9 @@ pub enum CyclesCmd {
     /// Decode CAN logs (candump -l or Vector ASC, J1939) into cycles: CSV and
     /// a sidecar template each, then check them as `cycles info` does.
     FromCan(FromCanArgs),
+    /// List or import the public TUM Agricultural Load Cycles (Götz et al.,
+    /// Data in Brief 60 (2025) 111494; doi 10.5281/zenodo.14619787; CC BY 4.0).
+    FromTum(super::tum::FromTumArgs),
     /// Encode a 10 Hz cycle CSV as a synthetic J1939 CAN log (how
     /// cycles/examples/ was made).
     #[command(hide = true)]
@@ -141,6 +145,7 @@ pub fn run(cmd: CyclesCmd) -> anyhow::Result<()> {
         CyclesCmd::Info { files } => info(&files),
         CyclesCmd::Synth { out, seed } => synth(&out, seed),
         CyclesCmd::FromCan(args) => from_can(args),
+        CyclesCmd::FromTum(args) => super::tum::from_tum(args),
         CyclesCmd::ToCan {
             csv,
             out,
@@ -156,7 +161,7 @@ fn info(files: &[PathBuf]) -> anyhow::Result<()> {
     let recordings: Vec<Recording> = if files.is_empty() {
         reference_recordings().context("embedded reference cycles")?
     } else {
-        files
+        super::sweep::cycle_files(files)
             .iter()
             .map(|f| load(f).with_context(|| format!("reading cycle {}", f.display())))
             .collect::<anyhow::Result<_>>()?
@@ -165,7 +170,7 @@ fn info(files: &[PathBuf]) -> anyhow::Result<()> {
 }
 
 /// The `cycles info` table of `recordings` and their mix.
-fn print_stats(recordings: &[Recording]) -> anyhow::Result<()> {
+pub fn print_stats(recordings: &[Recording]) -> anyhow::Result<()> {
     let (tractor, sim, pp) = (
         Tractor::default(),
         SimParams::default(),
@@ -294,7 +299,7 @@ fn source_addresses(flags: &[String]) -> anyhow::Result<Vec<(u32, u8)>> {
 }
 
 /// `--limit KEY=VALUE` flags (checked against the limits table by the import).
-fn limit_flags(flags: &[String]) -> anyhow::Result<std::collections::BTreeMap<String, f64>> {
+pub fn limit_flags(flags: &[String]) -> anyhow::Result<std::collections::BTreeMap<String, f64>> {
     let mut limits = std::collections::BTreeMap::new();
     for s in flags {
         let (k, v) = s

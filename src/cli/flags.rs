@@ -103,6 +103,20 @@ pub fn hours(s: &str) -> Result<f64, String> {
     finite_in(s, 0.001, 24.0, "h")
 }
 
+/// `from-tum --engine-ref-torque`: the range of `engine_ref_torque_nm`.
+pub fn ref_torque_nm(s: &str) -> Result<f64, String> {
+    let v = finite_in(s, 0.0, 50_000.0, "N·m")?;
+    if v == 0.0 {
+        return Err("must be > 0 N·m (at most 50000)".into());
+    }
+    Ok(v)
+}
+
+/// `from-tum --friction-pct`.
+pub fn friction_pct(s: &str) -> Result<f64, String> {
+    finite_in(s, 0.0, 50.0, "%")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

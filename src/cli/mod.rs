@@ -13,3 +13,4 @@ pub mod paper;
 pub mod scenario;
 pub mod space;
 pub mod sweep;
+pub mod tum;

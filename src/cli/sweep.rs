@@ -30,7 +30,8 @@ pub struct InputArgs {
     /// TOML config (tractor, sim, space, preprocess); default: the embedded one.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Cycle CSV files (each with its .toml sidecar); default: the five reference operations.
+    /// Cycle CSV files (each with its .toml sidecar), or folders of them
+    /// (every .csv inside); default: the five reference operations.
     #[arg(long, num_args = 1..)]
     pub cycles: Vec<PathBuf>,
     /// Folder of efficiency maps; default: the embedded maps.
@@ -48,6 +49,28 @@ pub struct InputArgs {
     pub slip_control: bool,
 }
 
+/// `--cycles`: a folder stands for the .csv files in it, in name order (a
+/// folder that cannot be read, or has none, is kept for the loader to refuse).
+pub fn cycle_files(given: &[PathBuf]) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for p in given {
+        let mut inside: Vec<PathBuf> = match std::fs::read_dir(p) {
+            Ok(dir) => dir
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.extension().is_some_and(|x| x == "csv"))
+                .collect(),
+            Err(_) => Vec::new(),
+        };
+        inside.sort();
+        if inside.is_empty() {
+            out.push(p.clone());
+        } else {
+            out.extend(inside);
+        }
+    }
+    out
+}
+
 /// `[sim.tire] model` on the command line, named as in the config.
 #[derive(Clone, Copy, ValueEnum)]
 #[value(rename_all = "snake_case")]
@@ -61,7 +84,7 @@ impl InputArgs {
     pub fn sources(&self) -> Sources {
         Sources {
             config: self.config.clone(),
-            cycles: self.cycles.clone(),
+            cycles: cycle_files(&self.cycles),
             maps: self.maps.clone(),
             dt_s: self.dt,
             tire_model: self.tire_model.map(|t| match t {

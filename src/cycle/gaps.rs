@@ -10,7 +10,10 @@
 //! and after the last are cut. Every gap is reported with its times and what
 //! was done.
 
-use super::recording::Sample;
+use super::limits::{Lim, Limits};
+use super::recording::{parse_samples, samples_to_csv, Sample, COLUMNS};
+use crate::error::{Error, Result};
+use std::path::{Path, PathBuf};
 
 /// The clock's step.
 pub const TICK_S: f64 = 0.1;
@@ -147,26 +150,17 @@ pub struct Piece {
     pub bridged: Vec<Gap>,
 }
 
-/// The values a missing tick lacks: bit `i` for the `i`-th of [`FIELDS`].
+/// The values a missing tick lacks: bit `i` for the `i`-th column after
+/// `time_s` of [`COLUMNS`].
 pub type Missing = u16;
-/// The fields of a sample, time aside, in the order of the mask.
-pub const FIELDS: [&str; 10] = [
-    "engine_speed_rpm",
-    "engine_ref_torque_nm",
-    "engine_torque_pct",
-    "ground_speed_kmh",
-    "wheel_speed_kmh",
-    "distance_m",
-    "rear_draft_kn",
-    "pto_speed_rpm",
-    "hitch_in_work",
-    "altitude_m",
-];
-pub const ALL_MISSING: Missing = (1 << FIELDS.len()) - 1;
+pub const ALL_MISSING: Missing = (1 << (COLUMNS.len() - 1)) - 1;
 
 /// The mask bit of a field (by its CSV column name).
 pub fn field_bit(name: &str) -> Missing {
-    FIELDS.iter().position(|f| *f == name).map_or(0, |i| 1 << i)
+    COLUMNS[1..]
+        .iter()
+        .position(|f| *f == name)
+        .map_or(0, |i| 1 << i)
 }
 
 fn values(s: &Sample) -> [f64; 10] {
@@ -387,6 +381,173 @@ impl Assembler {
         self.pieces.retain(|p| !p.samples.is_empty());
         (self.pieces, self.gaps)
     }
+}
+
+/// `--split-on-hitch`: in-work stretches shorter than this are no pass, and
+/// out-of-work gaps shorter than this do not end one.
+pub const MIN_PASS_US: i64 = 2_000_000;
+const MIN_PASS_TICKS: usize = 20;
+
+/// One decoded cycle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cycle {
+    /// File stem: the log's (or `--name`), `_01`, `_02`, … when split.
+    pub name: String,
+    /// First and last sample, seconds since the log's first frame.
+    pub start_s: f64,
+    pub end_s: f64,
+    /// As the loader reads them back from the CSV.
+    pub samples: Vec<Sample>,
+    /// Gaps bridged inside it.
+    pub bridged: Vec<Gap>,
+}
+
+/// Cycles from the pieces: per hitch pass with `--split-on-hitch`, too
+/// short ones left out (when there are others), each checked as the loader would.
+pub fn cut_cycles(
+    path: &Path,
+    name: &str,
+    pieces: Vec<Piece>,
+    split_on_hitch: bool,
+    limits: &Limits,
+    notes: &mut Vec<String>,
+) -> Result<Vec<Cycle>> {
+    let mut parts: Vec<(Vec<Sample>, Vec<Gap>)> = Vec::new();
+    for p in &pieces {
+        if split_on_hitch {
+            parts.extend(passes(p, notes));
+        } else {
+            parts.push((p.samples.clone(), p.bridged.clone()));
+        }
+    }
+    drop(pieces);
+    let several = parts.len() > 1 || split_on_hitch;
+    let mut cycles = Vec::new();
+    for (i, (part, bridged)) in parts.into_iter().enumerate() {
+        let stem = if several {
+            format!("{name}_{:02}", i + 1)
+        } else {
+            name.to_string()
+        };
+        let local = rebase(&part);
+        let span = |s: &[Sample]| s.last().map_or((0.0, 0.0), |l| (l.time_s, l.distance_m));
+        let (secs, metres) = span(&local);
+        let short = local.len() < 2
+            || secs < limits.get(Lim::DurationMin)
+            || metres < limits.get(Lim::LengthMin);
+        if short && several {
+            notes.push(format!(
+                "{stem}: {:.1} s from {:.1} s, {metres:.1} m: too short for a cycle, left out",
+                secs, part[0].time_s
+            ));
+            continue;
+        }
+        let csv_name = PathBuf::from(format!("{stem}.csv"));
+        let samples = parse_samples(&csv_name, &samples_to_csv(&local), limits)
+            .map_err(|e| with_limit_hint(path, e))?;
+        cycles.push(Cycle {
+            name: stem,
+            start_s: part[0].time_s,
+            end_s: part[part.len() - 1].time_s,
+            samples,
+            bridged,
+        });
+    }
+    if cycles.is_empty() {
+        return Err(Error::input(
+            path,
+            0,
+            "distance_m",
+            "",
+            format!("no stretch of the log makes a cycle: {}", notes.join("; ")),
+        ));
+    }
+    Ok(cycles)
+}
+
+/// The loader's refusal of a decoded cycle, with `--limit` as the fix.
+pub fn with_limit_hint(path: &Path, e: Error) -> Error {
+    match e {
+        Error::Input {
+            file,
+            row,
+            column,
+            value,
+            reason,
+        } => Error::Input {
+            file: PathBuf::from(format!("{} → {}", path.display(), file.display())),
+            row,
+            column,
+            value,
+            reason: reason.replace("a sidecar `[limits] ", "`--limit ").replace(
+                " = …` relaxes it",
+                "=…` relaxes it (and writes it into the sidecar)",
+            ),
+        },
+        e => e,
+    }
+}
+
+/// `--split-on-hitch`: one part per hitch pass of a piece.
+fn passes(p: &Piece, notes: &mut Vec<String>) -> Vec<(Vec<Sample>, Vec<Gap>)> {
+    let flags: Vec<bool> = p.samples.iter().map(|s| s.hitch_in_work).collect();
+    let starts = pass_starts(&flags, MIN_PASS_TICKS);
+    if starts.first().is_some_and(|&a| a > 0) {
+        notes.push(format!(
+            "--split-on-hitch: the {:.1} s from {:.1} s before the first pass are left out",
+            starts[0] as f64 * 0.1,
+            p.samples[0].time_s
+        ));
+    }
+    if starts.is_empty() {
+        notes.push(format!(
+            "--split-on-hitch: the hitch is never in work for {} s in {:.1}–{:.1} s ({})",
+            MIN_PASS_TICKS as f64 * TICK_S,
+            p.samples[0].time_s,
+            p.samples[p.samples.len() - 1].time_s,
+            "SPN 1877, RHS, PGN 65093"
+        ));
+    }
+    starts
+        .iter()
+        .enumerate()
+        .map(|(i, &a)| {
+            let b = starts.get(i + 1).copied().unwrap_or(p.samples.len());
+            let (t_a, t_b) = (p.samples[a].time_s, p.samples[b - 1].time_s);
+            let bridged = p
+                .bridged
+                .iter()
+                .filter(|g| g.from_s >= t_a && g.to_s <= t_b + 1e-9)
+                .cloned()
+                .collect();
+            (p.samples[a..b].to_vec(), bridged)
+        })
+        .collect()
+}
+
+/// Tick indices where a pass starts: in-work runs at least `min` ticks long,
+/// after joining runs separated by fewer than `min` ticks out of work.
+pub fn pass_starts(in_work: &[bool], min: usize) -> Vec<usize> {
+    let mut runs: Vec<(usize, usize)> = Vec::new();
+    let mut k = 0;
+    while k < in_work.len() {
+        if in_work[k] {
+            let a = k;
+            while k < in_work.len() && in_work[k] {
+                k += 1;
+            }
+            match runs.last_mut() {
+                Some(r) if a - r.1 < min => r.1 = k,
+                _ => runs.push((a, k)),
+            }
+        } else {
+            k += 1;
+        }
+    }
+    runs.into_iter()
+        .filter(|(a, b)| b - a >= min)
+        .map(|r| r.0)
+        .collect()
 }
 
 /// A piece on its own clock: time from 0, distance from 0.

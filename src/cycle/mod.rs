@@ -15,6 +15,7 @@ pub mod recording;
 pub mod reference;
 pub mod stats;
 pub mod synth;
+pub mod tum;
 
 pub use demand::{scale_demand, validate_mix, validate_time_shares, Demand, DemandPoint};
 pub use limits::{Limits, LIMITS};

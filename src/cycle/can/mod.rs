@@ -28,22 +28,19 @@ use self::dbc::{DbcMap, DbcSignal};
 use self::j1939::{standard, Column, Reading, SignalDef, TpStats};
 use self::log::{LogFormat, LogStats};
 use self::survey::{stale_us, survey, OtherSender, Survey};
-use super::gaps::{rebase, Gap, GapAction, GapRules, Piece};
-use super::limits::{Lim, Limits};
-use super::recording::{parse_samples, samples_to_csv, Sample};
+use super::gaps::{cut_cycles, Gap, GapAction, GapRules};
+pub use super::gaps::{pass_starts, Cycle, MIN_PASS_US};
+use super::limits::Limits;
 use crate::error::{Error, Result};
 use std::collections::BTreeMap;
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
 
 pub use self::j1939::DISTANCE_WRAP_M;
-pub use self::report::{import_record, set_import_table, sidecar_template};
+pub use self::report::{import_record, set_import_table, sidecar_template, toml_list, toml_str};
 
 /// The output clock: 10 Hz, as the reference cycles.
 pub const TICK_US: i64 = 100_000;
-/// `--split-on-hitch`: in-work stretches shorter than this are no pass, and
-/// out-of-work gaps shorter than this do not end one.
-pub const MIN_PASS_US: i64 = 2_000_000;
 /// A step back of the distance counter by which it could have crossed its
 /// wrap point (within this many metres) is a wrap; any other step back a reset.
 pub const WRAP_WINDOW_M: f64 = 100.0;
@@ -227,20 +224,6 @@ pub struct Report {
     pub notes: Vec<String>,
 }
 
-/// One decoded cycle.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Cycle {
-    /// File stem: the log's (or `--name`), `_01`, `_02`, … when split.
-    pub name: String,
-    /// First and last sample, seconds since the log's first frame.
-    pub start_s: f64,
-    pub end_s: f64,
-    /// As the loader reads them back from the CSV.
-    pub samples: Vec<Sample>,
-    /// Gaps bridged inside it.
-    pub bridged: Vec<Gap>,
-}
-
 #[derive(Debug, Clone, PartialEq)]
 pub struct Import {
     pub cycles: Vec<Cycle>,
@@ -296,7 +279,7 @@ fn import_with(path: &Path, open: &Opener, name: &str, opts: &ImportOptions) -> 
         gaps.insert(0, g);
     }
     let last_tick = t0 + (to_us - t0) / TICK_US * TICK_US;
-    let cycles = cut_cycles(path, name, pieces, opts, &limits, &mut notes)?;
+    let cycles = cut_cycles(path, name, pieces, opts.split_on_hitch, &limits, &mut notes)?;
     let mut ignored_pgns: Vec<(u32, usize)> = survey.ignored.clone().into_iter().collect();
     ignored_pgns.sort_by_key(|&(p, n)| (std::cmp::Reverse(n), p));
     let report = Report {
@@ -520,129 +503,6 @@ fn fill_notes(signals: &[SignalReport], tracks: &[Track], t0_s: f64) -> Vec<Stri
     notes
 }
 
-/// Cycles from the pieces: per hitch pass with `--split-on-hitch`, too
-/// short ones left out (when there are others), each checked as the loader would.
-fn cut_cycles(
-    path: &Path,
-    name: &str,
-    pieces: Vec<Piece>,
-    opts: &ImportOptions,
-    limits: &Limits,
-    notes: &mut Vec<String>,
-) -> Result<Vec<Cycle>> {
-    let mut parts: Vec<(Vec<Sample>, Vec<Gap>)> = Vec::new();
-    for p in &pieces {
-        if opts.split_on_hitch {
-            parts.extend(passes(p, notes));
-        } else {
-            parts.push((p.samples.clone(), p.bridged.clone()));
-        }
-    }
-    drop(pieces);
-    let several = parts.len() > 1 || opts.split_on_hitch;
-    let mut cycles = Vec::new();
-    for (i, (part, bridged)) in parts.into_iter().enumerate() {
-        let stem = if several {
-            format!("{name}_{:02}", i + 1)
-        } else {
-            name.to_string()
-        };
-        let local = rebase(&part);
-        let span = |s: &[Sample]| s.last().map_or((0.0, 0.0), |l| (l.time_s, l.distance_m));
-        let (secs, metres) = span(&local);
-        let short = local.len() < 2
-            || secs < limits.get(Lim::DurationMin)
-            || metres < limits.get(Lim::LengthMin);
-        if short && several {
-            notes.push(format!(
-                "{stem}: {:.1} s from {:.1} s, {metres:.1} m: too short for a cycle, left out",
-                secs, part[0].time_s
-            ));
-            continue;
-        }
-        let csv_name = PathBuf::from(format!("{stem}.csv"));
-        let samples = parse_samples(&csv_name, &samples_to_csv(&local), limits)
-            .map_err(|e| with_limit_hint(path, e))?;
-        cycles.push(Cycle {
-            name: stem,
-            start_s: part[0].time_s,
-            end_s: part[part.len() - 1].time_s,
-            samples,
-            bridged,
-        });
-    }
-    if cycles.is_empty() {
-        return Err(Error::input(
-            path,
-            0,
-            "distance_m",
-            "",
-            format!("no stretch of the log makes a cycle: {}", notes.join("; ")),
-        ));
-    }
-    Ok(cycles)
-}
-
-/// The loader's refusal of a decoded cycle, with `--limit` as the fix.
-fn with_limit_hint(path: &Path, e: Error) -> Error {
-    match e {
-        Error::Input {
-            file,
-            row,
-            column,
-            value,
-            reason,
-        } => Error::Input {
-            file: PathBuf::from(format!("{} → {}", path.display(), file.display())),
-            row,
-            column,
-            value,
-            reason: reason.replace("a sidecar `[limits] ", "`--limit ").replace(
-                " = …` relaxes it",
-                "=…` relaxes it (and writes it into the sidecar)",
-            ),
-        },
-        e => e,
-    }
-}
-
-/// `--split-on-hitch`: one part per hitch pass of a piece.
-fn passes(p: &Piece, notes: &mut Vec<String>) -> Vec<(Vec<Sample>, Vec<Gap>)> {
-    let flags: Vec<bool> = p.samples.iter().map(|s| s.hitch_in_work).collect();
-    let starts = pass_starts(&flags, (MIN_PASS_US / TICK_US) as usize);
-    if starts.first().is_some_and(|&a| a > 0) {
-        notes.push(format!(
-            "--split-on-hitch: the {:.1} s from {:.1} s before the first pass are left out",
-            starts[0] as f64 * 0.1,
-            p.samples[0].time_s
-        ));
-    }
-    if starts.is_empty() {
-        notes.push(format!(
-            "--split-on-hitch: the hitch is never in work for {} s in {:.1}–{:.1} s ({})",
-            MIN_PASS_US as f64 * 1e-6,
-            p.samples[0].time_s,
-            p.samples[p.samples.len() - 1].time_s,
-            standard(Column::HitchInWork).spn_text()
-        ));
-    }
-    starts
-        .iter()
-        .enumerate()
-        .map(|(i, &a)| {
-            let b = starts.get(i + 1).copied().unwrap_or(p.samples.len());
-            let (t_a, t_b) = (p.samples[a].time_s, p.samples[b - 1].time_s);
-            let bridged = p
-                .bridged
-                .iter()
-                .filter(|g| g.from_s >= t_a && g.to_s <= t_b + 1e-9)
-                .cloned()
-                .collect();
-            (p.samples[a..b].to_vec(), bridged)
-        })
-        .collect()
-}
-
 /// A continuous distance from a counter, one value at a time: steps back
 /// across the wrap point (within [`WRAP_WINDOW_M`]) count the way round,
 /// other steps back (a reset, e.g. after key-off) add nothing.
@@ -699,37 +559,6 @@ pub fn odometer(raw: &[(i64, f64)], modulus: Option<f64>) -> (Vec<(i64, f64)>, u
     let mut o = Odometer::with_modulus(modulus);
     let out = raw.iter().map(|&(t, x)| (t, o.next(x))).collect();
     (out, o.wraps, o.resets)
-}
-
-impl SignalDef {
-    fn spn_text(&self) -> String {
-        format!("SPN {} ({}, PGN {})", self.spn, self.group, self.pgn)
-    }
-}
-
-/// Tick indices where a pass starts: in-work runs at least `min` ticks long,
-/// after joining runs separated by fewer than `min` ticks out of work.
-pub fn pass_starts(in_work: &[bool], min: usize) -> Vec<usize> {
-    let mut runs: Vec<(usize, usize)> = Vec::new();
-    let mut k = 0;
-    while k < in_work.len() {
-        if in_work[k] {
-            let a = k;
-            while k < in_work.len() && in_work[k] {
-                k += 1;
-            }
-            match runs.last_mut() {
-                Some(r) if a - r.1 < min => r.1 = k,
-                _ => runs.push((a, k)),
-            }
-        } else {
-            k += 1;
-        }
-    }
-    runs.into_iter()
-        .filter(|(a, b)| b - a >= min)
-        .map(|r| r.0)
-        .collect()
 }
 
 /// A lower-case operation key from a file stem ('_' for anything else).

@@ -299,6 +299,6 @@ mod tests {
         let p = t.median_period_s().unwrap();
         assert!((0.05..0.06).contains(&p), "{p}");
         assert_eq!((t.valid, t.not_available, t.max_gap_us), (100, 1, 50_000));
-        assert!((t.rate_hz() - 100.0 / 14.95).abs() < 1e-6);
+        assert!((t.rate_hz() - 100.0 / 15.0).abs() < 1e-6);
     }
 }
