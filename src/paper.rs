@@ -530,7 +530,8 @@ fn fmt_value(v: f64, percent: bool, unit: &str) -> String {
 /// The notes: how each inconsistency of the paper was resolved.
 pub const NOTES: [&str; 9] = [
     "Tolerances (issue 13): ±10 % on energies, runtimes and the PTO size; ±3 points on shares, slip and efficiencies. \
-     The cycles are calibrated stand-ins for the paper's unpublished recordings (cycles/README.md, \"Calibration\"): only \
+     The cycles are calibrated stand-ins for the paper's recordings, since published as the TUM Agricultural Load Cycles \
+     (doi 10.5281/zenodo.14619787; `paper --cycles` runs this comparison on them; cycles/README.md, \"Calibration\"): only \
      their loads (draft, PTO power, the road's grade) were solved for, never the model, the maps or the feasibility rule.",
     "Tillage: 26.66 kWh/ha (Table 3) and 1.4 h (text) disagree by 11 % (26.66 kWh/ha on 3 m at the cycle's pace is about \
      80 kW, 1.25 h). Rule: two figures less than 20 % apart are both met within ±10 %; the draft was solved for the \

@@ -97,7 +97,7 @@ fn cells(s: &Sample, t: f64, k: usize, f: &Form, tractor: &str) -> Vec<String> {
         format!("{speed:.3}"),
         format!("{:.3}", s.engine_torque_pct),
         "50".into(),
-        if k % 7 == 0 {
+        if k.is_multiple_of(7) {
             "3276.75".into()
         } else {
             "12.5".into()

@@ -1,6 +1,7 @@
 //! The five reference operations (docs/model.md §5), embedded from the committed
 //! files in `cycles/` so the binary runs anywhere. They are synthesized
-//! stand-ins for the method paper's unpublished recordings (see cycles/README.md).
+//! stand-ins for the method paper's recordings, which are public as the TUM
+//! Agricultural Load Cycles (`cycles from-tum`; see cycles/README.md).
 
 use super::demand::Demand;
 use super::preprocess::{preprocess, PreprocessParams};

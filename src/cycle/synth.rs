@@ -1,5 +1,6 @@
 //! Cycle synthesizer: raw 10 Hz recordings that stand in for the method
-//! paper's unpublished ones (docs/model.md §5, both tables).
+//! paper's recordings (docs/model.md §5, both tables), since published as the
+//! TUM Agricultural Load Cycles (`cycle::tum`).
 //!
 //! A field operation is a row of passes (implement in work) joined by
 //! headland turns (lifted, ≈ 5 km/h); the first turn has a stop, the cycle
@@ -753,8 +754,11 @@ pub fn synthesize_spec(op: Operation, spec: &OpSpec, seed: u64) -> Synthesized {
     let sim = SimParams::default();
     let duration = spec.duration_s();
     let source = format!(
-        "synthesized by `tractor-sweep cycles synth --seed {seed}`: a stand-in for the \
-         unpublished recordings of the method paper (docs/model.md section 5), not a measurement"
+        "synthesized by `tractor-sweep cycles synth --seed {seed}`: a calibrated stand-in for \
+         the method paper's recordings (docs/model.md section 5), not a measurement; the \
+         recordings are public as the TUM Agricultural Load Cycles (Götz, Kusuma, Dörfler, \
+         Lienkamp, Data in Brief 60 (2025) 111494; doi 10.5281/zenodo.14619787; CC BY 4.0), \
+         which `tractor-sweep cycles from-tum` imports"
     );
     let meta = |trailer| CycleMeta {
         operation: spec.key.to_string(),

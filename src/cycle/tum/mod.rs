@@ -92,7 +92,7 @@ impl Dataset {
         };
         let pickles = names.iter().filter(|n| n.ends_with(".pkl")).count();
         let mut entries: Vec<Entry> = names.iter().filter_map(|n| classify(n)).collect();
-        entries.sort_by(|a, b| natural(&a.name).cmp(&natural(&b.name)));
+        entries.sort_by_key(|e| natural(&e.name));
         if entries.is_empty() {
             return Err(Error::input(
                 path,
@@ -246,16 +246,51 @@ fn speeds(r: &Row) -> [Option<f64>; 3] {
     [r.get(Col::Gnss), r.get(Col::GroundBased), wheel]
 }
 
+/// The speeds integrated by source (GNSS, ground-based, wheel), while working
+/// and per working stretch.
+#[derive(Default)]
+struct Distances {
+    valid: [usize; 3],
+    all: [f64; 3],
+    work: [f64; 3],
+    work_s: f64,
+    passes: Vec<(f64, f64, [f64; 3])>,
+}
+
+impl Distances {
+    /// From row `p` to row `r`.
+    fn step(&mut self, p: &Row, r: &Row, working: bool) {
+        let dt = (r.time_s - p.time_s).clamp(0.0, 1.0);
+        let (pv, v) = (speeds(p), speeds(r));
+        if working {
+            self.work_s += dt;
+            match self.passes.last_mut() {
+                Some(ps) if p.status == Status::Working => ps.1 = r.time_s,
+                _ => self.passes.push((p.time_s, r.time_s, [0.0; 3])),
+            }
+        }
+        for k in 0..3 {
+            if let (Some(a), Some(b)) = (pv[k], v[k]) {
+                let step = 0.5 * (a + b) * dt;
+                self.all[k] += step;
+                if working {
+                    self.work[k] += step;
+                    if let Some(ps) = self.passes.last_mut() {
+                        ps.2[k] += step;
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// Reads `e` once for its listing.
 pub fn survey(ds: &Dataset, e: &Entry) -> Result<Survey> {
-    let mut valid = [0usize; 3];
-    let mut dist = [0.0f64; 3];
-    let mut work = [0.0f64; 3];
-    let (mut work_s, mut n, mut first, mut last) = (0.0, 0usize, f64::NAN, f64::NAN);
+    let mut d = Distances::default();
+    let (mut n, mut first, mut last) = (0usize, f64::NAN, f64::NAN);
     let (mut sentinels, mut frozen_rows) = (0usize, 0usize);
     let (mut draft_sum, mut draft_n, mut width) = (0.0, 0usize, None);
     let mut prev: Option<Row> = None;
-    let mut passes: Vec<(f64, f64, [f64; 3])> = Vec::new();
     let header = ds.rows(e, |r, frozen| {
         n += 1;
         sentinels += r.sentinels as usize;
@@ -266,46 +301,23 @@ pub fn survey(ds: &Dataset, e: &Entry) -> Result<Survey> {
         last = r.time_s;
         width = width.or(r.get(Col::Width));
         let working = r.status == Status::Working && !frozen;
-        if let Some(d) = r.get(Col::Draft).filter(|_| working) {
-            draft_sum += d.abs() / 1000.0;
+        if let Some(x) = r.get(Col::Draft).filter(|_| working) {
+            draft_sum += x.abs() / 1000.0;
             draft_n += 1;
         }
-        let v = speeds(&r);
         if let Some(p) = prev.as_ref().filter(|_| !frozen) {
-            let dt = (r.time_s - p.time_s).clamp(0.0, 1.0);
-            let pv = speeds(p);
-            if working {
-                work_s += dt;
-                match passes.last_mut() {
-                    Some(ps) if p.status == Status::Working => ps.1 = r.time_s,
-                    _ => passes.push((p.time_s, r.time_s, [0.0; 3])),
-                }
-            }
-            for k in 0..3 {
-                if let (Some(a), Some(b)) = (pv[k], v[k]) {
-                    let step = 0.5 * (a + b) * dt;
-                    dist[k] += step;
-                    if working {
-                        work[k] += step;
-                        if let Some(ps) = passes.last_mut() {
-                            ps.2[k] += step;
-                        }
-                    }
-                }
-            }
+            d.step(p, &r, working);
         }
-        for k in 0..3 {
-            valid[k] += usize::from(v[k].is_some());
+        for (k, v) in speeds(&r).iter().enumerate() {
+            d.valid[k] += usize::from(v.is_some());
         }
         prev = Some(r);
         Ok(())
     })?;
-    let ground = if valid[0] > 0 {
-        GroundSpeed::Gnss
-    } else if valid[1] > 0 {
-        GroundSpeed::GroundBased
-    } else {
-        GroundSpeed::Wheel
+    let ground = match d.valid {
+        [g, _, _] if g > 0 => GroundSpeed::Gnss,
+        [_, b, _] if b > 0 => GroundSpeed::GroundBased,
+        _ => GroundSpeed::Wheel,
     };
     let k = ground as usize;
     Ok(Survey {
@@ -314,19 +326,20 @@ pub fn survey(ds: &Dataset, e: &Entry) -> Result<Survey> {
         first_s: first,
         last_s: last,
         ground,
-        distance_m: dist[k],
-        work_s,
-        work_m: work[k],
+        distance_m: d.all[k],
+        work_s: d.work_s,
+        work_m: d.work[k],
         width_m: width,
         sentinels,
         frozen_rows,
         work_draft_kn: (draft_n > 0).then(|| draft_sum / draft_n as f64),
-        passes: passes
+        passes: d
+            .passes
             .into_iter()
-            .map(|(a, b, d)| Pass {
+            .map(|(a, b, m)| Pass {
                 start_s: a,
                 duration_s: b - a,
-                distance_m: d[k],
+                distance_m: m[k],
             })
             .collect(),
     })
