@@ -79,6 +79,38 @@ pub enum LogKind {
     Asc,
 }
 
+/// The gap rules and limits, shared by `from-can` and `from-tum`.
+#[derive(clap::Args)]
+pub struct GapArgs {
+    /// A gap longer than --max-bridge: split = end the cycle and start the
+    /// next after it (NAME_01, NAME_02, …); bridge = refuse the recording.
+    #[arg(long, value_enum, default_value_t = GapsArg::Split)]
+    gaps: GapsArg,
+    /// Gaps up to S seconds are bridged: the missing values interpolated.
+    #[arg(long, value_name = "S", default_value_t = 2.0, value_parser = super::flags::bridge_s)]
+    max_bridge: f64,
+    /// Relax a plausibility limit for the check and in the sidecar's
+    /// [limits]: KEY=VALUE, e.g. step_speed_kmh_max=200 (repeatable).
+    #[arg(long = "limit", value_name = "KEY=VALUE")]
+    limits: Vec<String>,
+}
+
+impl GapArgs {
+    pub fn rules(&self) -> GapRules {
+        GapRules {
+            mode: match self.gaps {
+                GapsArg::Split => GapMode::Split,
+                GapsArg::Bridge => GapMode::Bridge,
+            },
+            max_bridge_s: self.max_bridge,
+        }
+    }
+
+    pub fn limits(&self) -> anyhow::Result<std::collections::BTreeMap<String, f64>> {
+        limit_flags(&self.limits)
+    }
+}
+
 #[derive(clap::Args)]
 pub struct FromCanArgs {
     /// CAN logs; each is one recording and gives its own cycle(s).
@@ -124,17 +156,8 @@ pub struct FromCanArgs {
     /// periods of each signal, at least 0.5 s).
     #[arg(long, value_name = "S", value_parser = super::flags::stale_s)]
     stale: Option<f64>,
-    /// A gap longer than --max-bridge: split = end the cycle and start the
-    /// next after it (NAME_01, NAME_02, …); bridge = refuse the log.
-    #[arg(long, value_enum, default_value_t = GapsArg::Split)]
-    gaps: GapsArg,
-    /// Gaps up to S seconds are bridged: every value interpolated.
-    #[arg(long, value_name = "S", default_value_t = 2.0, value_parser = super::flags::bridge_s)]
-    max_bridge: f64,
-    /// Relax a plausibility limit for the check and in the sidecar template's
-    /// [limits]: KEY=VALUE, e.g. step_speed_kmh_max=200 (repeatable).
-    #[arg(long = "limit", value_name = "KEY=VALUE")]
-    limits: Vec<String>,
+    #[command(flatten)]
+    gap_args: GapArgs,
     /// Skip and count malformed log lines instead of refusing the log.
     #[arg(long)]
     lenient: bool,
@@ -299,7 +322,7 @@ fn source_addresses(flags: &[String]) -> anyhow::Result<Vec<(u32, u8)>> {
 }
 
 /// `--limit KEY=VALUE` flags (checked against the limits table by the import).
-pub fn limit_flags(flags: &[String]) -> anyhow::Result<std::collections::BTreeMap<String, f64>> {
+fn limit_flags(flags: &[String]) -> anyhow::Result<std::collections::BTreeMap<String, f64>> {
     let mut limits = std::collections::BTreeMap::new();
     for s in flags {
         let (k, v) = s
@@ -371,7 +394,7 @@ fn import_options(a: &FromCanArgs) -> anyhow::Result<ImportOptions> {
         None if !overrides.is_empty() => bail!("--signal needs --dbc"),
         None => None,
     };
-    let limits = limit_flags(&a.limits)?;
+    let limits = a.gap_args.limits()?;
     Ok(ImportOptions {
         from_s: a.from,
         to_s: a.to,
@@ -385,13 +408,7 @@ fn import_options(a: &FromCanArgs) -> anyhow::Result<ImportOptions> {
             TorqueArg::Indicated => TorqueMode::Indicated,
         },
         stale_s: a.stale,
-        gaps: GapRules {
-            mode: match a.gaps {
-                GapsArg::Split => GapMode::Split,
-                GapsArg::Bridge => GapMode::Bridge,
-            },
-            max_bridge_s: a.max_bridge,
-        },
+        gaps: a.gap_args.rules(),
         limits,
     })
 }

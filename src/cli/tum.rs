@@ -1,10 +1,9 @@
 //! `tractor-sweep cycles from-tum`: list and import the public TUM
 //! Agricultural Load Cycles (`tractor_sweep::cycle::tum`).
 
-use super::cycles::{limit_flags, print_stats, GapsArg};
+use super::cycles::{print_stats, GapArgs};
 use anyhow::{bail, Context};
 use std::path::PathBuf;
-use tractor_sweep::cycle::gaps::{GapMode, GapRules};
 use tractor_sweep::cycle::recording::{load_from_str, samples_to_csv};
 use tractor_sweep::cycle::tum::{self, Dataset, Entry, TumOptions};
 
@@ -51,15 +50,8 @@ pub struct FromTumArgs {
     /// One cycle per hitch-in-work pass.
     #[arg(long)]
     split_on_hitch: bool,
-    /// As `from-can --gaps`.
-    #[arg(long, value_enum, default_value_t = GapsArg::Split)]
-    gaps: GapsArg,
-    /// As `from-can --max-bridge`.
-    #[arg(long, value_name = "S", default_value_t = 2.0, value_parser = super::flags::bridge_s)]
-    max_bridge: f64,
-    /// As `from-can --limit` (repeatable).
-    #[arg(long = "limit", value_name = "KEY=VALUE")]
-    limits: Vec<String>,
+    #[command(flatten)]
+    gap_args: GapArgs,
 }
 
 fn squash(s: &str) -> String {
@@ -190,14 +182,8 @@ fn options(a: &FromTumArgs) -> anyhow::Result<TumOptions> {
         from_s: a.from,
         to_s: a.to,
         split_on_hitch: a.split_on_hitch,
-        gaps: GapRules {
-            mode: match a.gaps {
-                GapsArg::Split => GapMode::Split,
-                GapsArg::Bridge => GapMode::Bridge,
-            },
-            max_bridge_s: a.max_bridge,
-        },
-        limits: limit_flags(&a.limits)?,
+        gaps: a.gap_args.rules(),
+        limits: a.gap_args.limits()?,
     })
 }
 
