@@ -88,6 +88,35 @@ pub fn workgroup_size() -> RangedU64ValueParser<u32> {
     RangedU64ValueParser::<u32>::new().range(1..=1024)
 }
 
+/// `--stale`: a staleness limit, s.
+pub fn stale_s(s: &str) -> Result<f64, String> {
+    finite_in(s, 0.05, 3600.0, "s")
+}
+
+/// `--max-bridge`: the longest gap bridged, s.
+pub fn bridge_s(s: &str) -> Result<f64, String> {
+    finite_in(s, 0.0, tractor_sweep::cycle::gaps::MAX_BRIDGE_S, "s")
+}
+
+/// `to-can --hours`.
+pub fn hours(s: &str) -> Result<f64, String> {
+    finite_in(s, 0.001, 24.0, "h")
+}
+
+/// `from-tum --engine-ref-torque`: the range of `engine_ref_torque_nm`.
+pub fn ref_torque_nm(s: &str) -> Result<f64, String> {
+    let v = finite_in(s, 0.0, 50_000.0, "N·m")?;
+    if v == 0.0 {
+        return Err("must be > 0 N·m (at most 50000)".into());
+    }
+    Ok(v)
+}
+
+/// `from-tum --friction-pct`.
+pub fn friction_pct(s: &str) -> Result<f64, String> {
+    finite_in(s, 0.0, 50.0, "%")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

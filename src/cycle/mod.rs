@@ -8,12 +8,14 @@
 
 pub mod can;
 pub mod demand;
+pub mod gaps;
 pub mod limits;
 pub mod preprocess;
 pub mod recording;
 pub mod reference;
 pub mod stats;
 pub mod synth;
+pub mod tum;
 
 pub use demand::{scale_demand, validate_mix, validate_time_shares, Demand, DemandPoint};
 pub use limits::{Limits, LIMITS};

@@ -1,6 +1,6 @@
 //! Cycle synthesizer: raw 10 Hz recordings that stand in for the method
-//! paper's recordings (docs/model.md §5, both tables; published since as the
-//! TUM Agricultural Load Cycles).
+//! paper's recordings (docs/model.md §5, both tables), since published as the
+//! TUM Agricultural Load Cycles (`cycle::tum`).
 //!
 //! A field operation is a row of passes (implement in work) joined by
 //! headland turns (lifted, ≈ 5 km/h); the first turn has a stop, the cycle
@@ -825,10 +825,11 @@ pub fn synthesize(op: Operation, seed: u64) -> Synthesized {
 pub fn synthesize_spec(op: Operation, spec: &OpSpec, seed: u64) -> Synthesized {
     let mut rng = SplitMix64::new(seed ^ (0xA076_1D64_78BD_642F_u64.wrapping_mul(op as u64 + 1)));
     let source = format!(
-        "synthesized by `tractor-sweep cycles synth --seed {seed}`: a stand-in for the \
-         method paper's recordings (docs/model.md section 5), not a measurement; the \
-         recordings are public: TUM Agricultural Load Cycles, doi 10.5281/zenodo.14619787, \
-         CC BY 4.0"
+        "synthesized by `tractor-sweep cycles synth --seed {seed}`: a calibrated stand-in for \
+         the method paper's recordings (docs/model.md section 5), not a measurement; the \
+         recordings are public as the TUM Agricultural Load Cycles (Götz, Kusuma, Dörfler, \
+         Lienkamp, Data in Brief 60 (2025) 111494; doi 10.5281/zenodo.14619787; CC BY 4.0), \
+         which `tractor-sweep cycles from-tum` imports"
     );
     let meta = |trailer| CycleMeta {
         operation: spec.key.to_string(),
@@ -839,6 +840,7 @@ pub fn synthesize_spec(op: Operation, spec: &OpSpec, seed: u64) -> Synthesized {
         trailer_mass_kg: trailer,
         source: source.clone(),
         limits: Default::default(),
+        import: None,
     };
     match &spec.kind {
         OpKind::Field(f) => {
