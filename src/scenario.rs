@@ -20,7 +20,7 @@ use crate::model::drivetrain::{motor_speed_rpm, PtoDrive};
 use crate::model::lane::{simulate, PreparedCycle, Vehicle};
 use crate::model::metrics::LaneMetrics;
 use crate::model::tire::{mobility_number, motion_resistance_ratio};
-use crate::params::{SimParams, G};
+use crate::params::{MagicFormula, SimParams, G};
 use crate::space::{Candidate, Topology};
 use std::fmt::Write as _;
 
@@ -322,33 +322,39 @@ pub fn implied_motion_resistance(case: &Case, cfg: &Config, draft_n: f64) -> Opt
         .for_cycle(&case.name())
         .magic_formula
         .coefficients();
-    let kappa = draft_n / (cfg.tractor.mass_kg * G);
+    rho_for_tractive_efficiency(te, draft_n / (cfg.tractor.mass_kg * G), &set)
+}
+
+/// Tractive efficiency of a level, steady run at net traction ratio κ with
+/// motion resistance ratio ρ on a Magic Formula GT curve (None: out of reach).
+pub fn tractive_efficiency(kappa: f64, rho: f64, set: &MagicFormula) -> Option<f64> {
     let gt = |s: f64| crate::model::tire::magic_formula_ratio(s, set.b, set.c, set.d, set.e);
     // GT rises on [0, 0.5] for the published sets; bisection for its inverse
-    let slip_for = |y: f64| -> Option<f64> {
-        let (mut lo, mut hi) = (0.0, 0.5);
-        if gt(hi) < y {
-            return None;
-        }
-        for _ in 0..60 {
-            let mid = 0.5 * (lo + hi);
-            if gt(mid) < y {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        Some(0.5 * (lo + hi))
-    };
-    let te_at = |rho: f64| slip_for(kappa + rho).map(|s| kappa / (kappa + rho) * (1.0 - s));
-    // TE falls as ρ rises: bisection on [0, 0.3]
-    let (mut lo, mut hi) = (0.0, 0.3);
-    if te_at(lo)? < te {
+    let y = kappa + rho;
+    let (mut lo, mut hi) = (0.0, 0.5);
+    if gt(hi) < y {
         return None;
     }
     for _ in 0..60 {
         let mid = 0.5 * (lo + hi);
-        match te_at(mid) {
+        if gt(mid) < y {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(kappa / y * (1.0 - 0.5 * (lo + hi)))
+}
+
+/// The ρ at which [`tractive_efficiency`] is `te` (it falls as ρ rises).
+pub fn rho_for_tractive_efficiency(te: f64, kappa: f64, set: &MagicFormula) -> Option<f64> {
+    let (mut lo, mut hi) = (0.0, 0.3);
+    if tractive_efficiency(kappa, lo, set)? < te {
+        return None;
+    }
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        match tractive_efficiency(kappa, mid, set) {
             Some(t) if t > te => lo = mid,
             _ => hi = mid,
         }

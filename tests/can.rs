@@ -124,7 +124,8 @@ fn candump_round_trip_reproduces_the_reference_cycle() {
     assert_eq!(eec1.source_address, Some(ENGINE_SA));
     let gbsd = report_of(&imp, Column::GroundSpeed);
     assert!((gbsd.rate_hz - 10.0).abs() < 0.1);
-    assert_eq!((gbsd.frames, gbsd.not_available), (515, 0));
+    let n = seed_drill().samples.len();
+    assert_eq!((gbsd.frames, gbsd.not_available), (n, 0));
     assert_eq!(
         r.torque_below_range + r.distance_wraps + r.distance_resets,
         0
@@ -332,7 +333,11 @@ fn several_source_addresses_take_the_most_frequent_or_the_given_one() {
     };
     let err = refusal(&text, &absent);
     assert!(
-        err.contains("61444=0x07") && err.contains("0x00 (1030), 0x01 (52)"),
+        err.contains("61444=0x07")
+            && err.contains(&format!(
+                "0x00 ({}), 0x01 (52)",
+                2 * seed_drill().samples.len()
+            )),
         "{err}"
     );
 }
@@ -368,10 +373,12 @@ fn a_missing_required_signal_is_refused_naming_pgn_and_spn() {
         fr.data[4] = 0xFF;
     }
     let err = refusal(&to_candump(&na, "can0"), &ImportOptions::default());
+    // EEC1 at 20 Hz: two messages per 10 Hz sample
+    let m = 2 * seed_drill().samples.len();
     assert!(
-        err.contains(
-            "SPN 190 (EEC1, PGN 61444): 1030 messages, none valid (1030 not available, 0 error)"
-        ),
+        err.contains(&format!(
+            "SPN 190 (EEC1, PGN 61444): {m} messages, none valid ({m} not available, 0 error)"
+        )),
         "{err}"
     );
     // an optional one missing is filled and said
@@ -785,7 +792,10 @@ fn engine_torque_is_net_of_the_nominal_friction() {
     let text = to_candump(&frames(&o), "can0");
     let net = decode(&text, &ImportOptions::default());
     assert_reproduces(only_cycle(&net), &seed_drill().samples);
-    assert_eq!(report_of(&net, Column::EngineFriction).valid, 515);
+    assert_eq!(
+        report_of(&net, Column::EngineFriction).valid,
+        seed_drill().samples.len()
+    );
     let ind = decode(&text, &options(|o| o.engine_torque = TorqueMode::Indicated));
     for (i, n) in only_cycle(&ind).iter().zip(only_cycle(&net)) {
         assert!((i.engine_torque_pct - (n.engine_torque_pct + 15.0).min(110.0)).abs() < 1e-9);
@@ -883,10 +893,11 @@ fn each_signal_comes_from_the_sender_with_most_valid_values() {
     let imp = decode(&to_candump(&f, "can0"), &ImportOptions::default());
     // the log runs on 1 s: the last values are held for their staleness limit
     let got = only_cycle(&imp);
-    assert!((515..=521).contains(&got.len()), "{}", got.len());
-    assert_reproduces(&got[..515], &seed_drill().samples);
+    let n = seed_drill().samples.len();
+    assert!((n..=n + 6).contains(&got.len()), "{}", got.len());
+    assert_reproduces(&got[..n], &seed_drill().samples);
     let r = report_of(&imp, Column::EngineSpeed);
-    assert_eq!((r.source_address, r.valid), (Some(ENGINE_SA), 1030));
+    assert_eq!((r.source_address, r.valid), (Some(ENGINE_SA), 2 * n));
     assert_eq!(
         r.other_sources,
         vec![OtherSender {
@@ -1063,16 +1074,27 @@ fn no_log_crashes_or_allocates_from_its_timestamps() {
         .to_string()
         .contains("too short for a cycle, left out"));
     let err = refusal(&joined, &options(|o| o.gaps.mode = GapMode::Bridge));
+    // the gap runs from the end of the first part (within a second or two of the
+    // cycle's end) to the resumed log, within its first second 10^7 s later
+    let num = |after: &str| -> f64 {
+        let rest = &err[err.find(after).expect(after) + after.len()..];
+        rest[..rest.find(' ').unwrap()].parse().unwrap()
+    };
+    let (gap, from, to) = (num("a gap of "), num(" s from "), num(" s to "));
+    let end = seed_drill().duration_s();
+    assert!(from > end && from < end + 2.0, "{err}");
+    assert!(to >= 1e7 && to < 1e7 + 1.0, "{err}");
     assert!(
-        err.contains("a gap of 9999948.0 s from 52.5 s") && err.contains("--gaps split"),
+        (gap - (to - from)).abs() < 0.06 && err.contains("--gaps split"),
         "{err}"
     );
     // one stray frame with a 12-digit timestamp at the end: cut, said
     let stray = format!("{text}(999999999999.000000) can0 0CF00400#FFFFFFFFFFFFFFFF\n");
     let imp = decode(&stray, &ImportOptions::default());
     let got = only_cycle(&imp);
-    assert!((515..=521).contains(&got.len()), "{}", got.len());
-    assert_reproduces(&got[..515], &seed_drill().samples);
+    let n = seed_drill().samples.len();
+    assert!((n..=n + 6).contains(&got.len()), "{}", got.len());
+    assert_reproduces(&got[..n], &seed_drill().samples);
     assert!(imp
         .report
         .gaps

@@ -575,7 +575,7 @@ fn speed_factors_give_a_row_per_design_and_factor() {
     std::fs::write(
         &cfg,
         "[space]\ntopologies = [\"central_motor\"]\nmachine_types = [\"psm\"]\ngears = [1]\n\
-         central_kw = { min_kw = 150.0, max_kw = 200.0, step_kw = 50.0 }\n\
+         central_kw = { min_kw = 200.0, max_kw = 250.0, step_kw = 50.0 }\n\
          speed_factors = [0.9, 1.0, 1.1]\n\
          [objectives]\nminimise = [\"mix_kwh_per_ha\"]\nmaximise = [\"mix_area_ha_per_h\"]\n",
     )
@@ -610,6 +610,8 @@ fn speed_factors_give_a_row_per_design_and_factor() {
         let factors: Vec<f64> = pair.iter().map(|r| r[f].parse().unwrap()).collect();
         assert_eq!(factors, vec![0.9, 1.0, 1.1]);
         assert!(pair.iter().all(|r| r[id] == pair[0][id]));
+        // designs strong enough to follow 1.1 × the speed through the disc
+        // harrow's draft peaks (a single-speed 150 kW CM stalls there) work faster
         let area: Vec<f64> = pair.iter().map(|r| r[ha].parse().unwrap()).collect();
         assert!(area[0] < area[1] && area[1] < area[2], "{area:?}");
     }

@@ -151,3 +151,29 @@ fn slip_control_does_not_chatter_at_1_ms_or_the_default_step() {
         );
     }
 }
+
+#[test]
+fn the_motion_resistance_the_papers_te_implies_is_inverted_exactly() {
+    use tractor_sweep::params::MagicFormula;
+    let hard = MagicFormula::HARD;
+    // by hand: κ = 0.25, ρ = 0.02, GT = 0.27 on the hard set (B 5.5, C 1.4,
+    // D 0.94, E 1, so GT = D·sin(C·atan(atan(B·s)))): s = tan(tan(asin(0.27/0.94)/1.4))/5.5
+    // = 0.038973, TE = 0.25/0.27·(1 − 0.038973) = 0.889840
+    let te = scenario::tractive_efficiency(0.25, 0.02, &hard).unwrap();
+    assert!((te - 0.889840).abs() < 2e-6, "{te}");
+    let rho = scenario::rho_for_tractive_efficiency(te, 0.25, &hard).unwrap();
+    assert!((rho - 0.02).abs() < 1e-9, "{rho}");
+    // the paper's two hard-soil TEs imply about half of this model's ρ
+    let cfg = scenario::config().unwrap();
+    for r in results()
+        .iter()
+        .filter(|r| r.case.name().starts_with("hard") && r.case.paper_te_pct().is_some())
+    {
+        let implied = scenario::implied_motion_resistance(&r.case, &cfg, r.draft_kn * 1e3).unwrap();
+        let model = scenario::model_motion_resistance(&r.case, &cfg, mean_slip(&r.plain));
+        assert!(
+            implied > 0.3 * model && implied < 0.7 * model,
+            "{implied} vs {model}"
+        );
+    }
+}
