@@ -46,3 +46,45 @@ fn committed_paper_comparison_is_current_and_targets_are_met_or_explained() {
     let targets = c.lines.iter().filter(|l| l.target).count();
     assert_eq!(targets, tractor_sweep::paper::CALIBRATION_TARGETS.len());
 }
+
+#[test]
+fn table_a6_rows_are_within_or_explained_and_the_papers_design_is_ranked() {
+    let c = comparison();
+    let cycles: Vec<&str> = c.throttle.iter().map(|r| r.cycle.as_str()).collect();
+    assert_eq!(
+        cycles,
+        [
+            "tillage",
+            "fertilizing",
+            "seed_drill",
+            "mowing",
+            "transport"
+        ]
+    );
+    for r in &c.throttle {
+        assert!(
+            r.design > 0.0 && r.design < 100.0,
+            "{}: {}",
+            r.cycle,
+            r.design
+        );
+        assert!(
+            r.within() || !r.notes.is_empty(),
+            "{}: {} % against the paper's {} % without a note",
+            r.cycle,
+            r.design,
+            r.paper[1]
+        );
+    }
+    // the paper's design is in the reduced grid and feasible on the stand-ins
+    let rank = c.rank.rank.expect("the paper's design is feasible");
+    assert!(rank >= 1 && rank <= c.rank.feasible, "{rank}");
+    assert!(c.rank.gap >= 0.0);
+    // the measured causes: energy rises with size along the paper's family
+    assert!(c
+        .causes
+        .energy_per_10kw
+        .iter()
+        .all(|(_, pct, n)| *pct > 0.0 && *n > 2));
+    assert!(!c.causes.binding.is_empty());
+}
