@@ -1034,7 +1034,9 @@ fn trace_svg(title: &str, trace: &Trace) -> String {
 
 /// A hybrid lane's trace columns after the battery-electric ones: the traction
 /// motor in its own terms, engine, generator, ring, SOC and mode.
-const HYBRID_COLUMNS: [(&str, fn(&HybridRecord) -> String); 9] = [
+type HybridColumn = (&'static str, fn(&HybridRecord) -> String);
+
+const HYBRID_COLUMNS: [HybridColumn; 9] = [
     ("traction_motor_speed_rpm", |h| {
         format!("{:.1}", h.motor_speed_rpm)
     }),
