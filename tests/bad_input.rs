@@ -400,6 +400,25 @@ fn loads_the_engine_could_not_deliver_are_refused() {
 }
 
 #[test]
+fn loads_against_an_engine_at_no_power_name_no_ratio() {
+    // torque zeroed while the tractor pulls: a ratio over 0 kW would be 1e300
+    let (t, toml) = Table::reference("tillage");
+    let msg = refused(run_cycle(
+        &t.map("engine_torque_pct", |_| 0.0).text(),
+        &toml,
+    ));
+    names(
+        &msg,
+        &[
+            "gives 0.0 kW",
+            "no ratio (the engine gives no power)",
+            "power_balance_ratio_max = 2",
+        ],
+    );
+    assert!(!msg.contains("a ratio of"), "{msg}");
+}
+
+#[test]
 fn zero_time_shares_and_repeated_operations_are_refused_for_the_mix() {
     let e = validate_time_shares([("tillage", 0.0), ("mowing", 0.0)]).unwrap_err();
     assert!(matches!(e, Error::Mix { .. }), "{e:?}");

@@ -764,9 +764,15 @@ pub(crate) fn check_loads(
             } else {
                 COLUMNS[col::WHEEL_SPEED]
             };
+            // an engine at (next to) zero power has no meaningful ratio
+            let excess = if eng_kw >= 0.05 {
+                format!("a ratio of {:.2}", (need_kw - POWER_SLACK_KW) / eng_kw)
+            } else {
+                "no ratio (the engine gives no power)".to_string()
+            };
             let what = format!(
                 "from row {} to row {} ({span:.1} s) the recorded loads need {need_kw:.1} kW \
-                 from an engine that gives {eng_kw:.1} kW (traction from {}): a ratio of {:.2},",
+                 from an engine that gives {eng_kw:.1} kW (traction from {}): {excess},",
                 i + 1,
                 j + 1,
                 if drawbar_rules {
@@ -774,7 +780,6 @@ pub(crate) fn check_loads(
                 } else {
                     "the slip of wheel against ground speed"
                 },
-                (need_kw - POWER_SLACK_KW) / eng_kw.max(f64::MIN_POSITIVE)
             );
             return Err(at(
                 i,
