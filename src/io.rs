@@ -11,6 +11,17 @@ pub fn write_atomic<F>(path: &Path, f: F) -> Result<()>
 where
     F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
 {
+    if special_file(path)? {
+        // a device or pipe (`--trace /dev/null`, `/dev/stdout`): renaming a
+        // temporary over it would replace the device itself, so write through
+        let mut w = std::fs::OpenOptions::new()
+            .write(true)
+            .open(path)
+            .map_err(|e| Error::io(path, e))?;
+        return f(&mut w)
+            .and_then(|()| w.flush())
+            .map_err(|e| Error::io(path, e));
+    }
     if let Some(dir) = path.parent() {
         if !dir.as_os_str().is_empty() {
             std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
@@ -36,6 +47,19 @@ where
     Ok(())
 }
 
+/// Whether `path` is an existing file that is neither regular nor a folder
+/// (a device, pipe or socket); a folder is refused.
+fn special_file(path: &Path) -> Result<bool> {
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => Err(Error::io(
+            path,
+            std::io::Error::other("is a folder, not a file"),
+        )),
+        Ok(m) => Ok(!m.is_file()),
+        Err(_) => Ok(false),
+    }
+}
+
 /// Writes several files as one: every file goes to its `.tmp` first, and
 /// only when all are written are they renamed into place; a failure on the
 /// way removes the temporary files, so a refused or failed set leaves none
@@ -47,6 +71,14 @@ pub fn write_set_atomic(files: &[(PathBuf, Vec<u8>)]) -> Result<()> {
             let _ = std::fs::remove_file(t);
         }
     };
+    for (path, _) in files {
+        if special_file(path)? {
+            return Err(Error::io(
+                path,
+                std::io::Error::other("is a device or pipe, not a file a set can replace"),
+            ));
+        }
+    }
     for (path, bytes) in files {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             if let Err(e) = std::fs::create_dir_all(dir) {
@@ -120,6 +152,44 @@ mod tests {
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 2);
         write_set_atomic(&set[..1]).unwrap();
         assert_eq!(std::fs::read_to_string(&q).unwrap(), "y");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_pipe_or_device_is_written_through_not_replaced() {
+        use std::os::unix::fs::FileTypeExt;
+        let dir = std::env::temp_dir().join(format!("ts-io-fifo-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        // a FIFO stands in for /dev/null: renaming a temporary over it would
+        // replace it with a regular file (as root, /dev/null itself)
+        let fifo = dir.join("pipe");
+        let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+        // the reading end open first, non-blocking, so nothing can hang
+        use std::io::Read;
+        use std::os::unix::fs::OpenOptionsExt;
+        let mut reader = std::fs::OpenOptions::new()
+            .read(true)
+            .custom_flags(libc::O_NONBLOCK)
+            .open(&fifo)
+            .unwrap();
+        write_atomic(&fifo, |w| w.write_all(b"through")).unwrap();
+        let mut got = String::new();
+        reader.read_to_string(&mut got).unwrap();
+        assert_eq!(got, "through");
+        let meta = std::fs::symlink_metadata(&fifo).unwrap();
+        assert!(meta.file_type().is_fifo(), "the pipe was replaced");
+        assert_eq!(
+            std::fs::read_dir(&dir).unwrap().count(),
+            1,
+            "no temporary left"
+        );
+        // a set refuses it, and a folder is refused as a target
+        let set = [(fifo.clone(), b"x".to_vec())];
+        assert!(write_set_atomic(&set).is_err());
+        let e = write_atomic(&dir, |w| w.write_all(b"x")).unwrap_err();
+        assert!(e.to_string().contains("is a folder"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
