@@ -13,7 +13,8 @@ use crate::gpu::GpuParams;
 use crate::model::hybrid::HybridParams;
 use crate::objectives::ObjectivesConfig;
 use crate::params::{SimParams, SoilCoefficients, Tire, Tractor};
-use crate::space::SpaceConfig;
+use crate::plausible::{range, Q};
+use crate::space::{PowerRange, SpaceConfig, StepRange};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::fmt::Display;
@@ -82,6 +83,7 @@ impl Config {
         validate_preprocess_params(source, &self.preprocess)?;
         validate_hybrid(&c, &self.hybrid)?;
         validate_hybrid_space(&c, &self.space, &self.hybrid)?;
+        validate_power_to_mass(&c, self)?;
         if let Some((field, value, reason)) = self.objectives.structure_error() {
             return Err(c.fail(&field, value, reason));
         }
@@ -138,13 +140,13 @@ impl Check<'_> {
             reason: reason.into(),
         }
     }
-    /// An efficiency or fraction in (0, 1].
-    fn unit(&self, field: &str, v: f64) -> Result<()> {
-        if v > 0.0 && v <= 1.0 {
-            Ok(())
-        } else {
-            Err(self.fail(field, fmt_num(v), "must be in (0, 1]"))
-        }
+    /// `v` in the plausibility range of `q` ([`crate::plausible::RANGES`]).
+    fn q(&self, q: Q, field: &str, v: f64) -> Result<()> {
+        crate::plausible::check(q, v).map_err(|reason| self.fail(field, fmt_num(v), reason))
+    }
+    /// Several fields of one range.
+    fn qs(&self, q: Q, fields: &[(&str, f64)]) -> Result<()> {
+        fields.iter().try_for_each(|&(f, v)| self.q(q, f, v))
     }
     /// lo ≤ v ≤ hi, or lo < v ≤ hi with `open_lo`; `unit` goes into the message.
     fn range(
@@ -237,11 +239,15 @@ impl Check<'_> {
 
 fn validate_tire(c: &Check, name: &str, t: &Tire) -> Result<()> {
     let f = |x: &str| format!("{name}.{x}");
-    c.above_to(&f("width_m"), t.width_m, 0.0, 3.0, "m")?;
-    c.above_to(&f("diameter_m"), t.diameter_m, 0.0, 5.0, "m")?;
-    c.within(&f("deflection_m"), t.deflection_m, 0.0, 0.5, "m")?;
-    c.above_to(&f("section_height_m"), t.section_height_m, 0.0, 2.0, "m")?;
-    c.above_to(&f("wheel_mass_kg"), t.wheel_mass_kg, 0.0, 5000.0, "kg")?;
+    c.q(Q::TireWidth, &f("width_m"), t.width_m)?;
+    c.q(Q::TireDiameter, &f("diameter_m"), t.diameter_m)?;
+    c.q(Q::TireDeflection, &f("deflection_m"), t.deflection_m)?;
+    c.q(
+        Q::TireSectionHeight,
+        &f("section_height_m"),
+        t.section_height_m,
+    )?;
+    c.q(Q::WheelMass, &f("wheel_mass_kg"), t.wheel_mass_kg)?;
     let r = t.rolling_radius_m();
     if r.is_nan() || r <= 0.0 {
         return Err(c.fail(
@@ -257,15 +263,14 @@ fn validate_tire(c: &Check, name: &str, t: &Tire) -> Result<()> {
 }
 
 fn validate_tractor(c: &Check, t: &Tractor) -> Result<()> {
-    c.above_to("tractor.mass_kg", t.mass_kg, 0.0, 100_000.0, "kg")?;
-    c.above_to(
-        "tractor.mass_front_kg",
-        t.mass_front_kg,
-        0.0,
-        100_000.0,
-        "kg",
+    c.q(Q::TractorMass, "tractor.mass_kg", t.mass_kg)?;
+    c.qs(
+        Q::AxleMass,
+        &[
+            ("tractor.mass_front_kg", t.mass_front_kg),
+            ("tractor.mass_rear_kg", t.mass_rear_kg),
+        ],
     )?;
-    c.above_to("tractor.mass_rear_kg", t.mass_rear_kg, 0.0, 100_000.0, "kg")?;
     let axle_sum = t.mass_front_kg + t.mass_rear_kg;
     let off = (axle_sum - t.mass_kg).abs();
     if off.is_nan() || off > 1.0 {
@@ -275,26 +280,30 @@ fn validate_tractor(c: &Check, t: &Tractor) -> Result<()> {
             format!("must equal mass_front_kg + mass_rear_kg = {axle_sum} kg within 1 kg"),
         ));
     }
-    c.above_to("tractor.wheelbase_m", t.wheelbase_m, 0.0, 10.0, "m")?;
-    c.within("tractor.h_cog_m", t.h_cog_m, 0.0, 5.0, "m")?;
-    c.within("tractor.h_hitch_m", t.h_hitch_m, 0.0, 5.0, "m")?;
+    c.q(Q::Wheelbase, "tractor.wheelbase_m", t.wheelbase_m)?;
+    c.q(Q::CogHeight, "tractor.h_cog_m", t.h_cog_m)?;
+    c.q(Q::HitchHeight, "tractor.h_hitch_m", t.h_hitch_m)?;
     validate_tire(c, "tractor.front_tire", &t.front_tire)?;
     validate_tire(c, "tractor.rear_tire", &t.rear_tire)?;
-    c.within("tractor.c_w", t.c_w, 0.0, 5.0, "")?;
-    c.within("tractor.rho_air_kg_m3", t.rho_air_kg_m3, 0.0, 5.0, "kg/m³")?;
-    c.within(
-        "tractor.frontal_area_m2",
-        t.frontal_area_m2,
-        0.0,
-        50.0,
-        "m²",
+    c.q(Q::DragCoefficient, "tractor.c_w", t.c_w)?;
+    c.q(Q::AirDensity, "tractor.rho_air_kg_m3", t.rho_air_kg_m3)?;
+    c.q(Q::FrontalArea, "tractor.frontal_area_m2", t.frontal_area_m2)?;
+    c.qs(
+        Q::Efficiency,
+        &[
+            ("tractor.eta_diff", t.eta_diff),
+            ("tractor.eta_final_drive", t.eta_final_drive),
+            ("tractor.eta_transfer", t.eta_transfer),
+        ],
     )?;
-    c.unit("tractor.eta_diff", t.eta_diff)?;
-    c.unit("tractor.eta_final_drive", t.eta_final_drive)?;
-    c.unit("tractor.eta_transfer", t.eta_transfer)?;
-    c.above_to("tractor.i_diff", t.i_diff, 0.0, 100.0, "")?;
-    c.above_to("tractor.i_final_drive", t.i_final_drive, 0.0, 100.0, "")?;
-    c.above_to("tractor.v_max_kmh", t.v_max_kmh, 0.0, 100.0, "km/h")?;
+    c.qs(
+        Q::AxleRatio,
+        &[
+            ("tractor.i_diff", t.i_diff),
+            ("tractor.i_final_drive", t.i_final_drive),
+        ],
+    )?;
+    c.q(Q::TopSpeed, "tractor.v_max_kmh", t.v_max_kmh)?;
     c.within(
         "tractor.v_shift_kmh",
         t.v_shift_kmh,
@@ -302,14 +311,12 @@ fn validate_tractor(c: &Check, t: &Tractor) -> Result<()> {
         t.v_max_kmh,
         "km/h (v_max_kmh)",
     )?;
-    c.within(
+    c.q(
+        Q::WheelUnitRatio,
         "tractor.wheel_unit_ratio",
         t.wheel_unit_ratio,
-        0.0,
-        1000.0,
-        "",
     )?;
-    c.unit("tractor.eta_wheel_unit", t.eta_wheel_unit)?;
+    c.q(Q::Efficiency, "tractor.eta_wheel_unit", t.eta_wheel_unit)?;
     Ok(())
 }
 
@@ -319,40 +326,46 @@ pub fn validate_preprocess_params(source_name: &str, p: &PreprocessParams) -> Re
     let c = Check {
         source: source_name,
     };
-    c.within("preprocess.dx_m", p.dx_m, 0.001, 1.0, "m")?;
-    c.unit("preprocess.eta_t_f314", p.eta_t_f314)?;
-    c.unit("preprocess.eta_pto_f314", p.eta_pto_f314)?;
-    if !(0.0..1.0).contains(&p.aux_share) {
-        return Err(c.fail("preprocess.aux_share", p.aux_share, "must be in [0, 1)"));
-    }
-    c.within("preprocess.trailer_c_rr", p.trailer_c_rr, 0.0, 0.5, "")?;
-    c.within(
+    c.q(Q::DxM, "preprocess.dx_m", p.dx_m)?;
+    c.qs(
+        Q::Efficiency,
+        &[
+            ("preprocess.eta_t_f314", p.eta_t_f314),
+            ("preprocess.eta_pto_f314", p.eta_pto_f314),
+        ],
+    )?;
+    c.q(Q::AuxShare, "preprocess.aux_share", p.aux_share)?;
+    c.q(
+        Q::TrailerRollingResistance,
+        "preprocess.trailer_c_rr",
+        p.trailer_c_rr,
+    )?;
+    c.q(
+        Q::AltitudeSmoothing,
         "preprocess.altitude_smoothing_m",
         p.altitude_smoothing_m,
-        1.0,
-        1000.0,
-        "m",
     )?;
-    c.within(
+    c.q(
+        Q::PtoSpeedMin,
         "preprocess.pto_speed_min_rpm",
         p.pto_speed_min_rpm,
-        0.0,
-        500.0,
-        "rpm",
-    )?;
-    Ok(())
+    )
 }
 
 fn validate_soil(c: &Check, s: &SoilCoefficients) -> Result<()> {
-    c.above_to("sim.soil.gt_a", s.gt_a, 0.0, 1.0, "")?;
-    c.above_to("sim.soil.gt_b", s.gt_b, 0.0, 1.0, "")?;
-    c.above_to("sim.soil.gt_c", s.gt_c, 0.0, 50.0, "")?;
-    c.within("sim.soil.gt_d", s.gt_d, 0.0, 0.5, "")?;
-    c.within("sim.soil.rr_a", s.rr_a, 0.0, 10.0, "")?;
-    c.within("sim.soil.rr_b", s.rr_b, 0.0, 10.0, "")?;
-    c.within("sim.soil.rr_c", s.rr_c, 0.0, 0.5, "")?;
-    c.within("sim.soil.mp_a", s.mp_a, 0.0, 10.0, "")?;
-    c.within("sim.soil.mp_b", s.mp_b, 0.0, 1.0, "")?;
+    for (q, field, v) in [
+        (Q::SoilGtA, "sim.soil.gt_a", s.gt_a),
+        (Q::SoilGtB, "sim.soil.gt_b", s.gt_b),
+        (Q::SoilGtC, "sim.soil.gt_c", s.gt_c),
+        (Q::SoilGtD, "sim.soil.gt_d", s.gt_d),
+        (Q::SoilRrA, "sim.soil.rr_a", s.rr_a),
+        (Q::SoilRrB, "sim.soil.rr_b", s.rr_b),
+        (Q::SoilRrC, "sim.soil.rr_c", s.rr_c),
+        (Q::SoilMpA, "sim.soil.mp_a", s.mp_a),
+        (Q::SoilMpB, "sim.soil.mp_b", s.mp_b),
+    ] {
+        c.q(q, field, v)?;
+    }
     Ok(())
 }
 
@@ -362,50 +375,54 @@ fn validate_sim(c: &Check, s: &SimParams) -> Result<()> {
     if !(s.dt_s >= 1e-5 && s.dt_s <= 0.1) {
         return Err(c.fail("sim.dt_s", fmt_num(s.dt_s), "must be in [1e-5, 0.1] s"));
     }
-    c.above_to("sim.v_min_mps", s.v_min_mps, 0.0, 0.5, "m/s")?;
-    c.above_to("sim.preview_s", s.preview_s, 0.0, 10.0, "s")?;
-    c.within("sim.driver_ki", s.driver_ki, 0.0, 100.0, "")?;
-    c.within(
+    c.q(Q::VMin, "sim.v_min_mps", s.v_min_mps)?;
+    c.q(Q::Preview, "sim.preview_s", s.preview_s)?;
+    c.q(Q::DriverKi, "sim.driver_ki", s.driver_ki)?;
+    c.q(
+        Q::DriverIntegralMax,
         "sim.driver_integral_max",
         s.driver_integral_max,
-        0.0,
-        10.0,
-        "m/s²",
     )?;
-    c.unit("sim.full_throttle", s.full_throttle)?;
-    c.within(
-        "sim.max_full_throttle_s",
-        s.max_full_throttle_s,
-        0.0,
-        3600.0,
-        "s",
+    c.q(Q::FullThrottle, "sim.full_throttle", s.full_throttle)?;
+    c.qs(
+        Q::ThresholdTime,
+        &[
+            ("sim.max_full_throttle_s", s.max_full_throttle_s),
+            ("sim.max_stall_s", s.max_stall_s),
+        ],
     )?;
-    c.within("sim.max_stall_s", s.max_stall_s, 0.0, 3600.0, "s")?;
-    c.within("sim.time_limit_factor", s.time_limit_factor, 1.0, 100.0, "")?;
+    c.q(
+        Q::TimeLimitFactor,
+        "sim.time_limit_factor",
+        s.time_limit_factor,
+    )?;
     // Above the stall threshold, or a design the rule would pass could be cut short.
     c.within(
         "sim.abort_stall_s",
         s.abort_stall_s,
         s.max_stall_s,
-        3600.0,
+        range(Q::ThresholdTime).hi,
         "s (from max_stall_s)",
     )?;
-    c.above_to("sim.battery_kwh", s.battery_kwh, 0.0, 10_000.0, "kWh")?;
-    c.within("sim.aux_electric_kw", s.aux_electric_kw, 0.0, 200.0, "kW")?;
-    c.unit("sim.slip_limit", s.slip_limit)?;
+    c.q(Q::BatteryEnergy, "sim.battery_kwh", s.battery_kwh)?;
+    c.q(Q::AuxElectric, "sim.aux_electric_kw", s.aux_electric_kw)?;
+    c.q(Q::SlipLimit, "sim.slip_limit", s.slip_limit)?;
     validate_soil(c, &s.soil)?;
     let sc = &s.slip_control;
-    c.within("sim.slip_control.upper", sc.upper, 0.0, 1.0, "")?;
+    c.q(Q::SlipBound, "sim.slip_control.upper", sc.upper)?;
     c.within("sim.slip_control.lower", sc.lower, 0.0, sc.upper, "(upper)")?;
-    c.above_to(
-        "sim.slip_control.down_per_s",
-        sc.down_per_s,
-        0.0,
-        100.0,
-        "1/s",
+    c.qs(
+        Q::ControlRate,
+        &[
+            ("sim.slip_control.down_per_s", sc.down_per_s),
+            ("sim.slip_control.up_per_s", sc.up_per_s),
+        ],
     )?;
-    c.above_to("sim.slip_control.up_per_s", sc.up_per_s, 0.0, 100.0, "1/s")?;
-    c.within("sim.slip_control.min_factor", sc.min_factor, 0.0, 1.0, "")?;
+    c.q(
+        Q::ControlMinFactor,
+        "sim.slip_control.min_factor",
+        sc.min_factor,
+    )?;
     validate_tire_models(c, s)?;
     Ok(())
 }
@@ -414,10 +431,10 @@ fn validate_tire_models(c: &Check, s: &SimParams) -> Result<()> {
     let t = &s.tire;
     let m = &t.magic_formula;
     let f = |x: &str| format!("sim.tire.magic_formula.{x}");
-    c.above_to(&f("b"), m.b, 0.0, 100.0, "")?;
-    c.above_to(&f("c"), m.c, 0.0, 3.0, "")?;
-    c.above_to(&f("d"), m.d, 0.0, 2.0, "")?;
-    c.within(&f("e"), m.e, -10.0, 1.0, "")?;
+    c.q(Q::MfB, &f("b"), m.b)?;
+    c.q(Q::MfC, &f("c"), m.c)?;
+    c.q(Q::MfD, &f("d"), m.d)?;
+    c.q(Q::MfE, &f("e"), m.e)?;
     // The inverse (slip for a traction) needs a rising curve up to the slip limit.
     if !crate::model::tire::magic_formula_is_monotone(m, s.slip_limit) {
         let k = m.coefficients();
@@ -433,14 +450,43 @@ fn validate_tire_models(c: &Check, s: &SimParams) -> Result<()> {
     }
     let l = &t.lugre;
     let f = |x: &str| format!("sim.tire.lugre.{x}");
-    c.above_to(&f("mu_c"), l.mu_c, 0.0, 2.0, "")?;
-    c.within(&f("mu_s"), l.mu_s, l.mu_c, 2.0, "(mu_c)")?;
-    c.above_to(&f("v_s_mps"), l.v_s_mps, 0.0, 100.0, "m/s")?;
-    c.above_to(&f("sigma0_per_m"), l.sigma0_per_m, 0.0, 1000.0, "1/m")?;
-    c.within(&f("sigma2_s_per_m"), l.sigma2_s_per_m, 0.0, 1.0, "s/m")?;
-    c.above_to(&f("patch_length_m"), l.patch_length_m, 0.0, 2.0, "m")?;
-    c.within(&f("rolling_resistance"), l.rolling_resistance, 0.0, 0.5, "")?;
+    c.q(Q::Friction, &f("mu_c"), l.mu_c)?;
+    c.within(&f("mu_s"), l.mu_s, l.mu_c, range(Q::Friction).hi, "(mu_c)")?;
+    c.q(Q::StribeckSpeed, &f("v_s_mps"), l.v_s_mps)?;
+    c.q(Q::LugreSigma0, &f("sigma0_per_m"), l.sigma0_per_m)?;
+    c.q(Q::LugreSigma2, &f("sigma2_s_per_m"), l.sigma2_s_per_m)?;
+    c.q(Q::PatchLength, &f("patch_length_m"), l.patch_length_m)?;
+    c.q(
+        Q::RollingResistance,
+        &f("rolling_resistance"),
+        l.rolling_resistance,
+    )?;
     Ok(())
+}
+
+/// A power range of `[space]`: each end in the range of `q`, the step in
+/// (0, 1000] kW, max ≥ min and at most `MAX_GRID_POINTS` points.
+fn validate_power_range(c: &Check, field: &str, r: &PowerRange, q: Q) -> Result<()> {
+    let f = |x: &str| format!("{field}.{x}");
+    c.q(q, &f("min_kw"), r.min_kw)?;
+    c.q(q, &f("max_kw"), r.max_kw)?;
+    c.q(Q::MotorPowerStep, &f("step_kw"), r.step_kw)?;
+    c.grid_size(
+        field,
+        ["min_kw", "max_kw", "step_kw"],
+        r.min_kw,
+        r.max_kw,
+        r.step_kw,
+    )
+}
+
+/// A dimensionless or energy range of `[space]` (`min`, `max`, `step`).
+fn validate_step_range(c: &Check, field: &str, r: &StepRange, q: Q, step: Q) -> Result<()> {
+    let f = |x: &str| format!("{field}.{x}");
+    c.q(q, &f("min"), r.min)?;
+    c.q(q, &f("max"), r.max)?;
+    c.q(step, &f("step"), r.step)?;
+    c.grid_size(field, ["min", "max", "step"], r.min, r.max, r.step)
 }
 
 fn validate_space(c: &Check, s: &SpaceConfig) -> Result<()> {
@@ -459,50 +505,46 @@ fn validate_space(c: &Check, s: &SpaceConfig) -> Result<()> {
         ("space.central_kw", &s.central_kw),
         ("space.wheel_kw", &s.wheel_kw),
     ] {
-        let f = |x: &str| format!("{field}.{x}");
-        c.above_to(&f("min_kw"), r.min_kw, 0.0, MAX_MOTOR_KW, "kW")?;
-        c.above_to(&f("max_kw"), r.max_kw, 0.0, MAX_MOTOR_KW, "kW")?;
-        c.above_to(&f("step_kw"), r.step_kw, 0.0, MAX_MOTOR_KW, "kW")?;
-        c.grid_size(
-            field,
-            ["min_kw", "max_kw", "step_kw"],
-            r.min_kw,
-            r.max_kw,
-            r.step_kw,
-        )?;
+        validate_power_range(c, field, r, Q::MotorPower)?;
     }
-    let g = &s.gear_step;
-    c.within("space.gear_step.min", g.min, 1.0, 10.0, "")?;
-    c.within("space.gear_step.max", g.max, 1.0, 10.0, "")?;
-    c.above_to("space.gear_step.step", g.step, 0.0, 9.0, "")?;
-    c.grid_size(
+    validate_step_range(
+        c,
         "space.gear_step",
-        ["min", "max", "step"],
-        g.min,
-        g.max,
-        g.step,
+        &s.gear_step,
+        Q::GearStep,
+        Q::GearStepStep,
     )?;
+    for (field, r, q) in [
+        (
+            "space.hybrid_motor_kw",
+            &s.hybrid_motor_kw,
+            Q::HybridMotorPower,
+        ),
+        ("space.engine_kw", &s.engine_kw, Q::EnginePower),
+        ("space.generator_kw", &s.generator_kw, Q::GeneratorPower),
+    ] {
+        if let Some(r) = r {
+            validate_power_range(c, field, r, q)?;
+        }
+    }
+    if let Some(r) = &s.battery_kwh {
+        validate_step_range(c, "space.battery_kwh", r, Q::PackEnergy, Q::PackEnergyStep)?;
+    }
     c.non_empty("space.speed_factors", &s.speed_factors)?;
     for (k, &f) in s.speed_factors.iter().enumerate() {
-        c.above_to("space.speed_factors", f, 0.0, 3.0, "")?;
+        c.q(Q::SpeedFactor, "space.speed_factors", f)?;
         if s.speed_factors[..k].contains(&f) {
             return Err(c.fail("space.speed_factors", fmt_num(f), "is listed twice"));
         }
     }
     for (op, &r) in &s.draft_c_over_a {
-        c.within(
-            &format!("space.draft_c_over_a.{op}"),
-            r,
-            0.0,
-            1.0,
-            "per (km/h)²",
-        )?;
+        c.q(Q::DraftCOverA, &format!("space.draft_c_over_a.{op}"), r)?;
     }
     validate_space_size(c, s)
 }
 
 /// Upper bound of every motor power of the design space (per unit).
-pub const MAX_MOTOR_KW: f64 = 1000.0;
+pub const MAX_MOTOR_KW: f64 = crate::plausible::RANGES[Q::MotorPower as usize].hi;
 
 /// The candidate count, exact and before anything is enumerated, against
 /// [`space::MAX_CANDIDATES`](crate::space::MAX_CANDIDATES).
@@ -540,70 +582,100 @@ fn validate_space_size(c: &Check, s: &SpaceConfig) -> Result<()> {
 /// the Shepherd pack can give and that with the generator carries the motor,
 /// and supervisor powers the battery and engine can give.
 fn validate_hybrid(c: &Check, h: &HybridParams) -> Result<()> {
-    use crate::model::hybrid::battery::{parallel_strings, series_cells, ShepherdPack};
-    c.above_to("hybrid.motor_kw", h.motor_kw, 0.0, 2000.0, "kW")?;
-    let e = &h.engine;
-    c.above_to("hybrid.engine.power_kw", e.power_kw, 0.0, 2000.0, "kW")?;
-    c.above_to(
-        "hybrid.engine.time_constant_s",
-        e.time_constant_s,
-        0.0,
-        10.0,
-        "s",
-    )?;
-    c.above_to(
-        "hybrid.engine.fuel_lhv_mj_kg",
-        e.fuel_lhv_mj_kg,
-        0.0,
-        100.0,
-        "MJ/kg",
-    )?;
-    c.above_to(
-        "hybrid.engine.fuel_density_kg_l",
-        e.fuel_density_kg_l,
-        0.0,
-        2.0,
-        "kg/L",
-    )?;
-    let g = &h.generator;
-    c.above_to("hybrid.generator.power_kw", g.power_kw, 0.0, 2000.0, "kW")?;
-    c.within("hybrid.generator.ratio", g.ratio, 0.0, 100.0, "")?;
-    let b = &h.battery;
+    validate_hybrid_ranges(c, h)?;
+    validate_hybrid_soc(c, h)?;
+    validate_hybrid_transmissions(c, h)?;
+    validate_hybrid_pack(c, h)
+}
+
+/// Each `[hybrid]` number in its plausibility range.
+fn validate_hybrid_ranges(c: &Check, h: &HybridParams) -> Result<()> {
+    let (e, g, b, s) = (&h.engine, &h.generator, &h.battery, &h.supervisor);
+    let (a, v, p) = (&h.amt, &h.cvt, &h.planetary);
+    for (q, field, value) in [
+        (Q::HybridMotorPower, "motor_kw", h.motor_kw),
+        (Q::EnginePower, "engine.power_kw", e.power_kw),
+        (
+            Q::EngineTimeConstant,
+            "engine.time_constant_s",
+            e.time_constant_s,
+        ),
+        (Q::FuelLhv, "engine.fuel_lhv_mj_kg", e.fuel_lhv_mj_kg),
+        (
+            Q::FuelDensity,
+            "engine.fuel_density_kg_l",
+            e.fuel_density_kg_l,
+        ),
+        (Q::GeneratorPower, "generator.power_kw", g.power_kw),
+        (Q::GeneratorRatio, "generator.ratio", g.ratio),
+        (Q::CellVoltage, "battery.cell_e0_v", b.cell_e0_v),
+        (Q::CellResistance, "battery.cell_r_ohm", b.cell_r_ohm),
+        (Q::CellK, "battery.cell_k_v", b.cell_k_v),
+        (Q::CellA, "battery.cell_a_v", b.cell_a_v),
+        (Q::CellB, "battery.cell_b_per_ah", b.cell_b_per_ah),
+        (
+            Q::CellCapacity,
+            "battery.cell_capacity_ah",
+            b.cell_capacity_ah,
+        ),
+        (Q::PackVoltage, "battery.pack_voltage_v", b.pack_voltage_v),
+        (Q::PackEnergy, "battery.pack_energy_kwh", b.pack_energy_kwh),
+        (
+            Q::PackPower,
+            "battery.discharge_power_kw",
+            b.discharge_power_kw,
+        ),
+        (Q::PackPower, "battery.charge_power_kw", b.charge_power_kw),
+        (Q::SupervisorPower, "supervisor.p_d_min_kw", s.p_d_min_kw),
+        (Q::SupervisorPower, "supervisor.p_d_opt_kw", s.p_d_opt_kw),
+        (Q::SupervisorPower, "supervisor.p_b_max_kw", s.p_b_max_kw),
+        (
+            Q::Efficiency,
+            "supervisor.generator_efficiency",
+            s.generator_efficiency,
+        ),
+        (Q::GearRatio, "amt.gear_1_ratio", a.gear_1_ratio),
+        (Q::GearRatio, "amt.gear_2_ratio", a.gear_2_ratio),
+        (Q::ShiftSpeed, "amt.shift_up_kmh", a.shift_up_kmh),
+        (Q::Efficiency, "amt.efficiency", a.efficiency),
+        (Q::CvtRatio, "cvt.ratio_min", v.ratio_min),
+        (Q::CvtRatio, "cvt.ratio_max", v.ratio_max),
+        (Q::Efficiency, "cvt.efficiency", v.efficiency),
+        (
+            Q::RingSunRatio,
+            "planetary.ring_sun_ratio",
+            p.ring_sun_ratio,
+        ),
+        (
+            Q::RingSunRatio,
+            "planetary.second_ring_sun_ratio",
+            p.second_ring_sun_ratio,
+        ),
+        (
+            Q::Efficiency,
+            "planetary.basic_efficiency",
+            p.basic_efficiency,
+        ),
+        (
+            Q::Efficiency,
+            "planetary.coupler_efficiency",
+            p.coupler_efficiency,
+        ),
+        (
+            Q::RingAtRated,
+            "planetary.ring_at_rated_kmh",
+            p.ring_at_rated_kmh,
+        ),
+    ] {
+        c.q(q, &format!("hybrid.{field}"), value)?;
+    }
+    Ok(())
+}
+
+/// The SOC bounds in order, supervisor powers the battery and engine can give.
+fn validate_hybrid_soc(c: &Check, h: &HybridParams) -> Result<()> {
+    let (e, b) = (&h.engine, &h.battery);
     let f = |x: &str| format!("hybrid.battery.{x}");
-    c.above_to(&f("cell_e0_v"), b.cell_e0_v, 0.0, 10.0, "V")?;
-    c.above_to(&f("cell_r_ohm"), b.cell_r_ohm, 0.0, 1.0, "Ω")?;
-    c.within(&f("cell_k_v"), b.cell_k_v, 0.0, 0.1, "V")?;
-    c.within(&f("cell_a_v"), b.cell_a_v, 0.0, 5.0, "V")?;
-    c.within(&f("cell_b_per_ah"), b.cell_b_per_ah, 0.0, 1000.0, "1/Ah")?;
-    c.above_to(
-        &f("cell_capacity_ah"),
-        b.cell_capacity_ah,
-        0.0,
-        10_000.0,
-        "Ah",
-    )?;
-    c.above_to(&f("pack_voltage_v"), b.pack_voltage_v, 0.0, 2000.0, "V")?;
-    c.above_to(
-        &f("pack_energy_kwh"),
-        b.pack_energy_kwh,
-        0.0,
-        10_000.0,
-        "kWh",
-    )?;
-    c.above_to(
-        &f("discharge_power_kw"),
-        b.discharge_power_kw,
-        0.0,
-        10_000.0,
-        "kW",
-    )?;
-    c.above_to(
-        &f("charge_power_kw"),
-        b.charge_power_kw,
-        0.0,
-        10_000.0,
-        "kW",
-    )?;
     if !(b.soc_min > 0.0 && b.soc_min < 1.0) {
         return Err(c.fail(&f("soc_min"), fmt_num(b.soc_min), "must be in (0, 1)"));
     }
@@ -638,7 +710,6 @@ fn validate_hybrid(c: &Check, h: &HybridParams) -> Result<()> {
         b.discharge_power_kw.min(b.charge_power_kw),
         "kW (the smaller battery power limit)",
     )?;
-    c.unit(&f("generator_efficiency"), s.generator_efficiency)?;
     if !(s.soc_low > b.soc_min && s.soc_low < b.soc_max) {
         return Err(c.fail(
             &f("soc_low"),
@@ -659,9 +730,13 @@ fn validate_hybrid(c: &Check, h: &HybridParams) -> Result<()> {
             ),
         ));
     }
+    Ok(())
+}
+
+/// AMT gears in order with a shift gap, CVT ratios in order.
+fn validate_hybrid_transmissions(c: &Check, h: &HybridParams) -> Result<()> {
     let a = &h.amt;
     let f = |x: &str| format!("hybrid.amt.{x}");
-    c.above_to(&f("gear_1_ratio"), a.gear_1_ratio, 0.0, 20.0, "")?;
     c.above_to(
         &f("gear_2_ratio"),
         a.gear_2_ratio,
@@ -669,7 +744,6 @@ fn validate_hybrid(c: &Check, h: &HybridParams) -> Result<()> {
         a.gear_1_ratio,
         "(gear_1_ratio)",
     )?;
-    c.above_to(&f("shift_up_kmh"), a.shift_up_kmh, 0.0, 100.0, "km/h")?;
     if !(a.shift_down_kmh >= 0.0 && a.shift_down_kmh < a.shift_up_kmh) {
         return Err(c.fail(
             &f("shift_down_kmh"),
@@ -680,41 +754,21 @@ fn validate_hybrid(c: &Check, h: &HybridParams) -> Result<()> {
             ),
         ));
     }
-    c.unit(&f("efficiency"), a.efficiency)?;
     let v = &h.cvt;
-    c.above_to("hybrid.cvt.ratio_min", v.ratio_min, 0.0, 100.0, "")?;
     c.within(
         "hybrid.cvt.ratio_max",
         v.ratio_max,
         v.ratio_min,
-        100.0,
+        range(Q::CvtRatio).hi,
         "(ratio_min)",
-    )?;
-    c.unit("hybrid.cvt.efficiency", v.efficiency)?;
-    let p = &h.planetary;
-    c.above_to(
-        "hybrid.planetary.ring_sun_ratio",
-        p.ring_sun_ratio,
-        1.0,
-        10.0,
-        "",
-    )?;
-    c.above_to(
-        "hybrid.planetary.second_ring_sun_ratio",
-        p.second_ring_sun_ratio,
-        1.0,
-        10.0,
-        "",
-    )?;
-    c.unit("hybrid.planetary.basic_efficiency", p.basic_efficiency)?;
-    c.unit("hybrid.planetary.coupler_efficiency", p.coupler_efficiency)?;
-    c.above_to(
-        "hybrid.planetary.ring_at_rated_kmh",
-        p.ring_at_rated_kmh,
-        0.0,
-        100.0,
-        "km/h",
-    )?;
+    )
+}
+
+/// A pack of at least one string, a discharge limit the Shepherd pack can
+/// give and that with the generator carries the motor.
+fn validate_hybrid_pack(c: &Check, h: &HybridParams) -> Result<()> {
+    use crate::model::hybrid::battery::{parallel_strings, series_cells, ShepherdPack};
+    let (b, g) = (&h.battery, &h.generator);
     // the pack: at least one string of N_s cells
     let n_s = series_cells(b.pack_voltage_v, b.cell_e0_v);
     if parallel_strings(b.pack_energy_kwh, n_s, b) < 1 {
@@ -780,6 +834,31 @@ fn validate_hybrid_space(c: &Check, s: &SpaceConfig, h: &HybridParams) -> Result
                 "gives a design whose pack ({b_min} kWh, {discharge:.1} kW discharge) and generator ({g_min} kW) cannot carry its {m_max} kW motor (max mode)"
             ),
         ));
+    }
+    Ok(())
+}
+
+/// The installed power of the space's weakest and strongest design over the
+/// tractor's mass (a derived quantity: each power and the mass may be
+/// plausible alone and absurd together).
+fn validate_power_to_mass(c: &Check, cfg: &Config) -> Result<()> {
+    let (lo, hi) = crate::space::installed_power_span(&cfg.space, &cfg.hybrid);
+    let t = cfg.tractor.mass_kg / 1e3;
+    let r = range(Q::PowerToMass);
+    for (kw, which) in [(lo, "weakest"), (hi, "strongest")] {
+        if !r.contains(kw / t) {
+            return Err(c.fail(
+                "space",
+                format!("{} kW/t", fmt_num((kw / t * 10.0).round() / 10.0)),
+                format!(
+                    "the {which} design has {} kW installed on a tractor of {} kg: the power \
+                     over the mass {}",
+                    fmt_num(kw),
+                    fmt_num(cfg.tractor.mass_kg),
+                    r.reason()
+                ),
+            ));
+        }
     }
     Ok(())
 }

@@ -22,6 +22,7 @@ pub mod outset;
 pub mod paper;
 pub mod params;
 pub mod pareto;
+pub mod plausible;
 pub mod plot;
 pub mod pso;
 pub mod report;

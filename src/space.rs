@@ -779,6 +779,42 @@ const HYBRID_NONE: Candidate = Candidate {
     battery_kwh: 0.0,
 };
 
+/// The installed power (motors and engine, kW) of the weakest and the
+/// strongest design of a validated space, from its ranges' ends.
+pub fn installed_power_span(space: &SpaceConfig, h: &HybridParams) -> (f64, f64) {
+    let ends = |v: Vec<f64>| {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        (lo, v.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+    };
+    let levels = HybridLevels::new(space, h);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for t in &space.topologies {
+        let (a, b) = match t {
+            Topology::AxleIndividual => {
+                let (r, f) = (
+                    ends(space.ai_rear_kw.values()),
+                    ends(space.ai_front_kw.values()),
+                );
+                (r.0 + f.0, r.1 + f.1)
+            }
+            Topology::CentralMotor => ends(space.central_kw.values()),
+            Topology::FourWheelIndividual => {
+                let w = ends(space.wheel_kw.values());
+                (4.0 * w.0, 4.0 * w.1)
+            }
+            _ => {
+                let (m, e) = (
+                    ends(levels.motor_kw.clone()),
+                    ends(levels.engine_kw.clone()),
+                );
+                (m.0 + e.0, m.1 + e.1)
+            }
+        };
+        (lo, hi) = (lo.min(a), hi.max(b));
+    }
+    (lo, hi)
+}
+
 /// Candidates of each topology of the space, in exact integer arithmetic
 /// (checked products in `u64`) and without enumerating: what [`enumerate`]
 /// would give. `None` for a topology whose levels include an invalid or

@@ -771,6 +771,13 @@ fn default_toml_ranges_are_the_ones_enforced() {
         "tractor.mass_front_kg",
         "tractor.mass_rear_kg",
         "sim.max_stall_s",
+        // v_shift_kmh ≤ v_max_kmh
+        "tractor.v_max_kmh",
+        // ≥ min: at its lower bound below the default min
+        "space.ai_rear_kw.max_kw",
+        "space.ai_front_kw.max_kw",
+        "space.central_kw.max_kw",
+        "space.wheel_kw.max_kw",
         // ≤ max: at its upper bound above the default max
         "space.ai_rear_kw.min_kw",
         "space.ai_front_kw.min_kw",
@@ -789,7 +796,14 @@ fn default_toml_ranges_are_the_ones_enforced() {
         "hybrid.battery.cell_capacity_ah",
         "hybrid.battery.pack_voltage_v",
         "hybrid.battery.discharge_power_kw",
+        "hybrid.battery.pack_energy_kwh",
+        "hybrid.generator.power_kw",
         "hybrid.cvt.ratio_min",
+        // the supervisor's powers: p_d_opt ≤ the engine, p_b_max ≤ the charge limit
+        "hybrid.engine.power_kw",
+        "hybrid.battery.charge_power_kw",
+        // gear_2_ratio ≤ gear_1_ratio
+        "hybrid.amt.gear_1_ratio",
     ];
     for section in ["space", "gpu"] {
         assert!(
@@ -1168,7 +1182,7 @@ const SPACE_CASES: &[(&str, &str, &str, &str)] = &[
         "[space.ai_rear_kw]\nmax_kw = 1e300\n",
         "space.ai_rear_kw.max_kw",
         "1e300",
-        "must be in (0, 1000] kW",
+        "must be in [1, 1000] kW",
     ),
     (
         "[space]\nai_rear_kw = { step_kw = 1e-300 }\n",
@@ -1192,7 +1206,7 @@ const SPACE_CASES: &[(&str, &str, &str, &str)] = &[
         "[space.wheel_kw]\nmin_kw = nan\n",
         "space.wheel_kw.min_kw",
         "NaN",
-        "must be in (0, 1000] kW",
+        "must be in [1, 1000] kW",
     ),
     // 1001 rear × 701 front powers × (1 + 21 gear steps): 15.4 million
     (
@@ -1777,5 +1791,223 @@ fn bad_objectives_are_refused_before_simulating() {
         }
         assert!(!err.contains("simulation"), "ran before refusing: {err}");
         untouched(&out);
+    }
+}
+
+// ---------- issue 26: nothing absurd gets through ----------
+
+/// The config's value of `field` is refused with `value` and a reason holding `why`.
+fn config_refused(toml: &str, field: &str, value: &str, why: &str) {
+    match Config::from_toml_str(toml, "c.toml").and_then(|c| c.validate()) {
+        Err(Error::Config {
+            field: f,
+            value: v,
+            reason,
+            ..
+        }) => {
+            assert_eq!((f.as_str(), v.as_str()), (field, value), "{toml}: {reason}");
+            assert!(reason.contains(why), "{toml}: '{reason}' lacks '{why}'");
+        }
+        other => panic!("{toml}: {other:?}"),
+    }
+}
+
+#[test]
+fn implausible_hybrid_sizes_are_refused_naming_field_value_and_range() {
+    let sized = |range: &str| format!("[space]\ntopologies = [\"series_amt\"]\n{range}\n");
+    let engine = "must be in [10, 1000] kW (tractor engines";
+    for (toml, field, value, why) in [
+        // the −157 kW engine that ran as a feasible design of 264 − 157 kW
+        (
+            sized("engine_kw = { min_kw = -157.0, max_kw = 157.0, step_kw = 157.0 }"),
+            "space.engine_kw.min_kw",
+            "-157",
+            engine,
+        ),
+        (
+            sized("engine_kw = { min_kw = 157.0, max_kw = 1e9, step_kw = 1e8 }"),
+            "space.engine_kw.max_kw",
+            "1000000000",
+            engine,
+        ),
+        (
+            sized("engine_kw = { min_kw = 0.0, max_kw = 0.0, step_kw = 1.0 }"),
+            "space.engine_kw.min_kw",
+            "0",
+            engine,
+        ),
+        (
+            sized("battery_kwh = { min = 15.0, max = 1e12, step = 5.0 }"),
+            "space.battery_kwh.max",
+            "1000000000000",
+            "must be in [1, 2000] kWh",
+        ),
+        // NaN, a zero step and min > max were "more than 2^64 candidates"
+        (
+            sized("generator_kw = { min_kw = nan, max_kw = 141.0, step_kw = 10.0 }"),
+            "space.generator_kw.min_kw",
+            "NaN",
+            "must be in [1, 2000] kW",
+        ),
+        (
+            sized("hybrid_motor_kw = { min_kw = 200.0, max_kw = 264.0, step_kw = 0.0 }"),
+            "space.hybrid_motor_kw.step_kw",
+            "0",
+            "must be in (0, 1000] kW",
+        ),
+        (
+            sized("engine_kw = { min_kw = 200.0, max_kw = 100.0, step_kw = 10.0 }"),
+            "space.engine_kw.max_kw",
+            "100",
+            "must be ≥ min_kw (200)",
+        ),
+        (
+            "[hybrid.engine]\npower_kw = -157.0\n".into(),
+            "hybrid.engine.power_kw",
+            "-157",
+            engine,
+        ),
+        (
+            "[hybrid.battery]\npack_energy_kwh = 1e12\n".into(),
+            "hybrid.battery.pack_energy_kwh",
+            "1000000000000",
+            "must be in [1, 2000] kWh",
+        ),
+    ] {
+        config_refused(&toml, field, value, why);
+    }
+}
+
+#[test]
+fn implausible_config_numbers_are_refused_naming_field_value_and_range() {
+    for (toml, field, value, why) in [
+        (
+            "[space]\nspeed_factors = [1e-9]\n",
+            "space.speed_factors",
+            "1e-9",
+            "must be in [0.1, 3] (a tenth",
+        ),
+        (
+            "[tractor.rear_tire]\nwidth_m = 1e-300\n",
+            "tractor.rear_tire.width_m",
+            "1e-300",
+            "must be in [0.1, 1.5] m",
+        ),
+        (
+            "[tractor]\nwheelbase_m = 1e-9\n",
+            "tractor.wheelbase_m",
+            "1e-9",
+            "must be in [0.5, 6] m",
+        ),
+        (
+            "[tractor]\neta_diff = 0.0001\n",
+            "tractor.eta_diff",
+            "0.0001",
+            "must be in [0.5, 1] (one gear stage",
+        ),
+        (
+            "[sim.tire.lugre]\nsigma0_per_m = 1e-9\n",
+            "sim.tire.lugre.sigma0_per_m",
+            "1e-9",
+            "must be in [1, 1000] 1/m",
+        ),
+        (
+            "[sim.slip_control]\ndown_per_s = 1e9\n",
+            "sim.slip_control.down_per_s",
+            "1000000000",
+            "must be in (0, 100] 1/s",
+        ),
+        // each motor plausible, the design not: 4 × 1000 kW on 6.38 t
+        (
+            "[space]\ntopologies = [\"four_wheel_individual\"]\n\
+             wheel_kw = { min_kw = 500.0, max_kw = 1000.0, step_kw = 500.0 }\n",
+            "space",
+            "627 kW/t",
+            "the strongest design has 4000 kW installed on a tractor of 6380 kg",
+        ),
+    ] {
+        config_refused(toml, field, value, why);
+    }
+    // every committed config passes
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for f in [
+        "cycles/4wid/config.toml",
+        "cycles/hybrid/config.toml",
+        "cycles/studies/energy_vs_capacity.toml",
+        "benches/families.toml",
+        "benches/fine.toml",
+    ] {
+        Config::from_file(&root.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+    }
+}
+
+#[test]
+fn implausible_sidecar_numbers_are_refused_on_their_line() {
+    let (t, toml) = Table::reference("seed_drill");
+    let line = |key: &str| toml.lines().position(|l| l.starts_with(key)).unwrap() + 1;
+    for (key, from, to, why) in [
+        // kWh/ha was 6e302
+        (
+            "width_m",
+            "width_m = 3.0",
+            "width_m = 1e-300",
+            "must be in [0.3, 60] m",
+        ),
+        // the preprocessing invented 48 kW of PTO power
+        (
+            "cone_index_kpa",
+            "cone_index_kpa = 450.0",
+            "cone_index_kpa = 1e-6",
+            "must be in [50, 10000] kPa",
+        ),
+    ] {
+        let side = toml.replace(from, to);
+        assert_ne!(side, toml);
+        let msg = refused(run_cycle(&t.text(), &side));
+        let value = to.split(" = ").nth(1).unwrap();
+        names(
+            &msg,
+            &[
+                "my_field.toml",
+                &format!("row {},", line(key)),
+                &format!("'{key}'"),
+                &format!("'{value}'"),
+                why,
+            ],
+        );
+    }
+    let side = format!("{STEADY_TOML}trailer_mass_kg = 1e9\n");
+    let msg = refused(run_cycle(&steady(200, 0.1, 5.0), &side));
+    names(
+        &msg,
+        &["'trailer_mass_kg'", "'1000000000'", "[100, 60000] kg"],
+    );
+    // derived: 60 kW for 200 s over 0.3 m × 16.7 m is 6600 kWh/ha
+    let side = format!("{STEADY_TOML}width_m = 0.3\n");
+    let msg = refused(run_cycle(&steady(2001, 0.1, 0.3), &side));
+    names(
+        &msg,
+        &[
+            "my_field.toml",
+            "row 4,",
+            "'width_m'",
+            "kWh/ha: the energy per hectare must be in [0, 5000] kWh/ha",
+        ],
+    );
+}
+
+#[test]
+fn readme_range_tables_are_the_code_table() {
+    use tractor_sweep::plausible::ranges_markdown_table;
+    const MAIN_README: &str = include_str!("../README.md");
+    for (doc, text, sidecar) in [
+        ("README.md", MAIN_README, false),
+        ("cycles/README.md", README, true),
+    ] {
+        let table = ranges_markdown_table(sidecar);
+        assert!(
+            text.contains(&table),
+            "{doc} lacks the plausibility table; it should read:\n{table}"
+        );
     }
 }

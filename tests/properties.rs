@@ -2,7 +2,8 @@
 //! the map loader and the config parser fed random bytes and mutated copies
 //! of the committed files (bytes, fields, rows, scaled columns) give a
 //! structured error or a valid result: never a panic, never a non-finite
-//! number in what they accept, never a hang.
+//! number in what they accept, no number outside its plausibility range
+//! (`plausible::RANGES`), never a hang.
 //!
 //! `cargo test` runs a fixed-seed sample (7000 cases, seconds in release);
 //! `PROPTEST_CASES=N` sets the cases per property, and the ignored `thorough`
@@ -22,6 +23,7 @@ use tractor_sweep::cycle::stats::cycle_stats;
 use tractor_sweep::cycle::{load_from_bytes, preprocess, LIMITS};
 use tractor_sweep::maps::format::{load_map_from_bytes, MAX_AXIS_POINTS};
 use tractor_sweep::params::{SimParams, Tractor};
+use tractor_sweep::plausible::{range, Q, RANGES};
 use tractor_sweep::Error;
 
 /// The slowest a single case may be: far above the milliseconds one takes.
@@ -430,10 +432,15 @@ fn sidecar_parser(cases: u32, deterministic: bool) {
                     Err(e) => tally.err(&e),
                     Ok(m) => {
                         tally.ok();
-                        assert!(m.cone_index_kpa.is_finite() && m.cone_index_kpa > 0.0);
-                        assert!((0.0..=1.0).contains(&m.time_share));
-                        assert!(m.width_m.is_none_or(|w| w.is_finite() && w > 0.0));
-                        assert!(m.trailer_mass_kg.is_none_or(|w| w.is_finite() && w > 0.0));
+                        // every number in its plausibility range (finite with it)
+                        let is = |q: Q, v: f64| range(q).contains(v);
+                        assert!(is(Q::ConeIndex, m.cone_index_kpa), "{m:?}");
+                        assert!(is(Q::TimeShare, m.time_share), "{m:?}");
+                        assert!(m.width_m.is_none_or(|w| is(Q::Width, w)), "{m:?}");
+                        assert!(
+                            m.trailer_mass_kg.is_none_or(|w| is(Q::TrailerMass, w)),
+                            "{m:?}"
+                        );
                         assert!(m.limits.values().all(|v| v.is_finite()));
                     }
                 }
@@ -541,6 +548,55 @@ fn floats(v: &toml::Value, out: &mut Vec<f64>) {
     }
 }
 
+/// The fields a row of `plausible::RANGES` names as full paths
+/// ("tractor.mass_front_kg, mass_rear_kg": both under `tractor`).
+fn paths(fields: &str) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for part in fields.split(';').next().unwrap_or("").split(", ") {
+        let part = part.trim();
+        if part.contains(['*', '{', ' ', '`']) {
+            continue;
+        }
+        match (part.contains('.'), out.last()) {
+            (true, _) => out.push(part.to_string()),
+            (false, Some(prev)) => {
+                let parent = prev.rsplit_once('.').map_or("", |p| p.0);
+                out.push(format!("{parent}.{part}"));
+            }
+            (false, None) => {}
+        }
+    }
+    out
+}
+
+/// Every config number a row of the table names lies in its range.
+fn in_their_ranges(config: &toml::Value) {
+    for r in &RANGES {
+        for path in paths(r.fields) {
+            let v = path.split('.').try_fold(config, |v, k| v.get(k));
+            if let Some(x) = v.and_then(|v| v.as_float()) {
+                assert!(r.contains(x), "{path} = {x} outside {}", r.text());
+            }
+        }
+    }
+}
+
+#[test]
+fn the_table_names_config_paths() {
+    assert_eq!(
+        paths("tractor.mass_front_kg, mass_rear_kg"),
+        ["tractor.mass_front_kg", "tractor.mass_rear_kg"]
+    );
+    let all: Vec<String> = RANGES.iter().flat_map(|r| paths(r.fields)).collect();
+    assert!(all.len() >= 60, "{}", all.len());
+    let value: toml::Value = toml::from_str(&Config::default().to_toml_string()).unwrap();
+    let found = all
+        .iter()
+        .filter(|p| p.split('.').try_fold(&value, |v, k| v.get(k)).is_some())
+        .count();
+    assert!(found >= 60, "{found} of {} paths found", all.len());
+}
+
 fn config_parser(cases: u32, deterministic: bool) {
     let partial = "[tractor.front_tire]\nwidth_m = 0.6\n\n[sim]\nbattery_kwh = 80\n\n[sim.soil]\ngt_a = 0.9\n\n[preprocess]\ndx_m = 0.05\n";
     let bases = vec![DEFAULT_TOML.to_string(), partial.to_string()];
@@ -559,6 +615,7 @@ fn config_parser(cases: u32, deterministic: bool) {
                         let mut xs = Vec::new();
                         floats(&value, &mut xs);
                         assert!(xs.iter().all(|x| x.is_finite()), "{c:?}");
+                        in_their_ranges(&value);
                         let back = Config::from_toml_str(&c.to_toml_string(), "rt").unwrap();
                         assert_eq!(back, c);
                     }

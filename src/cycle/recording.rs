@@ -53,11 +53,6 @@ pub struct CycleMeta {
     pub limits: BTreeMap<String, f64>,
 }
 
-/// Documented ranges of the sidecar's numbers (cycles/README.md).
-pub const WIDTH_MAX_M: f64 = 100.0;
-pub const CONE_INDEX_MAX_KPA: f64 = 10_000.0;
-pub const TRAILER_MASS_MAX_KG: f64 = 100_000.0;
-
 /// One 10 Hz sample; fields as the columns of [`COLUMNS`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
@@ -122,7 +117,7 @@ pub fn load_from_str(name: &str, csv_text: &str, toml_text: &str) -> Result<Reco
     let csv_path = PathBuf::from(name);
     let toml_path = sidecar_path(&csv_path);
     let meta = parse_meta(&toml_path, toml_text)?;
-    finish(&csv_path, csv_text, meta)
+    finish(&csv_path, csv_text, meta, toml_text)
 }
 
 /// As [`load_from_str`], from the files' bytes (which must be UTF-8).
@@ -133,20 +128,65 @@ pub fn load_from_bytes(name: &str, csv: &[u8], toml: &[u8]) -> Result<Recording>
 }
 
 fn parse(csv_path: &Path, csv: Vec<u8>, toml_path: &Path, toml: Vec<u8>) -> Result<Recording> {
-    let meta = parse_meta(toml_path, &utf8_text(toml_path, toml, false)?)?;
-    finish(csv_path, &utf8_text(csv_path, csv, true)?, meta)
+    let toml = utf8_text(toml_path, toml, false)?;
+    let meta = parse_meta(toml_path, &toml)?;
+    finish(csv_path, &utf8_text(csv_path, csv, true)?, meta, &toml)
 }
 
-fn finish(csv_path: &Path, csv_text: &str, meta: CycleMeta) -> Result<Recording> {
+fn finish(csv_path: &Path, csv_text: &str, meta: CycleMeta, toml_text: &str) -> Result<Recording> {
     // parse_meta has checked the overrides.
     let limits = Limits::with_overrides(&meta.limits).unwrap_or_default();
     let samples = parse_samples(csv_path, csv_text, &limits)?;
-    Ok(Recording {
+    let rec = Recording {
         csv_file: csv_path.to_path_buf(),
         meta,
         samples,
         limits,
-    })
+    };
+    check_recorded_kwh_per_ha(&rec, toml_text)?;
+    Ok(rec)
+}
+
+/// The recorded engine's energy over the worked area (width × length): a
+/// width far too small for the recording (a unit slip) gives an absurd
+/// energy per hectare, refused on the sidecar's `width_m` line.
+fn check_recorded_kwh_per_ha(rec: &Recording, toml_text: &str) -> Result<()> {
+    use crate::plausible::{range, Q};
+    let Some(w) = rec.meta.width_m else {
+        return Ok(());
+    };
+    let p = |s: &Sample| {
+        super::preprocess::engine_power_w(
+            s.engine_ref_torque_nm,
+            s.engine_torque_pct,
+            s.engine_speed_rpm,
+        )
+    };
+    let joules: f64 = rec
+        .samples
+        .windows(2)
+        .map(|x| 0.5 * (p(&x[0]) + p(&x[1])) * (x[1].time_s - x[0].time_s))
+        .sum();
+    let (kwh, ha) = (joules / 3.6e6, w * rec.distance_m() / 1e4);
+    let r = range(Q::RecordedKwhPerHa);
+    if r.contains(kwh / ha) {
+        return Ok(());
+    }
+    Err(Error::input(
+        sidecar_path(&rec.csv_file),
+        key_line(toml_text, "width_m"),
+        "width_m",
+        fmt_num(w),
+        format!(
+            "the recorded engine gives {kwh:.2} kWh over {} m × {:.1} m = {} ha, {} kWh/ha: \
+             the energy per hectare {}; is the width in m?",
+            fmt_num(w),
+            rec.distance_m(),
+            fmt_num(ha),
+            fmt_num((kwh / ha).round()),
+            r.reason()
+        ),
+    ))
 }
 
 /// Line (1-based) of `key = ...` in a TOML text, 0 if not found.
@@ -186,34 +226,24 @@ pub fn parse_meta(path: &Path, text: &str) -> Result<CycleMeta> {
             "must be non-empty lower-case letters, digits or '_'",
         ));
     }
-    if let Some(w) = meta.width_m {
-        if !(w > 0.0 && w <= WIDTH_MAX_M) {
-            return Err(bad(
-                "width_m",
-                &fmt_num(w),
-                "must be in (0, 100] m (omit it for transport)",
-            ));
-        }
-    }
-    let ci = meta.cone_index_kpa;
-    if !(ci > 0.0 && ci <= CONE_INDEX_MAX_KPA) {
-        return Err(bad(
-            "cone_index_kpa",
-            &fmt_num(ci),
-            "must be in (0, 10000] kPa",
-        ));
-    }
-    let share = meta.time_share;
-    if !(0.0..=1.0).contains(&share) {
-        return Err(bad("time_share", &fmt_num(share), "must lie in [0, 1]"));
-    }
-    if let Some(m) = meta.trailer_mass_kg {
-        if !(m > 0.0 && m <= TRAILER_MASS_MAX_KG) {
-            return Err(bad(
-                "trailer_mass_kg",
-                &fmt_num(m),
-                "must be in (0, 100000] kg",
-            ));
+    use crate::plausible::{check, Q};
+    let mut numbers = vec![
+        ("cone_index_kpa", Q::ConeIndex, meta.cone_index_kpa),
+        ("time_share", Q::TimeShare, meta.time_share),
+    ];
+    numbers.extend(meta.width_m.map(|w| ("width_m", Q::Width, w)));
+    numbers.extend(
+        meta.trailer_mass_kg
+            .map(|m| ("trailer_mass_kg", Q::TrailerMass, m)),
+    );
+    for (key, q, v) in numbers {
+        if let Err(reason) = check(q, v) {
+            let hint = if key == "width_m" {
+                " (omit it for transport)"
+            } else {
+                ""
+            };
+            return Err(bad(key, &fmt_num(v), &format!("{reason}{hint}")));
         }
     }
     if let Err((key, reason)) = Limits::with_overrides(&meta.limits) {
