@@ -51,7 +51,10 @@ impl Program {
             name: "tractor-sweep".into(),
             version: VERSION.into(),
             commit: COMMIT.into(),
-            command_line: std::env::args().collect(),
+            // args_os: `std::env::args` panics on an argument that is not UTF-8
+            command_line: std::env::args_os()
+                .map(|a| a.to_string_lossy().into_owned())
+                .collect(),
         }
     }
 }

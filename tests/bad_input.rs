@@ -2011,3 +2011,138 @@ fn readme_range_tables_are_the_code_table() {
         );
     }
 }
+
+/// Every subcommand with hostile arguments in each path or name slot (a
+/// byte that is not UTF-8, empty, missing, a folder, "-") ends with an error
+/// or a result, never a panic (exit 101) nor a signal.
+#[cfg(unix)]
+#[test]
+fn hostile_arguments_never_panic() {
+    use std::ffi::{OsStr, OsString};
+    use std::os::unix::ffi::OsStringExt;
+    let dir = scratch("hostile");
+    std::fs::write(
+        dir.join("tiny.toml"),
+        format!("{ONE_CANDIDATE}[sim]\ndt_s = 0.1\n"),
+    )
+    .unwrap();
+    let log = Path::new(env!("CARGO_MANIFEST_DIR")).join("cycles/examples/seed_drill.candump.log");
+    let log = log.to_str().unwrap();
+    let folder = dir.join("a-folder");
+    std::fs::create_dir_all(&folder).unwrap();
+    let hostile: Vec<OsString> = vec![
+        OsString::from_vec(b"bad\xff".to_vec()),
+        "".into(),
+        "/nonexistent/x".into(),
+        folder.clone().into(),
+        "-".into(),
+    ];
+    let cpu = ["--backend", "cpu"];
+    let tiny = ["--config", "tiny.toml"];
+    let templates: Vec<Vec<&str>> = vec![
+        vec!["cycles", "info", "H"],
+        vec!["cycles", "from-can", "H", "--out", "can"],
+        vec!["cycles", "from-can", log, "--out", "H"],
+        vec!["cycles", "from-can", log, "--out", "can", "--dbc", "H"],
+        vec!["cycles", "from-can", log, "--out", "can", "--name", "H"],
+        vec!["maps", "info", "--dir", "H"],
+        vec!["maps", "engine", "--dir", "H"],
+        vec!["maps", "plot", "H"],
+        vec!["maps", "plot", "psm_motor", "--out", "H"],
+        vec!["space", "--config", "H"],
+        [&["sweep"], &tiny[..], &cpu, &["--out", "H"]].concat(),
+        [&["sweep"], &cpu[..], &["--config", "H", "--out", "o"]].concat(),
+        [
+            &["sweep"],
+            &tiny[..],
+            &cpu,
+            &["--cycles", "H", "--out", "o"],
+        ]
+        .concat(),
+        [&["sweep"], &tiny[..], &cpu, &["--maps", "H", "--out", "o"]].concat(),
+        [&["sweep"], &tiny[..], &cpu, &["--shard", "H", "--out", "o"]].concat(),
+        vec!["merge", "H", "--out", "m"],
+        vec!["merge", "o", "--out", "H"],
+        [
+            &["simulate"],
+            &tiny[..],
+            &["--id", "0", "--cycle", "tillage", "--trace", "H"],
+        ]
+        .concat(),
+        [
+            &["simulate"],
+            &tiny[..],
+            &["--id", "0", "--cycle", "H", "--trace", "t.csv"],
+        ]
+        .concat(),
+        [&["bench"], &cpu[..], &["--config", "H"]].concat(),
+        vec!["check", "--config", "H"],
+        vec!["converge", "--config", "H"],
+        vec!["optimize", "--config", "H"],
+        vec!["paper", "--config", "H"],
+        vec!["scenario", "4wid", "--write-cycles", "H"],
+    ];
+    let t0 = std::time::Instant::now();
+    for t in &templates {
+        for h in &hostile {
+            let args: Vec<&OsStr> = t
+                .iter()
+                .map(|a| {
+                    if *a == "H" {
+                        h.as_os_str()
+                    } else {
+                        OsStr::new(a)
+                    }
+                })
+                .collect();
+            let out = std::process::Command::new(EXE)
+                .current_dir(&dir)
+                .args(&args)
+                .env_remove("WGPU_BACKEND")
+                .output()
+                .unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(
+                out.status.code().is_some_and(|c| c != 101),
+                "{args:?}: {:?}\n{err}",
+                out.status
+            );
+        }
+    }
+    // a sweep into a folder and over a cycle whose names are not UTF-8
+    // finishes (it panicked after the whole simulation, exit 101)
+    let ref_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("cycles");
+    let stem = OsString::from_vec(b"till\xffage".to_vec());
+    for ext in ["csv", "toml"] {
+        let mut name = stem.clone();
+        name.push(format!(".{ext}"));
+        std::fs::copy(ref_dir.join(format!("tillage.{ext}")), dir.join(name)).unwrap();
+    }
+    let mut csv = stem.clone();
+    csv.push(".csv");
+    let out_dir = OsString::from_vec(b"out\xff".to_vec());
+    let out = std::process::Command::new(EXE)
+        .current_dir(&dir)
+        .args([
+            "sweep",
+            "--config",
+            "tiny.toml",
+            "--backend",
+            "cpu",
+            "--cycles",
+        ])
+        .arg(&csv)
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let manifest = std::fs::read_to_string(dir.join(&out_dir).join("manifest.toml")).unwrap();
+    assert!(manifest.contains("till\u{fffd}age.csv"), "{manifest}");
+    assert!(t0.elapsed().as_secs() < 120, "{:?}", t0.elapsed());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
