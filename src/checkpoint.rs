@@ -19,6 +19,7 @@ pub const IDENTITY_FILE: &str = "identity.toml";
 
 /// What a checkpoint's chunks depend on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct CheckpointId {
     pub version: String,
     pub commit: String,

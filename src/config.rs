@@ -100,29 +100,23 @@ impl Config {
     }
 }
 
+/// A parse error naming the key's dotted path, its value and line, and for
+/// an unknown key the nearest known names.
 fn parse_error(text: &str, source_name: &str, e: &toml::de::Error) -> Error {
-    let (line_no, line) = match e.span() {
-        Some(span) => {
-            let start = span.start.min(text.len());
-            let line_no = text[..start].matches('\n').count() + 1;
-            let line = text.lines().nth(line_no - 1).unwrap_or("");
-            (line_no, line.trim())
-        }
-        None => (0, ""),
-    };
-    let (field, value) = match line.split_once('=') {
-        Some((k, v)) => (k.trim().to_string(), v.trim().to_string()),
-        None => (line.to_string(), String::new()),
+    let t = crate::tomlerr::TomlError::new(text, e);
+    let value = match t.text.split_once('=') {
+        Some((_, v)) => v.trim().to_string(),
+        None => String::new(),
     };
     Error::Config {
         source_name: source_name.to_string(),
-        field: if field.is_empty() {
+        field: if t.path.is_empty() {
             "(file)".into()
         } else {
-            field
+            t.path
         },
         value,
-        reason: format!("line {line_no}: {}", e.message().trim()),
+        reason: format!("line {}: {}", t.line, t.message),
     }
 }
 

@@ -32,5 +32,6 @@ pub mod shard;
 pub mod space;
 pub mod study;
 pub mod sweep;
+pub mod tomlerr;
 
 pub use error::{Error, Result};

@@ -23,6 +23,7 @@ pub const COMMIT: &str = env!("TRACTOR_SWEEP_COMMIT");
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Manifest {
     /// "sweep", "shard" or "merge".
     pub kind: String,
@@ -38,6 +39,7 @@ pub struct Manifest {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Program {
     pub name: String,
     pub version: String,
@@ -61,6 +63,7 @@ impl Program {
 
 /// What the results depend on; equal for every shard of one sweep.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct InputsId {
     /// SHA-256 of `config.toml` in this folder: the effective configuration.
     pub config_sha256: String,
@@ -75,6 +78,7 @@ pub struct InputsId {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct CycleId {
     pub name: String,
     pub time_share: f64,
@@ -91,6 +95,7 @@ pub struct CycleId {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RunInfo {
     /// "cpu" or "gpu".
     pub backend: String,
@@ -109,6 +114,7 @@ pub struct RunInfo {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ShardInfo {
     /// 1-based.
     pub index: usize,
@@ -119,6 +125,7 @@ pub struct ShardInfo {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MergedShard {
     pub index: usize,
     pub count: usize,
@@ -131,6 +138,7 @@ pub struct MergedShard {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct FileInfo {
     pub name: String,
     /// Data rows (lines after the header) of a CSV; lines of other files.
@@ -170,12 +178,13 @@ impl Manifest {
         let p = dir.join(FILE_NAME);
         let text = std::fs::read_to_string(&p).map_err(|e| Error::io(&p, e))?;
         toml::from_str(&text).map_err(|e| {
+            let t = crate::tomlerr::TomlError::new(&text, &e);
             Error::input(
                 &p,
-                0,
-                "(file)",
-                "",
-                format!("not a manifest of this program: {}", e.message().trim()),
+                t.line,
+                t.path,
+                t.text,
+                format!("not a manifest of this program version: {}", t.message),
             )
         })
     }

@@ -309,15 +309,52 @@ impl Default for LuGre {
 
 /// A cycle's entry in `[sim.tire.cycles]`: a model name, or a table naming the
 /// model and a built-in Magic Formula set (`{ model = "magic_formula", set = "hard" }`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum CycleTire {
     Model(TireModelKind),
     Table {
         model: TireModelKind,
-        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(skip_serializing_if = "Option::is_none")]
         set: Option<MagicFormulaSet>,
     },
+}
+
+/// The table form of [`CycleTire`], refusing unknown keys (an untagged
+/// enum's struct variant would drop a misspelt `set` silently).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CycleTireTable {
+    model: TireModelKind,
+    #[serde(default)]
+    set: Option<MagicFormulaSet>,
+}
+
+impl<'de> Deserialize<'de> for CycleTire {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::{value::MapAccessDeserializer, IntoDeserializer, MapAccess, Visitor};
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = CycleTire;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str(
+                    "a tire model (\"brixius\", \"magic_formula\", \"lugre\") or a table \
+                     { model = …, set = … }",
+                )
+            }
+            fn visit_str<E: serde::de::Error>(self, s: &str) -> Result<CycleTire, E> {
+                TireModelKind::deserialize(s.into_deserializer()).map(CycleTire::Model)
+            }
+            fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<CycleTire, A::Error> {
+                let t = CycleTireTable::deserialize(MapAccessDeserializer::new(map))?;
+                Ok(CycleTire::Table {
+                    model: t.model,
+                    set: t.set,
+                })
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// `[sim.tire]`: the model for every cycle, per-cycle exceptions, and the

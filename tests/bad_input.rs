@@ -2146,3 +2146,108 @@ fn hostile_arguments_never_panic() {
     assert!(t0.elapsed().as_secs() < 120, "{:?}", t0.elapsed());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Unknown keys at every level of every TOML the program reads are refused
+/// with the key's dotted path and the nearest known names: a typo inside
+/// `[sim.tire.cycles]` or `[space.draft_c_over_a]` no longer drops silently.
+#[test]
+fn unknown_keys_are_refused_at_every_level_with_the_nearest_names() {
+    for (toml, field, why) in [
+        (
+            "[sim.tire.cycles]\ntillage = { model = \"magic_formula\", sett = \"hard\" }\n",
+            "sim.tire.cycles.tillage.sett",
+            "line 2: unknown field `sett`, expected `model` or `set`; did you mean `set`?",
+        ),
+        (
+            "[sim.tire.cycles.tillage]\nmodel = \"lugre\"\nsett = \"hard\"\n",
+            "sim.tire.cycles.tillage.sett",
+            "line 3: unknown field `sett`",
+        ),
+        (
+            "[space]\nai_rear_kw = { min_kw = 50.0, max = 100.0 }\n",
+            "space.ai_rear_kw.max",
+            "did you mean `max_kw`?",
+        ),
+        (
+            "[tractor.front_tyre]\nwidth_m = 0.6\n",
+            "tractor.front_tyre",
+            "did you mean `front_tire`?",
+        ),
+        (
+            "[hybrid.battery]\nsoc_mn = 0.2\n",
+            "hybrid.battery.soc_mn",
+            "did you mean `soc_min`?",
+        ),
+    ] {
+        match Config::from_toml_str(toml, "c.toml") {
+            Err(Error::Config {
+                field: f, reason, ..
+            }) => {
+                assert_eq!(f, field, "{toml}");
+                assert!(reason.contains(why), "{toml}: {reason}");
+            }
+            other => panic!("{toml}: {other:?}"),
+        }
+    }
+    // keys that name a cycle: checked against the run's cycles
+    let dir = scratch("cycle-keys");
+    for (toml, field) in [
+        (
+            "[space.draft_c_over_a]\ntilage = 0.1\n",
+            "space.draft_c_over_a.tilage",
+        ),
+        (
+            "[sim.tire.cycles]\nmowng = \"lugre\"\n",
+            "sim.tire.cycles.mowng",
+        ),
+    ] {
+        let cfg = dir.join("c.toml");
+        std::fs::write(&cfg, toml).unwrap();
+        let err = tractor_sweep::sweep::Inputs::load(&tractor_sweep::sweep::Sources {
+            config: Some(cfg),
+            ..Default::default()
+        })
+        .err()
+        .expect("refused")
+        .to_string();
+        names(
+            &err,
+            &[&format!("'{field}'"), "no cycle of that name; did you mean"],
+        );
+    }
+    // the default tillage entry may stay when no tillage cycle is run
+    let (t, side) = Table::reference("mowing");
+    std::fs::write(dir.join("mowing.csv"), t.text()).unwrap();
+    std::fs::write(dir.join("mowing.toml"), side).unwrap();
+    assert!(
+        tractor_sweep::sweep::Inputs::load(&tractor_sweep::sweep::Sources {
+            cycles: vec![dir.join("mowing.csv")],
+            ..Default::default()
+        })
+        .is_ok()
+    );
+    // a map's and a sidecar's metadata
+    let meta = MAP_META.replace("reference_power_kw", "reference_power_kW");
+    let e = load_map_from_str(&map_csv(|_, l| l), MAP_FULLLOAD, &meta, Path::new("m.csv"))
+        .unwrap_err()
+        .to_string();
+    names(
+        &e,
+        &[
+            "m.toml",
+            "reference_power_kW",
+            "did you mean `reference_power_kw`?",
+        ],
+    );
+    let (t, toml) = Table::reference("mowing");
+    let typo = toml.replacen("cone_index_kpa", "cone_index_kPa", 1);
+    names(
+        &refused(run_cycle(&t.text(), &typo)),
+        &[
+            "my_field.toml",
+            "cone_index_kPa",
+            "did you mean `cone_index_kpa`?",
+        ],
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

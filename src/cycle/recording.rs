@@ -6,7 +6,7 @@
 //! the column, the value and the limit.
 
 use super::limits::{check_sample, check_series, Cells, Limits};
-use crate::error::{fmt_num, line_of_offset, utf8_text, Error, Result};
+use crate::error::{fmt_num, utf8_text, Error, Result};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -203,13 +203,8 @@ fn key_line(text: &str, key: &str) -> usize {
 /// Parses and range-checks a sidecar. Errors use the TOML line as the row.
 pub fn parse_meta(path: &Path, text: &str) -> Result<CycleMeta> {
     let meta: CycleMeta = toml::from_str(text).map_err(|e| {
-        let line = e.span().map_or(0, |s| line_of_offset(text, s.start));
-        let value = text
-            .lines()
-            .nth(line.saturating_sub(1))
-            .unwrap_or("")
-            .trim();
-        Error::input(path, line, "sidecar", value, e.message().trim().to_string())
+        let t = crate::tomlerr::TomlError::new(text, &e);
+        Error::input(path, t.line, "sidecar", t.text, t.message)
     })?;
     let bad = |key: &str, value: &dyn std::fmt::Display, reason: &str| {
         Error::input(path, key_line(text, key), key, value, reason)

@@ -15,7 +15,7 @@
 
 use super::format::{parse_table, regular_axis, GRID_TOL};
 use super::grid::{grid_cell, Grid, Lookup};
-use crate::error::{line_of_offset, utf8_text, Error, Result};
+use crate::error::{utf8_text, Error, Result};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::fmt::Write as _;
@@ -367,19 +367,13 @@ pub fn load_engine_map_from_str(
 ) -> Result<EngineMap> {
     let (fl_path, meta_path) = super::format::companion_paths(csv_path);
     let meta = toml::from_str::<EngineMeta>(meta).map_err(|e| {
-        let line = e.span().map_or(0, |s| line_of_offset(meta, s.start));
+        let t = crate::tomlerr::TomlError::new(meta, &e);
         let snippet = e
             .span()
             .and_then(|s| meta.get(s.start..s.end))
             .unwrap_or_default()
             .to_string();
-        Error::input(
-            &meta_path,
-            line,
-            "toml",
-            snippet,
-            e.message().trim().to_string(),
-        )
+        Error::input(&meta_path, t.line, "toml", snippet, t.message)
     })?;
     let points = parse_table(csv, csv_path, &["speed_rpm", "torque_nm", "efficiency"])?;
     let (speed_step, n_speed) = regular_axis(&points, 0, "speed_rpm", csv_path)?;

@@ -5,7 +5,7 @@
 //! column and value; the writer prints fixed precision so outputs are byte-stable.
 
 use super::grid::{EffMap, Grid, MapMeta};
-use crate::error::{line_of_offset, utf8_text, Error, Result};
+use crate::error::{utf8_text, Error, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -155,13 +155,13 @@ pub fn load_map_from_str(csv: &str, fullload: &str, meta: &str, csv_path: &Path)
 
 fn parse_meta(text: &str, path: &Path) -> Result<MapMeta> {
     toml::from_str::<MapMeta>(text).map_err(|e| {
-        let line = e.span().map_or(0, |s| line_of_offset(text, s.start));
+        let t = crate::tomlerr::TomlError::new(text, &e);
         let snippet = e
             .span()
             .and_then(|s| text.get(s.start..s.end))
             .unwrap_or_default()
             .to_string();
-        Error::input(path, line, "toml", snippet, e.message().trim().to_string())
+        Error::input(path, t.line, "toml", snippet, t.message)
     })
 }
 

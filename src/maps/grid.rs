@@ -92,6 +92,7 @@ impl Grid {
 
 /// Descriptive data of a map (what made it, what it is rated for).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MapMeta {
     /// e.g. "psm_motor", "im_inverter", "psm_gearbox_2".
     pub name: String,

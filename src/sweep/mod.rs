@@ -134,20 +134,7 @@ impl Inputs {
                 .collect::<crate::Result<Vec<_>>>()?
         };
         crate::cycle::validate_mix(&demands)?;
-        for name in config.sim.tire.cycles.keys() {
-            if !demands.iter().any(|d| &d.name == name) {
-                let names: Vec<&str> = demands.iter().map(|d| d.name.as_str()).collect();
-                return Err(crate::Error::Config {
-                    source_name: src
-                        .config
-                        .as_ref()
-                        .map_or("config".into(), |p| p.display().to_string()),
-                    field: format!("sim.tire.cycles.{name}"),
-                    value: name.clone(),
-                    reason: format!("no cycle of that name (cycles: {})", names.join(", ")),
-                });
-            }
-        }
+        check_cycle_keys(src, &config, &demands)?;
         let lib = match &src.maps {
             Some(d) => Library::load_dir(d)?,
             None => Library::embedded()?,
@@ -245,6 +232,54 @@ impl Inputs {
             .map(crate::report::CycleInfo::from_demand)
             .collect()
     }
+}
+
+/// Keys of `[sim.tire.cycles]` and `[space.draft_c_over_a]` name a cycle of
+/// the run (a misspelt one would silently leave its cycle on the defaults);
+/// the default draft entry may stay when its operation is not run.
+fn check_cycle_keys(
+    src: &Sources,
+    config: &crate::config::Config,
+    demands: &[crate::cycle::Demand],
+) -> crate::Result<()> {
+    let names: Vec<String> = demands.iter().map(|d| d.name.clone()).collect();
+    let default_draft = crate::space::SpaceConfig::default().draft_c_over_a;
+    let tire = config
+        .sim
+        .tire
+        .cycles
+        .keys()
+        .map(|k| ("sim.tire.cycles", k));
+    let draft = config
+        .space
+        .draft_c_over_a
+        .iter()
+        .filter(|(k, v)| default_draft.get(*k) != Some(v))
+        .map(|(k, _)| ("space.draft_c_over_a", k));
+    for (table, name) in tire.chain(draft) {
+        if names.contains(name) {
+            continue;
+        }
+        let near = crate::tomlerr::nearest(name, &names);
+        let hint = if near.is_empty() {
+            String::new()
+        } else {
+            format!("did you mean `{}`? ", near.join("` or `"))
+        };
+        return Err(crate::Error::Config {
+            source_name: src
+                .config
+                .as_ref()
+                .map_or("config".into(), |p| p.display().to_string()),
+            field: format!("{table}.{name}"),
+            value: name.clone(),
+            reason: format!(
+                "no cycle of that name; {hint}(cycles: {})",
+                names.join(", ")
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// Cycles prepared with the chosen PTO drive.
