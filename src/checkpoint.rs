@@ -6,7 +6,9 @@
 //! the chunks whose identity matches, runs the rest, and ends with the same
 //! outputs as an uninterrupted run because each lane's result does not depend
 //! on what else ran (bit-identical on the CPU). An identity that differs is
-//! refused with the differences.
+//! refused with the differences. Each chunk ends with a hash over the
+//! identity and its rows: a chunk edited, cut short or copied from another
+//! run does not verify and is run again, with a notice.
 
 use crate::error::{Error, Result};
 use crate::lanes::LaneRow;
@@ -125,36 +127,88 @@ impl Checkpoint {
         })
     }
 
-    /// The chunks readable and holding exactly `expect(k)` (candidate id,
-    /// cycle) keys; others are left out (they are run again).
+    /// The chunks written by the run `key` identifies ([`chunk_key`]) and
+    /// holding exactly `expect(k)` (candidate id, cycle) keys, and a notice
+    /// for each other chunk file: changed, damaged, from another run or of
+    /// other candidates, it is run again, never used.
     pub fn load_chunks(
         &self,
         expect: &dyn Fn(usize) -> Option<Vec<(usize, String)>>,
-    ) -> Result<BTreeMap<usize, Vec<LaneRow>>> {
+        key: &str,
+    ) -> Result<(BTreeMap<usize, Vec<LaneRow>>, Vec<String>)> {
         let mut out = BTreeMap::new();
+        let mut notices = Vec::new();
         for (k, p) in self.chunk_files()? {
-            let Some(keys) = expect(k) else { continue };
-            let Ok(text) = std::fs::read_to_string(&p) else {
-                continue;
-            };
-            let Ok(rows) = crate::lanes::parse(&p, &text) else {
-                continue;
-            };
-            let got: Vec<(usize, String)> = rows
-                .iter()
-                .map(|r| (r.candidate_id, r.cycle.clone()))
-                .collect();
-            if got == keys {
-                out.insert(k, rows);
+            let name = p.file_name().unwrap_or_default().to_string_lossy();
+            match read_chunk(&p, key, expect(k)) {
+                Ok(rows) => {
+                    out.insert(k, rows);
+                }
+                Err(why) => notices.push(format!(
+                    "--resume: {}: {why}; its candidates are run again",
+                    self.dir.join(&*name).display()
+                )),
             }
         }
-        Ok(out)
+        Ok((out, notices))
     }
 
-    pub fn write_chunk(&self, k: usize, rows: &[LaneRow]) -> Result<()> {
+    /// Writes chunk `k` with its hash line (see [`chunk_key`]).
+    pub fn write_chunk(&self, k: usize, rows: &[LaneRow], key: &str) -> Result<()> {
         let text = crate::lanes::to_csv(rows);
+        let trailer = format!("{HASH_LINE}{}\n", chunk_hash(key, &text));
         crate::io::write_atomic(&self.dir.join(format!("chunk-{k:06}.csv")), |w| {
-            w.write_all(text.as_bytes())
+            w.write_all(text.as_bytes())?;
+            w.write_all(trailer.as_bytes())
         })
     }
+}
+
+/// The last line of a chunk file: SHA-256 over the run's key and the rows.
+const HASH_LINE: &str = "# sha256 ";
+
+/// What a chunk's hash binds it to: SHA-256 of the checkpoint's identity as
+/// identity.toml holds it, so a chunk of another run (another config, tire
+/// model, map, program) does not verify in this one.
+pub fn chunk_key(id: &CheckpointId) -> String {
+    crate::hash::sha256_hex(toml::to_string(id).expect("identity serializes").as_bytes())
+}
+
+fn chunk_hash(key: &str, rows_text: &str) -> String {
+    let mut h = crate::hash::Sha256::new();
+    h.update(key.as_bytes());
+    h.update(rows_text.as_bytes());
+    h.hex()
+}
+
+/// A chunk's rows, if its hash verifies and it holds the `expect`ed keys.
+fn read_chunk(
+    p: &Path,
+    key: &str,
+    expect: Option<Vec<(usize, String)>>,
+) -> std::result::Result<Vec<LaneRow>, String> {
+    let keys = expect.ok_or("not a chunk of this run's candidates")?;
+    let text = std::fs::read_to_string(p).map_err(|e| format!("unreadable ({e})"))?;
+    let body = text.strip_suffix('\n').unwrap_or(&text);
+    let (rows_text, hash) = match body.rsplit_once('\n') {
+        Some((rows, last)) => (format!("{rows}\n"), last.strip_prefix(HASH_LINE)),
+        None => (String::new(), None),
+    };
+    let hash = hash.ok_or("no hash line (cut short, or not written by this program)")?;
+    if hash != chunk_hash(key, &rows_text) {
+        return Err(
+            "its hash does not verify: changed or damaged since it was written, or copied \
+             from another run"
+                .into(),
+        );
+    }
+    let rows = crate::lanes::parse(p, &rows_text).map_err(|e| e.to_string())?;
+    let got: Vec<(usize, String)> = rows
+        .iter()
+        .map(|r| (r.candidate_id, r.cycle.clone()))
+        .collect();
+    if got != keys {
+        return Err("it holds other lanes than its candidates".into());
+    }
+    Ok(rows)
 }

@@ -73,8 +73,12 @@ pub struct InputsId {
     /// Candidates of the whole design space (not only this shard's).
     pub candidates: usize,
     pub cycles: Vec<CycleId>,
-    /// SHA-256 of each map file (csv, full-load csv, sidecar).
+    /// SHA-256 of each map file (csv, full-load csv, sidecar), the engine
+    /// map's included.
     pub maps: BTreeMap<String, String>,
+    /// Where the engine map came from: the `--maps` folder's file, or the
+    /// built-in one (also when a `--maps` folder has none).
+    pub engine_map: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -280,12 +284,11 @@ pub fn inputs_differences(a: &InputsId, b: &InputsId) -> Vec<String> {
             );
         }
     }
-    for (k, v) in &a.maps {
-        cmp(
-            &format!("map {k}"),
-            short(v),
-            b.maps.get(k).map(|s| short(s)).unwrap_or("missing".into()),
-        );
+    let hash =
+        |m: &BTreeMap<String, String>, k: &str| m.get(k).map_or("missing".into(), |s| short(s));
+    let names: std::collections::BTreeSet<&String> = a.maps.keys().chain(b.maps.keys()).collect();
+    for k in names {
+        cmp(&format!("map {k}"), hash(&a.maps, k), hash(&b.maps, k));
     }
     d
 }
@@ -328,33 +331,7 @@ pub fn inputs_id(inputs: &Inputs, src: &Sources) -> Result<InputsId> {
             source,
         });
     }
-    let mut maps = BTreeMap::new();
-    for t in [crate::maps::MachineType::Psm, crate::maps::MachineType::Im] {
-        for stem in crate::maps::map_names(t) {
-            let files = [
-                format!("{stem}.csv"),
-                format!("{stem}_fullload.csv"),
-                format!("{stem}.toml"),
-            ];
-            let texts: Vec<Vec<u8>> = match &src.maps {
-                Some(dir) => files
-                    .iter()
-                    .map(|f| {
-                        let p = dir.join(f);
-                        std::fs::read(&p).map_err(|e| Error::io(&p, e))
-                    })
-                    .collect::<Result<_>>()?,
-                None => {
-                    let (a, b, c) =
-                        crate::maps::embedded_sources(&stem).expect("every map name is embedded");
-                    vec![a.into(), b.into(), c.into()]
-                }
-            };
-            for (f, t) in files.iter().zip(texts) {
-                maps.insert(f.clone(), sha256_hex(&t));
-            }
-        }
-    }
+    let (maps, engine_map) = maps_id(src.maps.as_deref())?;
     Ok(InputsId {
         config_sha256: sha256_hex(config_text.as_bytes()),
         space_sha256: sha256_hex(space_text.as_bytes()),
@@ -362,7 +339,54 @@ pub fn inputs_id(inputs: &Inputs, src: &Sources) -> Result<InputsId> {
         candidates: inputs.candidates.len(),
         cycles,
         maps,
+        engine_map,
     })
+}
+
+/// SHA-256 of every map file a run reads, by file name, and where the
+/// engine map came from.
+fn maps_id(dir: Option<&Path>) -> Result<(BTreeMap<String, String>, String)> {
+    let read = |p: &Path| std::fs::read(p).map_err(|e| Error::io(p, e));
+    let mut maps = BTreeMap::new();
+    for t in [crate::maps::MachineType::Psm, crate::maps::MachineType::Im] {
+        for stem in crate::maps::map_names(t) {
+            let (a, b, c) =
+                crate::maps::embedded_sources(&stem).expect("every map name is embedded");
+            for (f, embedded) in [
+                (format!("{stem}.csv"), a),
+                (format!("{stem}_fullload.csv"), b),
+                (format!("{stem}.toml"), c),
+            ] {
+                let bytes = match dir {
+                    Some(d) => read(&d.join(&f))?,
+                    None => embedded.as_bytes().to_vec(),
+                };
+                maps.insert(f, sha256_hex(&bytes));
+            }
+        }
+    }
+    let name = crate::maps::engine::ENGINE_MAP_NAME;
+    let file = dir.and_then(crate::maps::engine_map_file);
+    let (csv, fl, meta) = crate::maps::engine::EMBEDDED_ENGINE;
+    let texts: [Vec<u8>; 3] = match &file {
+        Some(p) => {
+            let (fl, meta) = crate::maps::format::companion_paths(p);
+            [read(p)?, read(&fl)?, read(&meta)?]
+        }
+        None => [csv.into(), fl.into(), meta.into()],
+    };
+    for (suffix, bytes) in [".csv", "_fullload.csv", ".toml"].iter().zip(texts) {
+        maps.insert(format!("{name}{suffix}"), sha256_hex(&bytes));
+    }
+    let source = match (&file, dir) {
+        (Some(p), _) => p.display().to_string(),
+        (None, Some(d)) => format!(
+            "built-in maps/{name} (the --maps folder {} has no {name}.csv)",
+            d.display()
+        ),
+        (None, None) => format!("built-in maps/{name}"),
+    };
+    Ok((maps, source))
 }
 
 /// SHA-256 over a demand's name and every number of it (f64 bits, little endian).

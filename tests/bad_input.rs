@@ -4,6 +4,8 @@
 //! value, limit); the limits table and the refusal table of cycles/README.md
 //! are the code's; a sidecar can relax a limit, and says so.
 
+mod common;
+
 use std::path::Path;
 use tractor_sweep::config::Config;
 use tractor_sweep::cycle::limits::limits_markdown_table;
@@ -2250,4 +2252,202 @@ fn unknown_keys_are_refused_at_every_level_with_the_nearest_names() {
         ],
     );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+// ---------- issue 26: every input identified; merge and resume refuse what differs ----------
+
+/// The committed maps copied into `dir`, the engine map's sidecar changed
+/// (another engine map) or left out (`engine` false).
+fn maps_dir(dir: &Path, engine: bool) -> std::path::PathBuf {
+    let to = dir.join(if engine {
+        "maps-other-engine"
+    } else {
+        "maps-no-engine"
+    });
+    std::fs::create_dir_all(&to).unwrap();
+    let from = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps");
+    for e in std::fs::read_dir(&from).unwrap() {
+        let name = e.unwrap().file_name().into_string().unwrap();
+        let is_engine = name.starts_with("diesel_157kw");
+        if (name.ends_with(".csv") || name.ends_with(".toml")) && (engine || !is_engine) {
+            let mut text = std::fs::read_to_string(from.join(&name)).unwrap();
+            if is_engine && name.ends_with(".toml") {
+                text = text.replacen("generator = \"", "generator = \"re-measured: ", 1);
+            }
+            std::fs::write(to.join(&name), text).unwrap();
+        }
+    }
+    to
+}
+
+/// A sweep of the hybrid paper's four designs at dt = 0.1 s (a second).
+fn hybrid_sweep<'a>(out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut v = vec![
+        "sweep",
+        "--config",
+        concat!(env!("CARGO_MANIFEST_DIR"), "/cycles/hybrid/config.toml"),
+        "--cycles",
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/cycles/hybrid/z2p_ploughing.csv"
+        ),
+        "--dt",
+        "0.1",
+        "--backend",
+        "cpu",
+        "--out",
+        out,
+    ];
+    v.extend_from_slice(extra);
+    v
+}
+
+#[test]
+fn merge_and_resume_refuse_another_engine_map_naming_it() {
+    use common::cli::{cmd, fails, ok, s};
+    let dir = scratch("engine-map");
+    let other = maps_dir(&dir, true);
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    ok(&hybrid_sweep(s(&a), &["--shard", "1/2"]));
+    ok(&hybrid_sweep(
+        s(&b),
+        &["--shard", "2/2", "--maps", s(&other)],
+    ));
+    let err = fails(&["merge", s(&a), s(&b), "--out", s(&dir.join("m"))]);
+    names(
+        &err,
+        &[
+            "the shards are not of one sweep; nothing was written",
+            "map diesel_157kw.toml: ",
+        ],
+    );
+    assert!(!dir.join("m").exists());
+    // a hybrid run killed after its first chunk, resumed with the other map
+    let out = dir.join("r");
+    let first = hybrid_sweep(s(&out), &["--checkpoint-every", "1"]);
+    let o = cmd(&first)
+        .env("TRACTOR_SWEEP_FAULT", "chunk-1")
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let mut resume = first.clone();
+    resume.extend(["--resume", "--maps", s(&other)]);
+    let err = fails(&resume);
+    names(
+        &err,
+        &[
+            "--resume: the checkpoint in",
+            "is from a different run; nothing was changed",
+            "map diesel_157kw.toml: ",
+        ],
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_maps_folder_without_an_engine_map_is_recorded() {
+    use common::cli::{ok, s};
+    let dir = scratch("no-engine-map");
+    let maps = maps_dir(&dir, false);
+    let out = dir.join("out");
+    let o = ok(&hybrid_sweep(s(&out), &["--maps", s(&maps)]));
+    let line = format!(
+        "engine map (hybrid designs): built-in maps/diesel_157kw (the --maps folder {} has no \
+         diesel_157kw.csv)",
+        maps.display()
+    );
+    names(&String::from_utf8_lossy(&o.stdout), &[&line]);
+    names(&String::from_utf8_lossy(&o.stderr), &[&line]);
+    let m = tractor_sweep::manifest::Manifest::read(&out).unwrap();
+    assert!(
+        m.inputs
+            .engine_map
+            .starts_with("built-in maps/diesel_157kw (the --maps"),
+        "{}",
+        m.inputs.engine_map
+    );
+    // its hash is the built-in map's
+    let sha =
+        tractor_sweep::hash::sha256_hex(tractor_sweep::maps::engine::EMBEDDED_ENGINE.2.as_bytes());
+    assert_eq!(m.inputs.maps["diesel_157kw.toml"], sha);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The tiny sweep's arguments (12 candidates, chunks of 2).
+fn tiny_sweep<'a>(config: &'a str, out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut v = vec![
+        "sweep",
+        "--config",
+        config,
+        "--backend",
+        "cpu",
+        "--checkpoint-every",
+        "2",
+        "--out",
+        out,
+    ];
+    v.extend_from_slice(extra);
+    v
+}
+
+#[test]
+fn a_changed_or_foreign_checkpoint_chunk_is_run_again_never_used() {
+    use common::cli::{cmd, ok, results, s, scratch, tiny_config};
+    use std::os::unix::process::ExitStatusExt;
+    let dir = scratch("bad-chunks");
+    let config = tiny_config(&dir, "");
+    let cfg = s(&config);
+    let whole = dir.join("whole");
+    ok(&tiny_sweep(cfg, s(&whole), &[]));
+    let want = results(&whole);
+    let killed = |out: &Path, after: &str, extra: &[&str]| {
+        let o = cmd(&tiny_sweep(cfg, s(out), extra))
+            .env("TRACTOR_SWEEP_FAULT", format!("chunk-{after}"))
+            .output()
+            .unwrap();
+        assert_eq!(o.status.signal(), Some(9));
+        out.join(".tractor-sweep/checkpoint")
+    };
+    // a chunk edited to hold NaN
+    let out = dir.join("nan");
+    let chunk = killed(&out, "2", &[]).join("chunk-000000.csv");
+    let text = std::fs::read_to_string(&chunk).unwrap();
+    let row: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
+    let edited = text.replacen(
+        &row[..4].join(","),
+        &format!("{},NaN,{}", row[..2].join(","), row[3]),
+        1,
+    );
+    assert_ne!(edited, text);
+    std::fs::write(&chunk, edited).unwrap();
+    let o = ok(&tiny_sweep(cfg, s(&out), &["--resume"]));
+    let err = String::from_utf8_lossy(&o.stderr);
+    names(
+        &err,
+        &[
+            "chunk-000000.csv: its hash does not verify",
+            "its candidates are run again",
+            "1 of 6 chunks finished earlier are taken from the checkpoint",
+        ],
+    );
+    assert_eq!(results(&out), want);
+    // a chunk of a LuGre run copied into a Brixius run's checkpoint
+    let lugre = killed(&dir.join("lugre"), "2", &["--tire-model", "lugre"]);
+    let out = dir.join("brixius");
+    let brixius = killed(&out, "1", &[]);
+    std::fs::copy(
+        lugre.join("chunk-000001.csv"),
+        brixius.join("chunk-000001.csv"),
+    )
+    .unwrap();
+    let o = ok(&tiny_sweep(cfg, s(&out), &["--resume"]));
+    names(
+        &String::from_utf8_lossy(&o.stderr),
+        &[
+            "chunk-000001.csv: its hash does not verify",
+            "copied from another run",
+            "1 of 6 chunks finished earlier",
+        ],
+    );
+    assert_eq!(results(&out), want);
 }

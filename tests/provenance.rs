@@ -85,7 +85,15 @@ fn every_sweep_writes_a_manifest_whose_hashes_follow_its_inputs() {
     assert_eq!(a.inputs.cycles[0].csv_sha256, sha256_hex(&tillage));
     let map = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/maps/psm_motor.csv")).unwrap();
     assert_eq!(a.inputs.maps["psm_motor.csv"], sha256_hex(&map));
-    assert_eq!(a.inputs.maps.len(), 24);
+    // the eight electric maps and the engine map, three files each
+    assert_eq!(a.inputs.maps.len(), 27);
+    let engine = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/maps/diesel_157kw.csv"
+    ))
+    .unwrap();
+    assert_eq!(a.inputs.maps["diesel_157kw.csv"], sha256_hex(&engine));
+    assert_eq!(a.inputs.engine_map, "built-in maps/diesel_157kw");
     let config = std::fs::read(out.join("config.toml")).unwrap();
     assert_eq!(a.inputs.config_sha256, sha256_hex(&config));
     for f in &a.files {

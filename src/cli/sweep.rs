@@ -8,7 +8,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use tractor_sweep::checkpoint::{Checkpoint, CheckpointId};
+use tractor_sweep::checkpoint::{chunk_key, Checkpoint, CheckpointId};
 use tractor_sweep::gpu::BackendChoice;
 use tractor_sweep::lanes::LaneRow;
 use tractor_sweep::manifest::{
@@ -220,6 +220,12 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
         eprintln!("{n}");
     }
     let inputs_id = tractor_sweep::manifest::inputs_id(&inputs, &src)?;
+    // the built-in engine map under a --maps folder without one is said, not silent
+    let engine_line =
+        hybrids.then(|| format!("engine map (hybrid designs): {}", inputs_id.engine_map));
+    if let Some(l) = &engine_line {
+        eprintln!("{l}");
+    }
     let lanes: Vec<usize> = (0..job.n_lanes()).collect();
     eprintln!(
         "{}{} candidates × {} cycles = {} lanes, about {:.2e} lane-steps at dt = {} s; PTO: {} {:.1} kW",
@@ -341,7 +347,11 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
                     id.backend
                 );
             }
-            done = checkpoint.load_chunks(&keys)?;
+            let notices;
+            (done, notices) = checkpoint.load_chunks(&keys, &chunk_key(old))?;
+            for n in notices {
+                eprintln!("{n}");
+            }
             eprintln!(
                 "--resume: {} of {n_chunks} chunks finished earlier are taken from the checkpoint",
                 done.len()
@@ -349,6 +359,7 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
         }
         None => checkpoint.start(&id)?,
     }
+    let key = chunk_key(resume_from.as_ref().unwrap_or(&id));
     let resumed_lanes: usize = done.values().map(|r| r.len()).sum();
 
     let description = backend.describe();
@@ -401,7 +412,7 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
                 }
             })
             .collect();
-        checkpoint.write_chunk(k, &rows)?;
+        checkpoint.write_chunk(k, &rows, &key)?;
         done.insert(k, rows);
         written += 1;
         tractor_sweep::outset::fault(&format!("chunk-{written}"));
@@ -485,29 +496,7 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
         .with_context(|| format!("switching the new results into {}", a.out.display()))?;
 
     match &table {
-        Some(table) => {
-            println!(
-                "{}",
-                tractor_sweep::report::summary(table, job.sim.battery_kwh)
-            );
-            if let Some(l) = tractor_sweep::report::near_threshold_line(table, job.sim.dt_s) {
-                println!("{l}");
-            }
-            println!("backend: {description}; dt = {} s", job.sim.dt_s);
-            println!(
-                "PTO drive (every lane): {} {:.1} kW, sized for the largest PTO demand over the cycles; mean efficiency {:.1} %",
-                prepared.pto_machine,
-                prepared.pto_rated_kw,
-                100.0 * prepared.pto_mean_efficiency
-            );
-            for l in &inputs.relaxed_limits {
-                println!("limit relaxed in a cycle's sidecar: {l}");
-            }
-            println!(
-                "wrote {}/sweep.csv, pareto.csv, best.csv, pareto.svg, efficiency.svg, report.html, README.md, manifest.toml, config.toml",
-                a.out.display()
-            );
-        }
+        Some(table) => print_summary(table, &job, &description, &prepared, &inputs, &a.out),
         None => println!(
             "shard {}: {} candidates × {n_cycles} cycles; wrote {}/lanes.csv, manifest.toml, \
              config.toml (combine the shards with `tractor-sweep merge`)",
@@ -515,6 +504,9 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
             cands.len(),
             a.out.display()
         ),
+    }
+    if let Some(l) = &engine_line {
+        println!("{l}");
     }
     eprintln!(
         "simulation {wall:.1} s, tables and files {:.2} s (ranking {ranked_s:.2} s, \
@@ -529,6 +521,39 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
         )),
         None => Ok(()),
     }
+}
+
+/// The run's summary after a whole sweep: the ranking, the backend, the PTO
+/// drive, the limits the sidecars relaxed and the files written.
+fn print_summary(
+    table: &tractor_sweep::report::Table,
+    job: &SweepJob,
+    description: &str,
+    prepared: &tractor_sweep::sweep::Prepared,
+    inputs: &Inputs,
+    out: &Path,
+) {
+    println!(
+        "{}",
+        tractor_sweep::report::summary(table, job.sim.battery_kwh)
+    );
+    if let Some(l) = tractor_sweep::report::near_threshold_line(table, job.sim.dt_s) {
+        println!("{l}");
+    }
+    println!("backend: {description}; dt = {} s", job.sim.dt_s);
+    println!(
+        "PTO drive (every lane): {} {:.1} kW, sized for the largest PTO demand over the cycles; mean efficiency {:.1} %",
+        prepared.pto_machine,
+        prepared.pto_rated_kw,
+        100.0 * prepared.pto_mean_efficiency
+    );
+    for l in &inputs.relaxed_limits {
+        println!("limit relaxed in a cycle's sidecar: {l}");
+    }
+    println!(
+        "wrote {}/sweep.csv, pareto.csv, best.csv, pareto.svg, efficiency.svg, report.html, README.md, manifest.toml, config.toml",
+        out.display()
+    );
 }
 
 /// Candidates per checkpoint chunk: 1/32 of the run, but enough lanes per

@@ -343,14 +343,17 @@ pub fn load_engine_map(csv: &Path) -> Result<EngineMap> {
     )
 }
 
+/// The committed engine map's texts (csv, full-load csv, sidecar), compiled in.
+pub const EMBEDDED_ENGINE: (&str, &str, &str) = (
+    include_str!("../../maps/diesel_157kw.csv"),
+    include_str!("../../maps/diesel_157kw_fullload.csv"),
+    include_str!("../../maps/diesel_157kw.toml"),
+);
+
 /// The committed engine map, compiled in.
 pub fn embedded_engine_map() -> Result<EngineMap> {
-    load_engine_map_from_str(
-        include_str!("../../maps/diesel_157kw.csv"),
-        include_str!("../../maps/diesel_157kw_fullload.csv"),
-        include_str!("../../maps/diesel_157kw.toml"),
-        &PathBuf::from("maps/diesel_157kw.csv"),
-    )
+    let (csv, fl, meta) = EMBEDDED_ENGINE;
+    load_engine_map_from_str(csv, fl, meta, &PathBuf::from("maps/diesel_157kw.csv"))
 }
 
 /// Parses an engine map from its three texts; `csv_path` names the files in

@@ -238,6 +238,13 @@ pub fn embedded_sources(stem: &str) -> Option<(&'static str, &'static str, &'sta
         .map(|e| (e.1, e.2, e.3))
 }
 
+/// The engine map a `--maps` folder supplies (`diesel_157kw.csv`), or None:
+/// then the built-in one runs, and the manifest and the summary say so.
+pub fn engine_map_file(dir: &Path) -> Option<PathBuf> {
+    let p = dir.join(format!("{}.csv", engine::ENGINE_MAP_NAME));
+    p.exists().then_some(p)
+}
+
 impl Library {
     /// Loads the eight maps `<psm|im>_<motor|inverter|gearbox_1|gearbox_2>.csv` from `dir`.
     /// The engine map is `diesel_157kw.csv` of `dir` where it has one, else the embedded one.
@@ -246,8 +253,7 @@ impl Library {
             let p = dir.join(format!("{stem}.csv"));
             Ok((format::load_map(&p)?, p))
         })?;
-        let engine = dir.join(format!("{}.csv", engine::ENGINE_MAP_NAME));
-        if engine.exists() {
+        if let Some(engine) = engine_map_file(dir) {
             lib.engine = engine::load_engine_map(&engine)?;
         }
         Ok(lib)
