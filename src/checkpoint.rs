@@ -62,6 +62,9 @@ impl CheckpointId {
     }
 }
 
+/// Finished chunks by index.
+pub type Chunks = BTreeMap<usize, Vec<LaneRow>>;
+
 pub struct Checkpoint {
     dir: PathBuf,
 }
@@ -135,7 +138,7 @@ impl Checkpoint {
         &self,
         expect: &dyn Fn(usize) -> Option<Vec<(usize, String)>>,
         key: &str,
-    ) -> Result<(BTreeMap<usize, Vec<LaneRow>>, Vec<String>)> {
+    ) -> Result<(Chunks, Vec<String>)> {
         let mut out = BTreeMap::new();
         let mut notices = Vec::new();
         for (k, p) in self.chunk_files()? {

@@ -2451,3 +2451,99 @@ fn a_changed_or_foreign_checkpoint_chunk_is_run_again_never_used() {
     );
     assert_eq!(results(&out), want);
 }
+
+/// The run estimate counts what the run will do: the speed factors' slower
+/// cycles, the time limits, the cost of hybrid steps and iterative tire
+/// models; a run whose lanes could run for days at their time limits is
+/// refused before it starts (`speed_factors = [1e-9]` ran for days on an
+/// estimate of seconds).
+#[test]
+fn the_run_estimate_counts_what_the_run_will_do() {
+    use tractor_sweep::params::TireModelKind;
+    use tractor_sweep::sweep::run::{LUGRE_STEP_COST, SERIES_HYBRID_STEP_COST};
+    use tractor_sweep::sweep::{Inputs, Sources};
+    let dir = scratch("estimate");
+    let size = |toml: &str, tire: Option<TireModelKind>| {
+        let cfg = dir.join("c.toml");
+        std::fs::write(&cfg, toml).unwrap();
+        let inputs = Inputs::load(&Sources {
+            config: Some(cfg),
+            tire_model: tire,
+            ..Default::default()
+        })
+        .unwrap();
+        let prepared = inputs.prepare_speed_factors();
+        let job = inputs.job(&inputs.candidates, &prepared);
+        job.run_size(&(0..job.n_lanes()).collect::<Vec<_>>())
+    };
+    let base = size(ONE_CANDIDATE, None);
+    assert_eq!(base.work, base.lane_steps);
+    // every lane may run to 3 × its recorded duration
+    assert!((2.5..4.0).contains(&(base.bound / base.work)), "{base:?}");
+    let slow = size(&format!("{ONE_CANDIDATE}speed_factors = [0.5]\n"), None);
+    assert!(
+        (1.9..2.2).contains(&(slow.lane_steps / base.lane_steps)),
+        "{slow:?}"
+    );
+    assert!((1.9..2.2).contains(&(slow.bound / base.bound)), "{slow:?}");
+    let lugre = size(ONE_CANDIDATE, Some(TireModelKind::Lugre));
+    assert_eq!(lugre.lane_steps, base.lane_steps);
+    let near = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b;
+    assert!(
+        near(lugre.work, LUGRE_STEP_COST * base.lane_steps),
+        "{lugre:?}"
+    );
+    let series = size("[space]\ntopologies = [\"series_amt\"]\n", None);
+    assert!(
+        near(series.work, SERIES_HYBRID_STEP_COST * series.lane_steps),
+        "{series:?}"
+    );
+    // up to the time limits: 76 120 slow lanes × 100 × their duration
+    std::fs::write(
+        dir.join("slow.toml"),
+        "[space]\nspeed_factors = [0.1]\n[sim]\ntime_limit_factor = 100\n",
+    )
+    .unwrap();
+    let out = earlier_results(&dir);
+    let (code, err, _) = cli(
+        &dir,
+        &[
+            "sweep",
+            "--config",
+            "slow.toml",
+            "--dt",
+            "0.005",
+            "--out",
+            "out",
+        ],
+        &[],
+    );
+    assert_eq!(code, 1, "{err}");
+    names(
+        &err,
+        &[
+            "sweep: lane-steps up to the time limits: value '1.",
+            "runs until its time limit",
+            "above the limit of 1e12",
+            "--allow-large",
+        ],
+    );
+    untouched(&out);
+    // and a run below says how long it could take
+    let (code, err, _) = cli(
+        &dir,
+        &[
+            "sweep",
+            "--config",
+            "c.toml",
+            "--backend",
+            "cpu",
+            "--out",
+            "one",
+        ],
+        &[],
+    );
+    assert_eq!(code, 0, "{err}");
+    names(&err, &["if every lane ran to its time limit"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

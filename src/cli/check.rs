@@ -75,7 +75,7 @@ pub fn check(a: CheckArgs) -> Result<ExitCode> {
         lanes.len()
     );
     // Both backends run the lanes.
-    super::estimate::guard("check", 2.0 * est, a.allow_large)?;
+    super::estimate::guard("check", job.run_size(&lanes).scaled(2.0), a.allow_large)?;
     let cpu = tractor_sweep::sweep::run::Backend::Cpu.describe();
     let gpu = format!("gpu on {}", ctx.adapter);
     for (name, adapter) in [(cpu, None), (gpu, Some(&ctx.adapter))] {

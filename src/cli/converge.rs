@@ -102,7 +102,9 @@ pub fn converge(a: ConvergeArgs) -> Result<()> {
         // The reference on the CPU, then every step on each backend.
         let prepared = inputs.prepare();
         let job = inputs.job(&cands, &prepared);
-        let at = |ms: f64| job.estimated_lane_steps(&lanes) * job.sim.dt_s / (ms / 1e3);
+        let size = job.run_size(&lanes);
+        // the run at step `ms`, as a multiple of this one
+        let at = |ms: f64| job.sim.dt_s / (ms / 1e3);
         let backends = if ctx.is_some() && a.backend != ConvergeBackend::Cpu {
             if a.backend == ConvergeBackend::Both {
                 2.0
@@ -112,12 +114,14 @@ pub fn converge(a: ConvergeArgs) -> Result<()> {
         } else {
             1.0
         };
-        let est = at(a.reference_ms) + backends * a.steps_ms.iter().map(|&ms| at(ms)).sum::<f64>();
+        let k = at(a.reference_ms) + backends * a.steps_ms.iter().map(|&ms| at(ms)).sum::<f64>();
+        let est = size.scaled(k);
         super::estimate::guard("converge", est, a.allow_large)?;
         eprintln!(
-            "estimate: {est:.2e} lane-steps in all, the reference {}",
+            "estimate: {:.2e} lane-steps in all, the reference {}",
+            est.lane_steps,
             tractor_sweep::sweep::run::estimate_text(
-                at(a.reference_ms),
+                size.scaled(at(a.reference_ms)).work,
                 &tractor_sweep::sweep::run::Backend::Cpu,
                 None
             )
@@ -279,7 +283,7 @@ fn run_at(
     let prepared = inputs.prepare();
     let job = inputs.job(cands, &prepared);
     if let Some(allow_large) = guard {
-        super::estimate::guard("converge", job.estimated_lane_steps(lanes), allow_large)?;
+        super::estimate::guard("converge", job.run_size(lanes), allow_large)?;
     }
     let t0 = Instant::now();
     let pb = super::sweep::progress_bar(&job, lanes);

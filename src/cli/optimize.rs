@@ -165,8 +165,8 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
     };
 
     // The exhaustive sweep of the same space, then the swarm on its results.
-    let est = job.estimated_lane_steps(&(0..job.n_lanes()).collect::<Vec<_>>());
-    super::estimate::guard("optimize --compare-seeds", est, a.allow_large)?;
+    let size = job.run_size(&(0..job.n_lanes()).collect::<Vec<_>>());
+    super::estimate::guard("optimize --compare-seeds", size, a.allow_large)?;
     let t1 = Instant::now();
     let costs = simulate_costs(&inputs, &prepared, &backend, all);
     let sweep_s = t1.elapsed().as_secs_f64();

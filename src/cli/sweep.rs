@@ -210,7 +210,7 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
     let job = inputs.job(&cands, &prepared);
     let n_cycles = job.cycles.len();
     let all_lanes: Vec<usize> = (0..job.n_lanes()).collect();
-    super::estimate::guard("sweep", job.estimated_lane_steps(&all_lanes), a.allow_large)?;
+    super::estimate::guard("sweep", job.run_size(&all_lanes), a.allow_large)?;
     let set = OutSet::open(
         &a.out,
         estimate_bytes(cands.len(), n_cycles, shard.is_some()),
@@ -310,7 +310,7 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
     if let Some(n) = &sel.notice {
         eprintln!("{n}");
     }
-    super::estimate::print(job.estimated_lane_steps(&all_lanes), &sel);
+    super::estimate::print(job.run_size(&all_lanes), &sel);
     let mut backend = sel.backend;
     id.backend = backend_key(&backend);
     if id.chunk_candidates == 0 {
@@ -1085,7 +1085,7 @@ fn bench_by_family(
         let cands = spread_candidates(&all, a.candidates);
         let job = inputs.job(&cands, prepared);
         let lanes: Vec<usize> = (0..job.n_lanes()).collect();
-        super::estimate::guard("bench", job.estimated_lane_steps(&lanes), a.allow_large)?;
+        super::estimate::guard("bench", job.run_size(&lanes), a.allow_large)?;
         let c = cpu.then(|| tractor_sweep::gpu::time_cpu(&job, &lanes).0);
         let g = match &ctx {
             Some(ctx) => Some(tractor_sweep::gpu::time_gpu(ctx, &job, &lanes)?.0),
@@ -1144,7 +1144,7 @@ pub fn bench(a: BenchArgs) -> Result<()> {
         job.sim.dt_s,
         rayon::current_num_threads()
     );
-    super::estimate::guard("bench", job.estimated_lane_steps(&lanes), a.allow_large)?;
+    super::estimate::guard("bench", job.run_size(&lanes), a.allow_large)?;
     let mut rates = Vec::new();
     if a.backend == BenchBackend::Auto {
         let sel = select(

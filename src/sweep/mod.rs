@@ -47,6 +47,37 @@ impl SweepJob<'_> {
         lanes.iter().map(|&l| per_cycle[self.lane(l).1]).sum()
     }
 
+    /// What the lanes will do, as the size guard and the time estimate count
+    /// it: steps following the target speeds (each speed factor's cycle
+    /// scaled), capped at the lane's time limit, weighted by the cost of its
+    /// step (hybrids, iterative tire models), and the same if every lane ran
+    /// to its time limit.
+    pub fn run_size(&self, lanes: &[usize]) -> run::RunSize {
+        let per_cycle: Vec<(f64, f64, f64)> = self
+            .cycles
+            .iter()
+            .enumerate()
+            .map(|(y, c)| {
+                let limit = c.time_limit_s / self.sim.dt_s;
+                (
+                    self.estimated_steps(y).min(limit),
+                    limit,
+                    run::tire_step_cost(&c.tire),
+                )
+            })
+            .collect();
+        let mut size = run::RunSize::default();
+        for &l in lanes {
+            let (ci, yi) = self.lane(l);
+            let (steps, limit, tire) = per_cycle[yi];
+            let cost = run::topology_step_cost(self.candidates[ci].topology) + tire - 1.0;
+            size.lane_steps += steps;
+            size.work += steps * cost;
+            size.bound += limit * cost;
+        }
+        size
+    }
+
     /// Runs one lane on the CPU.
     pub fn run_lane_cpu(&self, l: usize) -> LaneMetrics {
         let (ci, yi) = self.lane(l);

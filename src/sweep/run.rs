@@ -25,6 +25,84 @@ pub const CALIBRATION_STEPS: u32 = 1000;
 /// BENCHMARKS.md. The default sweep (dt 20 ms) is about 4.5e8.
 pub const LARGE_RUN_LANE_STEPS: f64 = 1e11;
 
+/// Runs whose lanes, each run to its time limit, would take more than this
+/// many lane-steps are refused unless `--allow-large`, however small their
+/// estimate: days of work at the nominal rate (a speed factor of 1e-9 gave
+/// lanes a time limit of years).
+pub const LARGE_BOUND_LANE_STEPS: f64 = 1e12;
+
+/// The cost of one lane-step relative to the battery-electric Brixius
+/// lane-step of the nominal rate, on the CPU. Series and power-split hybrids:
+/// BENCHMARKS.md "Per topology family" (the engine's operating-point search,
+/// 4–9 × and 6–13 ×); the Magic Formula and LuGre, whose slip is found by
+/// iterating their inverse: BENCHMARKS.md "Per tire model" (1.5 × and 7 ×).
+pub const SERIES_HYBRID_STEP_COST: f64 = 8.0;
+pub const POWER_SPLIT_STEP_COST: f64 = 6.0;
+pub const MAGIC_FORMULA_STEP_COST: f64 = 1.5;
+pub const LUGRE_STEP_COST: f64 = 7.0;
+
+/// The step cost of a topology (1 for a battery-electric one).
+pub fn topology_step_cost(t: crate::space::Topology) -> f64 {
+    use crate::model::hybrid::lane::HybridKind;
+    match t.hybrid_kind() {
+        None => 1.0,
+        Some(HybridKind::SeriesAmt | HybridKind::SeriesCvt) => SERIES_HYBRID_STEP_COST,
+        Some(HybridKind::PowerSplit1 | HybridKind::PowerSplit2) => POWER_SPLIT_STEP_COST,
+    }
+}
+
+/// The step cost of a cycle's tire model (1 for Brixius).
+pub fn tire_step_cost(t: &crate::model::tire::TireCurve) -> f64 {
+    use crate::model::tire::TireCurve;
+    match t {
+        TireCurve::Brixius => 1.0,
+        TireCurve::MagicFormula { .. } => MAGIC_FORMULA_STEP_COST,
+        TireCurve::LuGre(_) => LUGRE_STEP_COST,
+    }
+}
+
+/// The size of a run ([`SweepJob::run_size`]): lane-steps following the
+/// target speeds, the same weighted by each step's cost (what the time
+/// estimate and the size guard count), and the weighted lane-steps if every
+/// lane ran to its time limit.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RunSize {
+    pub lane_steps: f64,
+    pub work: f64,
+    pub bound: f64,
+}
+
+impl RunSize {
+    /// `k` times the run (both backends, another step).
+    pub fn scaled(self, k: f64) -> RunSize {
+        RunSize {
+            lane_steps: self.lane_steps * k,
+            work: self.work * k,
+            bound: self.bound * k,
+        }
+    }
+}
+
+/// Refuses a run whose lanes, run to their time limits, would exceed
+/// [`LARGE_BOUND_LANE_STEPS`] unless `allow_large`.
+pub fn refuse_unbounded_run(what: &str, bound: f64, allow_large: bool) -> crate::Result<()> {
+    if !bound.is_finite() || (bound > LARGE_BOUND_LANE_STEPS && !allow_large) {
+        return Err(crate::Error::Size {
+            what: format!("{what}: lane-steps up to the time limits"),
+            value: format!("{bound:.2e}"),
+            reason: format!(
+                "a lane that does not keep up runs until its time limit (sim.time_limit_factor \
+                 × the recorded duration, over the speed factor), and these lanes together \
+                 could take {bound:.2e} lane-steps ({}), above the limit of \
+                 {LARGE_BOUND_LANE_STEPS:.0e}; give --allow-large to run it anyway, or use \
+                 larger speed factors, a smaller sim.time_limit_factor or a larger sim.dt_s",
+                estimate_text(bound, &Backend::Cpu, None)
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// Nominal CPU throughput per thread for the time estimate printed before a
 /// run: BENCHMARKS.md measures 4.6e6 lane-steps/s on 2 threads (full sweep).
 pub const CPU_LANE_STEPS_PER_S_PER_THREAD: f64 = 2.3e6;
@@ -211,6 +289,16 @@ pub struct Selection {
     pub notice: Option<String>,
     /// Lane-steps per second of the chosen backend where `auto` measured it.
     pub measured_rate: Option<f64>,
+}
+
+impl Selection {
+    /// The chosen adapter (None: the CPU).
+    pub fn adapter(&self) -> Option<&AdapterSummary> {
+        match &self.backend {
+            Backend::Cpu => None,
+            Backend::Gpu(ctx) => Some(&ctx.adapter),
+        }
+    }
 }
 
 /// `cpu` gives the CPU; `gpu` the best adapter or an error; `auto` a hardware
