@@ -69,8 +69,10 @@ impl OutSet {
     /// working directory or above it, no foreign sub-folders), takes the lock,
     /// recovers from an interrupted switch, removes stale staging and
     /// temporary files, and checks that the file system has room for about
-    /// `estimate_bytes` twice over (the new set beside the old).
-    pub fn open(target: &Path, estimate_bytes: u64) -> Result<OutSet> {
+    /// `estimate_bytes` twice over (the new set beside the old). A folder
+    /// holding files but no output set of this program (its manifest) is
+    /// refused unless `force`: its README.md or config.toml would be replaced.
+    pub fn open(target: &Path, estimate_bytes: u64, force: bool) -> Result<OutSet> {
         let name = target
             .file_name()
             .filter(|n| *n != "." && *n != "..")
@@ -126,6 +128,9 @@ impl OutSet {
             notices: Vec::new(),
         };
         set.recover()?;
+        if set.target.is_dir() && !force {
+            refuse_foreign_files(&set.target)?;
+        }
         if set.target.is_dir() {
             let foreign = foreign_dirs(&set.target)?;
             if !foreign.is_empty() {
@@ -319,6 +324,61 @@ fn foreign_dirs(dir: &Path) -> Result<Vec<String>> {
     }
     out.sort();
     Ok(out)
+}
+
+/// Whether `dir` holds an output set of this program: a manifest.toml whose
+/// `[program] name` is ours (read loosely, so an older version's counts).
+pub fn holds_output_set(dir: &Path) -> bool {
+    std::fs::read_to_string(dir.join(crate::manifest::FILE_NAME))
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+        .and_then(|t| {
+            t.get("program")?
+                .get("name")?
+                .as_str()
+                .map(|n| n == "tractor-sweep")
+        })
+        .unwrap_or(false)
+}
+
+/// Refuses a folder with files of its own and no output set of this program
+/// (the switch would replace its README.md, config.toml, sweep.csv); the
+/// work folder and temporary files of an interrupted run do not count.
+fn refuse_foreign_files(dir: &Path) -> Result<()> {
+    if holds_output_set(dir) {
+        return Ok(());
+    }
+    let mut names: Vec<String> = read_dir(dir)?
+        .iter()
+        .map(|e| e.file_name())
+        .filter(|n| n != WORK_DIR && !is_tmp(n))
+        .map(|n| n.to_string_lossy().into_owned())
+        .collect();
+    if names.is_empty() {
+        return Ok(());
+    }
+    names.sort();
+    let replaced: Vec<&str> = OUTPUT_NAMES
+        .iter()
+        .copied()
+        .filter(|n| names.iter().any(|m| m == n))
+        .collect();
+    let shown = names.len().min(5);
+    Err(Error::output(
+        dir,
+        format!(
+            "holds files ({}{}) but no output set of tractor-sweep (no manifest.toml of this \
+             program); the run would replace {}: give a new or empty folder, or --force to \
+             write into it (files that are not sweep outputs are kept)",
+            names[..shown].join(", "),
+            if names.len() > shown { ", …" } else { "" },
+            if replaced.is_empty() {
+                "its files of the same names as the outputs".to_string()
+            } else {
+                replaced.join(", ")
+            }
+        ),
+    ))
 }
 
 fn remove_dir(p: &Path) -> Result<()> {

@@ -358,7 +358,7 @@ pub const RANGES: [Range; 89] = [
     closed(Q::EnginePower, "space.engine_kw.min_kw, max_kw; hybrid.engine.power_kw", 10.0, 1000.0, "kW",
         "tractor engines give 20–500 kW; below 10 kW none drives a tractor"),
     closed(Q::GeneratorPower, "space.generator_kw.min_kw, max_kw; hybrid.generator.power_kw", 1.0, 2000.0, "kW",
-        "at most the motor's range"),
+        "the engine's generator, sized like a traction motor"),
     closed(Q::PackEnergy, "space.battery_kwh.min, max; hybrid.battery.pack_energy_kwh", 1.0, 2000.0, "kWh",
         "hybrid packs hold 5–100 kWh, electric tractors up to 500"),
     above(Q::PackEnergyStep, "space.battery_kwh.step", 0.0, 2000.0, "kWh",

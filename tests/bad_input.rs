@@ -1153,20 +1153,25 @@ fn cli(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> (i32, String, String)
     )
 }
 
+/// The manifest that marks a folder as an output set of this program.
+const EARLIER_MANIFEST: &str = "kind = \"sweep\"\n[program]\nname = \"tractor-sweep\"\n";
+
 /// An output folder holding one earlier result, to see that a refusal leaves it alone.
 fn earlier_results(dir: &Path) -> std::path::PathBuf {
     let out = dir.join("out");
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("sweep.csv"), "earlier\n").unwrap();
+    std::fs::write(out.join("manifest.toml"), EARLIER_MANIFEST).unwrap();
     out
 }
 
 fn untouched(out: &Path) {
-    let names: Vec<_> = std::fs::read_dir(out)
+    let mut names: Vec<_> = std::fs::read_dir(out)
         .unwrap()
         .map(|e| e.unwrap().file_name().into_string().unwrap())
         .collect();
-    assert_eq!(names, ["sweep.csv"], "{}", out.display());
+    names.sort();
+    assert_eq!(names, ["manifest.toml", "sweep.csv"], "{}", out.display());
     assert_eq!(
         std::fs::read_to_string(out.join("sweep.csv")).unwrap(),
         "earlier\n"
@@ -1586,11 +1591,15 @@ fn run_refusal_examples() -> Vec<(&'static str, String, String)> {
         }
         let (code, err, _) = cli(&dir, args, env);
         assert_ne!(code, 0, "{class}: accepted");
-        let msg = err
+        // the error and the lines after it (a list of differences), on one line
+        let at = err
+            .find("error: ")
+            .unwrap_or_else(|| panic!("{class}: {err}"));
+        let msg = err[at + 7..]
             .lines()
-            .find_map(|l| l.strip_prefix("error: "))
-            .unwrap_or_else(|| panic!("{class}: {err}"))
-            .to_string();
+            .map(str::trim)
+            .collect::<Vec<_>>()
+            .join(" ");
         let env: String = env.iter().map(|(k, v)| format!("{k}={v} ")).collect();
         rows.push((class, format!("{env}tractor-sweep {}", args.join(" ")), msg));
     };
@@ -1646,6 +1655,118 @@ fn run_refusal_examples() -> Vec<(&'static str, String, String)> {
             &[("WGPU_BACKEND", "metal")],
         );
     }
+    // issue 26
+    let hybrid = |range: &str| format!("[space]\ntopologies = [\"series_amt\"]\n{range}\n");
+    run(
+        "hybrid size out of range",
+        Some(&hybrid(
+            "engine_kw = { min_kw = -157.0, max_kw = 157.0, step_kw = 157.0 }",
+        )),
+        &sweep,
+        &[],
+    );
+    run(
+        "hybrid range with a NaN",
+        Some(&hybrid(
+            "generator_kw = { min_kw = nan, max_kw = 141.0, step_kw = 10.0 }",
+        )),
+        &sweep,
+        &[],
+    );
+    run(
+        "speed factor out of range",
+        Some("[space]\nspeed_factors = [1e-9]\n"),
+        &sweep,
+        &[],
+    );
+    run(
+        "design implausible as a whole",
+        Some(
+            "[space]\ntopologies = [\"four_wheel_individual\"]\n\
+             wheel_kw = { min_kw = 500.0, max_kw = 1000.0, step_kw = 500.0 }\n",
+        ),
+        &sweep,
+        &[],
+    );
+    run(
+        "unknown key, with the nearest names",
+        Some("[sim.tire.cycles]\ntillage = { model = \"magic_formula\", sett = \"hard\" }\n"),
+        &sweep,
+        &[],
+    );
+    run(
+        "key naming no cycle",
+        Some("[space.draft_c_over_a]\ntilage = 0.1\n"),
+        &sweep,
+        &[],
+    );
+    run(
+        "lanes at their time limits",
+        Some("[space]\nspeed_factors = [0.1]\n[sim]\ntime_limit_factor = 100\n"),
+        &[
+            "sweep",
+            "--config",
+            "my.toml",
+            "--dt",
+            "0.005",
+            "--threads",
+            "2",
+        ],
+        &[],
+    );
+    std::fs::create_dir_all(dir.join("mine")).unwrap();
+    for f in ["README.md", "config.toml", "notes.txt"] {
+        std::fs::write(dir.join("mine").join(f), "mine\n").unwrap();
+    }
+    run(
+        "--out holds the user's files",
+        Some(ONE_CANDIDATE),
+        &["sweep", "--config", "my.toml", "--out", "mine"],
+        &[],
+    );
+    // hybrid shards and a checkpoint with another engine map
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("cycles/hybrid");
+    for f in ["config.toml", "z2p_ploughing.csv", "z2p_ploughing.toml"] {
+        std::fs::copy(root.join(f), dir.join(f.replace("config", "hybrid"))).unwrap();
+    }
+    maps_dir(&dir, true);
+    let hy = |out: &'static str, extra: &[&'static str]| -> Vec<&'static str> {
+        let mut v = vec![
+            "sweep",
+            "--config",
+            "hybrid.toml",
+            "--cycles",
+            "z2p_ploughing.csv",
+            "--dt",
+            "0.1",
+            "--backend",
+            "cpu",
+            "--out",
+            out,
+        ];
+        v.extend_from_slice(extra);
+        v
+    };
+    for args in [
+        hy("a", &["--shard", "1/2"]),
+        hy("b", &["--shard", "2/2", "--maps", "maps-other-engine"]),
+    ] {
+        assert_eq!(cli(&dir, &args, &[]).0, 0, "{args:?}");
+    }
+    run(
+        "merge of shards with another engine map",
+        None,
+        &["merge", "a", "b", "--out", "merged"],
+        &[],
+    );
+    let first = hy("r", &["--checkpoint-every", "1"]);
+    assert_ne!(
+        cli(&dir, &first, &[("TRACTOR_SWEEP_FAULT", "chunk-1")]).0,
+        0
+    );
+    let mut resume = first.clone();
+    resume.extend(["--resume", "--maps", "maps-other-engine"]);
+    run("resume with another engine map", None, &resume, &[]);
     std::fs::remove_dir_all(&dir).unwrap();
     rows
 }
@@ -2545,5 +2666,76 @@ fn the_run_estimate_counts_what_the_run_will_do() {
     );
     assert_eq!(code, 0, "{err}");
     names(&err, &["if every lane ran to its time limit"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `--out` refuses a folder of the user's own files (no manifest of this
+/// program) before simulating, unless `--force`; a folder holding an earlier
+/// output set, or only an interrupted run's checkpoint, is written as before.
+#[test]
+fn out_refuses_a_folder_of_the_user_s_files_unless_forced() {
+    let dir = scratch("user-folder");
+    std::fs::write(dir.join("one.toml"), ONE_CANDIDATE).unwrap();
+    let mine = dir.join("mine");
+    std::fs::create_dir_all(&mine).unwrap();
+    let own = [
+        ("README.md", "my notes\n"),
+        ("config.toml", "# mine\n"),
+        ("sweep.csv", "a,b\n"),
+    ];
+    for (name, text) in own {
+        std::fs::write(mine.join(name), text).unwrap();
+    }
+    let sweep = |out: &str, extra: &[&str]| {
+        let mut args = vec![
+            "sweep",
+            "--config",
+            "one.toml",
+            "--backend",
+            "cpu",
+            "--out",
+            out,
+        ];
+        args.extend_from_slice(extra);
+        cli(&dir, &args, &[])
+    };
+    let (code, err, _) = sweep("mine", &[]);
+    assert_eq!(code, 1, "{err}");
+    names(
+        &err,
+        &[
+            "mine: holds files (README.md, config.toml, sweep.csv) but no output set of tractor-sweep",
+            "the run would replace sweep.csv, README.md, config.toml",
+            "--force",
+        ],
+    );
+    assert!(
+        !err.contains("simulated"),
+        "refused only after simulating: {err}"
+    );
+    for (name, text) in own {
+        assert_eq!(std::fs::read_to_string(mine.join(name)).unwrap(), text);
+    }
+    // merge refuses it too
+    let (code, err, _) = cli(&dir, &["merge", "mine", "--out", "mine"], &[]);
+    assert_ne!(code, 0, "{err}");
+    // --force writes into it; files that are not outputs stay
+    std::fs::write(mine.join("notes.txt"), "keep\n").unwrap();
+    let (code, err, _) = sweep("mine", &["--force"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(std::fs::read_to_string(mine.join("README.md")).unwrap() != "my notes\n");
+    assert_eq!(
+        std::fs::read_to_string(mine.join("notes.txt")).unwrap(),
+        "keep\n"
+    );
+    // now it holds an output set: written again without --force
+    let (code, err, _) = sweep("mine", &[]);
+    assert_eq!(code, 0, "{err}");
+    // an empty folder, and one holding only a checkpoint folder
+    std::fs::create_dir_all(dir.join("empty")).unwrap();
+    assert_eq!(sweep("empty", &[]).0, 0);
+    std::fs::create_dir_all(dir.join("killed/.tractor-sweep/checkpoint")).unwrap();
+    let (code, err, _) = sweep("killed", &["--resume"]);
+    assert_eq!(code, 0, "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -24,6 +24,10 @@ pub struct MergeArgs {
     /// Output folder for the merged results (replaced as one set).
     #[arg(long)]
     pub out: PathBuf,
+    /// Write into an `--out` folder that holds files but no earlier output
+    /// set of this program (its README.md, config.toml, … are replaced).
+    #[arg(long)]
+    pub force: bool,
 }
 
 struct ShardDir {
@@ -283,8 +287,8 @@ pub fn merge(a: MergeArgs) -> Result<()> {
         &config.objectives.list(),
     )?;
 
-    let set =
-        OutSet::open(&a.out, 200_000 + n as u64 * 4000).context("checking the output folder")?;
+    let set = OutSet::open(&a.out, 200_000 + n as u64 * 4000, a.force)
+        .context("checking the output folder")?;
     for note in &set.notices {
         eprintln!("{note}");
     }

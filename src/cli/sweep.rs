@@ -123,6 +123,10 @@ pub struct SweepArgs {
     /// (`sweep::run::LARGE_RUN_LANE_STEPS`, 1e11: hours of work).
     #[arg(long)]
     pub allow_large: bool,
+    /// Write into an `--out` folder that holds files but no earlier output
+    /// set of this program (its README.md, config.toml, … are replaced).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// The shard the flags ask for (the whole space without shard flags).
@@ -214,6 +218,7 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
     let set = OutSet::open(
         &a.out,
         estimate_bytes(cands.len(), n_cycles, shard.is_some()),
+        a.force,
     )
     .context("checking the output folder before simulating")?;
     for n in &set.notices {
