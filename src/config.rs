@@ -582,10 +582,10 @@ fn validate_hybrid(c: &Check, h: &HybridParams) -> Result<()> {
     validate_hybrid_pack(c, h)
 }
 
-/// Each `[hybrid]` number in its plausibility range.
+/// Each `[hybrid]` number of the engine, generator, battery and supervisor
+/// in its plausibility range.
 fn validate_hybrid_ranges(c: &Check, h: &HybridParams) -> Result<()> {
     let (e, g, b, s) = (&h.engine, &h.generator, &h.battery, &h.supervisor);
-    let (a, v, p) = (&h.amt, &h.cvt, &h.planetary);
     for (q, field, value) in [
         (Q::HybridMotorPower, "motor_kw", h.motor_kw),
         (Q::EnginePower, "engine.power_kw", e.power_kw),
@@ -627,38 +627,6 @@ fn validate_hybrid_ranges(c: &Check, h: &HybridParams) -> Result<()> {
             Q::Efficiency,
             "supervisor.generator_efficiency",
             s.generator_efficiency,
-        ),
-        (Q::GearRatio, "amt.gear_1_ratio", a.gear_1_ratio),
-        (Q::GearRatio, "amt.gear_2_ratio", a.gear_2_ratio),
-        (Q::ShiftSpeed, "amt.shift_up_kmh", a.shift_up_kmh),
-        (Q::Efficiency, "amt.efficiency", a.efficiency),
-        (Q::CvtRatio, "cvt.ratio_min", v.ratio_min),
-        (Q::CvtRatio, "cvt.ratio_max", v.ratio_max),
-        (Q::Efficiency, "cvt.efficiency", v.efficiency),
-        (
-            Q::RingSunRatio,
-            "planetary.ring_sun_ratio",
-            p.ring_sun_ratio,
-        ),
-        (
-            Q::RingSunRatio,
-            "planetary.second_ring_sun_ratio",
-            p.second_ring_sun_ratio,
-        ),
-        (
-            Q::Efficiency,
-            "planetary.basic_efficiency",
-            p.basic_efficiency,
-        ),
-        (
-            Q::Efficiency,
-            "planetary.coupler_efficiency",
-            p.coupler_efficiency,
-        ),
-        (
-            Q::RingAtRated,
-            "planetary.ring_at_rated_kmh",
-            p.ring_at_rated_kmh,
         ),
     ] {
         c.q(q, &format!("hybrid.{field}"), value)?;
@@ -727,9 +695,46 @@ fn validate_hybrid_soc(c: &Check, h: &HybridParams) -> Result<()> {
     Ok(())
 }
 
-/// AMT gears in order with a shift gap, CVT ratios in order.
+/// The transmissions' ranges, AMT gears in order with a shift gap, CVT
+/// ratios in order.
 fn validate_hybrid_transmissions(c: &Check, h: &HybridParams) -> Result<()> {
-    let a = &h.amt;
+    let (a, v, p) = (&h.amt, &h.cvt, &h.planetary);
+    for (q, field, value) in [
+        (Q::GearRatio, "amt.gear_1_ratio", a.gear_1_ratio),
+        (Q::GearRatio, "amt.gear_2_ratio", a.gear_2_ratio),
+        (Q::ShiftSpeed, "amt.shift_up_kmh", a.shift_up_kmh),
+        (Q::Efficiency, "amt.efficiency", a.efficiency),
+        (Q::CvtRatio, "cvt.ratio_min", v.ratio_min),
+        (Q::CvtRatio, "cvt.ratio_max", v.ratio_max),
+        (Q::Efficiency, "cvt.efficiency", v.efficiency),
+        (
+            Q::RingSunRatio,
+            "planetary.ring_sun_ratio",
+            p.ring_sun_ratio,
+        ),
+        (
+            Q::RingSunRatio,
+            "planetary.second_ring_sun_ratio",
+            p.second_ring_sun_ratio,
+        ),
+        (
+            Q::Efficiency,
+            "planetary.basic_efficiency",
+            p.basic_efficiency,
+        ),
+        (
+            Q::Efficiency,
+            "planetary.coupler_efficiency",
+            p.coupler_efficiency,
+        ),
+        (
+            Q::RingAtRated,
+            "planetary.ring_at_rated_kmh",
+            p.ring_at_rated_kmh,
+        ),
+    ] {
+        c.q(q, &format!("hybrid.{field}"), value)?;
+    }
     let f = |x: &str| format!("hybrid.amt.{x}");
     c.above_to(
         &f("gear_2_ratio"),
@@ -748,7 +753,6 @@ fn validate_hybrid_transmissions(c: &Check, h: &HybridParams) -> Result<()> {
             ),
         ));
     }
-    let v = &h.cvt;
     c.within(
         "hybrid.cvt.ratio_max",
         v.ratio_max,

@@ -15,7 +15,9 @@
 //! `.tractor-sweep/checkpoint/` holds a running sweep's finished chunks for
 //! `--resume`; it is not part of the set and goes when the new set comes.
 //! Files in the target that are not sweep outputs are carried into the new
-//! set unchanged; a sub-folder that is not ours is refused up front.
+//! set unchanged; a sub-folder that is not ours is refused up front, and so is
+//! a folder of files without an output set of ours (its manifest) unless
+//! `--force`.
 
 use crate::error::{Error, Result};
 use std::ffi::OsString;
@@ -128,9 +130,6 @@ impl OutSet {
             notices: Vec::new(),
         };
         set.recover()?;
-        if set.target.is_dir() && !force {
-            refuse_foreign_files(&set.target)?;
-        }
         if set.target.is_dir() {
             let foreign = foreign_dirs(&set.target)?;
             if !foreign.is_empty() {
@@ -144,6 +143,9 @@ impl OutSet {
                 ));
             }
         }
+        if set.target.is_dir() && !force {
+            refuse_foreign_files(&set.target)?;
+        }
         // The lock proved the parent writable; probe the folder itself
         // (nothing is created in it until the run writes its checkpoint).
         if set.target.is_dir() {
@@ -154,20 +156,7 @@ impl OutSet {
                 .and_then(|_| std::fs::remove_file(&probe))
                 .map_err(|e| Error::output(&set.target, format!("is not writable: {e}")))?;
         }
-        if let Some(free) = free_bytes(&set.parent) {
-            let need = estimate_bytes.saturating_mul(2);
-            if free < need {
-                return Err(Error::output(
-                    &set.target,
-                    format!(
-                        "about {:.1} MB are needed (the new results beside the old, estimated), \
-                         {:.1} MB are free on its file system",
-                        need as f64 / 1e6,
-                        free as f64 / 1e6
-                    ),
-                ));
-            }
-        }
+        check_room(&set.parent, &set.target, estimate_bytes)?;
         Ok(set)
     }
 
@@ -373,7 +362,7 @@ fn refuse_foreign_files(dir: &Path) -> Result<()> {
             names[..shown].join(", "),
             if names.len() > shown { ", …" } else { "" },
             if replaced.is_empty() {
-                "its files of the same names as the outputs".to_string()
+                "nothing but would write its outputs among them".to_string()
             } else {
                 replaced.join(", ")
             }
@@ -425,6 +414,27 @@ fn exchange(a: &Path, b: &Path) -> std::io::Result<()> {
         let _ = (a, b);
         Err(std::io::Error::other("no atomic exchange on this system"))
     }
+}
+
+/// Room on the file system of `parent` for about `estimate_bytes` twice over
+/// (the new set beside the old).
+fn check_room(parent: &Path, target: &Path, estimate_bytes: u64) -> Result<()> {
+    let Some(free) = free_bytes(parent) else {
+        return Ok(());
+    };
+    let need = estimate_bytes.saturating_mul(2);
+    if free < need {
+        return Err(Error::output(
+            target,
+            format!(
+                "about {:.1} MB are needed (the new results beside the old, estimated), \
+                 {:.1} MB are free on its file system",
+                need as f64 / 1e6,
+                free as f64 / 1e6
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Bytes free to an unprivileged user on the file system of `p`

@@ -103,14 +103,10 @@ pub fn converge(a: ConvergeArgs) -> Result<()> {
         let prepared = inputs.prepare();
         let job = inputs.job(&cands, &prepared);
         let size = job.run_size(&lanes);
-        // the run at step `ms`, as a multiple of this one
-        let at = |ms: f64| job.sim.dt_s / (ms / 1e3);
-        let backends = if ctx.is_some() && a.backend != ConvergeBackend::Cpu {
-            if a.backend == ConvergeBackend::Both {
-                2.0
-            } else {
-                1.0
-            }
+        let at = |ms: f64| job.sim.dt_s / (ms / 1e3); // the run at `ms` over this one
+        let gpu = ctx.is_some() && a.backend != ConvergeBackend::Cpu;
+        let backends = if gpu && a.backend == ConvergeBackend::Both {
+            2.0
         } else {
             1.0
         };
