@@ -149,6 +149,22 @@ fn input_at(msg: &str, file: &str, row: usize, column: &str, value: &str) {
 
 // ---------- the committed cycles pass ----------
 
+/// The config's value of `field` is refused with `value` and a reason holding `why`.
+fn config_refused(toml: &str, field: &str, value: &str, why: &str) {
+    match Config::from_toml_str(toml, "c.toml").and_then(|c| c.validate()) {
+        Err(Error::Config {
+            field: f,
+            value: v,
+            reason,
+            ..
+        }) => {
+            assert_eq!((f.as_str(), v.as_str()), (field, value), "{toml}: {reason}");
+            assert!(reason.contains(why), "{toml}: '{reason}' lacks '{why}'");
+        }
+        other => panic!("{toml}: {other:?}"),
+    }
+}
+
 #[test]
 fn committed_cycles_pass_every_limit() {
     for (name, csv, toml) in REFERENCE_FILES {
@@ -708,13 +724,7 @@ fn config_numbers_out_of_their_documented_range_are_refused() {
             "1e300",
         ),
     ] {
-        let e = Config::from_toml_str(toml, "c.toml").unwrap().validate();
-        match e {
-            Err(Error::Config {
-                field: f, value: v, ..
-            }) => assert_eq!((f.as_str(), v.as_str()), (field, value), "{toml}"),
-            other => panic!("{toml}: {other:?}"),
-        }
+        config_refused(toml, field, value, "");
     }
 }
 
@@ -1235,18 +1245,7 @@ const SPACE_CASES: &[(&str, &str, &str, &str)] = &[
 fn a_design_space_too_large_is_refused_before_anything_is_enumerated() {
     let t0 = std::time::Instant::now();
     for &(toml, field, value, why) in SPACE_CASES {
-        match Config::from_toml_str(toml, "c.toml").unwrap().validate() {
-            Err(Error::Config {
-                field: f,
-                value: v,
-                reason,
-                ..
-            }) => {
-                assert_eq!((f.as_str(), v.as_str()), (field, value), "{toml}");
-                assert!(reason.contains(why), "{toml}: {reason}");
-            }
-            other => panic!("{toml}: {other:?}"),
-        }
+        config_refused(toml, field, value, why);
     }
     // counted, not enumerated: 15 million candidates would take seconds and GBs
     assert!(t0.elapsed().as_secs_f64() < 1.0, "{:?}", t0.elapsed());
@@ -1341,6 +1340,9 @@ fn a_run_above_the_documented_size_needs_allow_large() {
             "estimate: ",
             " lane-steps, about ",
             " on cpu (f64 reference",
+            // how long it could take (issue 26)
+            "; up to ",
+            " if every lane ran to its time limit",
         ],
     );
     assert!(dir.join("one/sweep.csv").exists());
@@ -1730,22 +1732,8 @@ fn run_refusal_examples() -> Vec<(&'static str, String, String)> {
         std::fs::copy(root.join(f), dir.join(f.replace("config", "hybrid"))).unwrap();
     }
     maps_dir(&dir, true);
-    let hy = |out: &'static str, extra: &[&'static str]| -> Vec<&'static str> {
-        let mut v = vec![
-            "sweep",
-            "--config",
-            "hybrid.toml",
-            "--cycles",
-            "z2p_ploughing.csv",
-            "--dt",
-            "0.1",
-            "--backend",
-            "cpu",
-            "--out",
-            out,
-        ];
-        v.extend_from_slice(extra);
-        v
+    let hy = |out: &'static str, extra: &[&'static str]| {
+        hybrid_sweep(("hybrid.toml", "z2p_ploughing.csv"), out, extra)
     };
     for args in [
         hy("a", &["--shard", "1/2"]),
@@ -1817,17 +1805,7 @@ fn non_physical_tire_sets_are_refused_with_field_and_value() {
             "-1",
         ),
     ] {
-        match Config::from_toml_str(toml, "c.toml").unwrap().validate() {
-            Err(Error::Config {
-                field: f,
-                value: v,
-                reason,
-                ..
-            }) => {
-                assert_eq!((f.as_str(), v.as_str()), (field, value), "{toml}: {reason}");
-            }
-            other => panic!("{toml}: {other:?}"),
-        }
+        config_refused(toml, field, value, "");
     }
     let e = Config::from_toml_str("[sim.tire.magic_formula]\nb = 40.0\n", "c.toml")
         .unwrap()
@@ -1918,22 +1896,6 @@ fn bad_objectives_are_refused_before_simulating() {
 }
 
 // ---------- issue 26: nothing absurd gets through ----------
-
-/// The config's value of `field` is refused with `value` and a reason holding `why`.
-fn config_refused(toml: &str, field: &str, value: &str, why: &str) {
-    match Config::from_toml_str(toml, "c.toml").and_then(|c| c.validate()) {
-        Err(Error::Config {
-            field: f,
-            value: v,
-            reason,
-            ..
-        }) => {
-            assert_eq!((f.as_str(), v.as_str()), (field, value), "{toml}: {reason}");
-            assert!(reason.contains(why), "{toml}: '{reason}' lacks '{why}'");
-        }
-        other => panic!("{toml}: {other:?}"),
-    }
-}
 
 #[test]
 fn implausible_hybrid_sizes_are_refused_naming_field_value_and_range() {
@@ -2401,17 +2363,24 @@ fn maps_dir(dir: &Path, engine: bool) -> std::path::PathBuf {
     to
 }
 
-/// A sweep of the hybrid paper's four designs at dt = 0.1 s (a second).
-fn hybrid_sweep<'a>(out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+/// The committed hybrid config and its cycle.
+const HYBRID: (&str, &str) = (
+    concat!(env!("CARGO_MANIFEST_DIR"), "/cycles/hybrid/config.toml"),
+    concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/cycles/hybrid/z2p_ploughing.csv"
+    ),
+);
+
+/// A sweep of the hybrid paper's four designs (`files`: config and cycle)
+/// at dt = 0.1 s (a second).
+fn hybrid_sweep<'a>(files: (&'a str, &'a str), out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
     let mut v = vec![
         "sweep",
         "--config",
-        concat!(env!("CARGO_MANIFEST_DIR"), "/cycles/hybrid/config.toml"),
+        files.0,
         "--cycles",
-        concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/cycles/hybrid/z2p_ploughing.csv"
-        ),
+        files.1,
         "--dt",
         "0.1",
         "--backend",
@@ -2429,8 +2398,9 @@ fn merge_and_resume_refuse_another_engine_map_naming_it() {
     let dir = scratch("engine-map");
     let other = maps_dir(&dir, true);
     let (a, b) = (dir.join("a"), dir.join("b"));
-    ok(&hybrid_sweep(s(&a), &["--shard", "1/2"]));
+    ok(&hybrid_sweep(HYBRID, s(&a), &["--shard", "1/2"]));
     ok(&hybrid_sweep(
+        HYBRID,
         s(&b),
         &["--shard", "2/2", "--maps", s(&other)],
     ));
@@ -2445,7 +2415,7 @@ fn merge_and_resume_refuse_another_engine_map_naming_it() {
     assert!(!dir.join("m").exists());
     // a hybrid run killed after its first chunk, resumed with the other map
     let out = dir.join("r");
-    let first = hybrid_sweep(s(&out), &["--checkpoint-every", "1"]);
+    let first = hybrid_sweep(HYBRID, s(&out), &["--checkpoint-every", "1"]);
     let o = cmd(&first)
         .env("TRACTOR_SWEEP_FAULT", "chunk-1")
         .output()
@@ -2471,7 +2441,7 @@ fn a_maps_folder_without_an_engine_map_is_recorded() {
     let dir = scratch("no-engine-map");
     let maps = maps_dir(&dir, false);
     let out = dir.join("out");
-    let o = ok(&hybrid_sweep(s(&out), &["--maps", s(&maps)]));
+    let o = ok(&hybrid_sweep(HYBRID, s(&out), &["--maps", s(&maps)]));
     let line = format!(
         "engine map (hybrid designs): built-in maps/diesel_157kw (the --maps folder {} has no \
          diesel_157kw.csv)",
@@ -2650,22 +2620,6 @@ fn the_run_estimate_counts_what_the_run_will_do() {
         ],
     );
     untouched(&out);
-    // and a run below says how long it could take
-    let (code, err, _) = cli(
-        &dir,
-        &[
-            "sweep",
-            "--config",
-            "c.toml",
-            "--backend",
-            "cpu",
-            "--out",
-            "one",
-        ],
-        &[],
-    );
-    assert_eq!(code, 0, "{err}");
-    names(&err, &["if every lane ran to its time limit"]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
