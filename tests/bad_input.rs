@@ -2103,7 +2103,7 @@ fn readme_range_tables_are_the_code_table() {
 #[cfg(unix)]
 #[test]
 fn hostile_arguments_never_panic() {
-    use std::ffi::{OsStr, OsString};
+    use std::ffi::OsString;
     use std::os::unix::ffi::OsStringExt;
     let dir = scratch("hostile");
     std::fs::write(
@@ -2146,6 +2146,13 @@ fn hostile_arguments_never_panic() {
         .concat(),
         [&["sweep"], &tiny[..], &cpu, &["--maps", "H", "--out", "o"]].concat(),
         [&["sweep"], &tiny[..], &cpu, &["--shard", "H", "--out", "o"]].concat(),
+        [
+            &["sweep"],
+            &tiny[..],
+            &cpu,
+            &["--shard", "1/2", "--out", "H{k}"],
+        ]
+        .concat(),
         vec!["merge", "H", "--out", "m"],
         vec!["merge", "o", "--out", "H"],
         [
@@ -2170,14 +2177,16 @@ fn hostile_arguments_never_panic() {
     let t0 = std::time::Instant::now();
     for t in &templates {
         for h in &hostile {
-            let args: Vec<&OsStr> = t
+            // "H" stands for the hostile argument, "H{k}" for it with a suffix
+            let args: Vec<OsString> = t
                 .iter()
-                .map(|a| {
-                    if *a == "H" {
-                        h.as_os_str()
-                    } else {
-                        OsStr::new(a)
+                .map(|a| match a.strip_prefix('H') {
+                    Some(rest) => {
+                        let mut x = h.clone();
+                        x.push(rest);
+                        x
                     }
+                    None => OsString::from(a),
                 })
                 .collect();
             let out = std::process::Command::new(EXE)

@@ -151,9 +151,14 @@ fn shard_out(out: &Path, shard: Option<Shard>) -> Result<PathBuf> {
     }
     let Some(s) = shard else {
         bail!(
-            "--out: value '{text}': {{k}} and {{n}} stand for the shard index and count;              give --shard or --shard-from-env"
+            "--out: value '{text}': {{k}} and {{n}} stand for the shard index and count; \
+             give --shard or --shard-from-env"
         );
     };
+    if out.to_str().is_none() {
+        // the lossy text would name another folder than the one given
+        bail!("--out: value '{text}': a name that is not UTF-8 cannot hold {{k}} and {{n}}");
+    }
     Ok(PathBuf::from(
         text.replace("{k}", &s.index.to_string())
             .replace("{n}", &s.count.to_string()),
