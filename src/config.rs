@@ -631,6 +631,14 @@ fn validate_hybrid_ranges(c: &Check, h: &HybridParams) -> Result<()> {
     ] {
         c.q(q, &format!("hybrid.{field}"), value)?;
     }
+    // 0: the map's base speed
+    if h.motor_base_speed_rpm != 0.0 {
+        c.q(
+            Q::MotorBaseSpeed,
+            "hybrid.motor_base_speed_rpm",
+            h.motor_base_speed_rpm,
+        )?;
+    }
     Ok(())
 }
 

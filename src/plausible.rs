@@ -75,6 +75,7 @@ pub enum Q {
     SpeedFactor,
     DraftCOverA,
     HybridMotorPower,
+    MotorBaseSpeed,
     EnginePower,
     GeneratorPower,
     PackEnergy,
@@ -224,7 +225,7 @@ pub const SIDECAR: &str = "sidecar";
 
 /// The ranges; README.md and cycles/README.md render this table (tests compare them).
 #[rustfmt::skip]
-pub const RANGES: [Range; 89] = [
+pub const RANGES: [Range; 90] = [
     // a cycle's sidecar
     closed(Q::Width, "sidecar `width_m`", 0.3, 60.0, "m",
         "a one-row hoe ≈ 0.3 m to the widest sprayer booms ≈ 50 m; a width in cm or mm is far above"),
@@ -355,6 +356,8 @@ pub const RANGES: [Range; 89] = [
         "ASABE D497: C/A is 0–0.1 for tillage tools"),
     closed(Q::HybridMotorPower, "space.hybrid_motor_kw.min_kw, max_kw; hybrid.motor_kw", 1.0, 2000.0, "kW",
         "a hybrid's traction motor, up to 4 × the largest tractor's engine"),
+    closed(Q::MotorBaseSpeed, "hybrid.motor_base_speed_rpm (0: the map's)", 100.0, 20_000.0, "rpm",
+        "traction motors reach their base speed at 1000–6000 rpm (the hybrid paper's 3500)"),
     closed(Q::EnginePower, "space.engine_kw.min_kw, max_kw; hybrid.engine.power_kw", 10.0, 1000.0, "kW",
         "tractor engines give 20–500 kW; below 10 kW none drives a tractor"),
     closed(Q::GeneratorPower, "space.generator_kw.min_kw, max_kw; hybrid.generator.power_kw", 1.0, 2000.0, "kW",

@@ -1593,13 +1593,15 @@ fn run_refusal_examples() -> Vec<(&'static str, String, String)> {
         }
         let (code, err, _) = cli(&dir, args, env);
         assert_ne!(code, 0, "{class}: accepted");
-        // the error and the lines after it (a list of differences), on one line
+        // the error and the lines after it up to a blank one (a list of
+        // differences), on one line
         let at = err
             .find("error: ")
             .unwrap_or_else(|| panic!("{class}: {err}"));
         let msg = err[at + 7..]
             .lines()
             .map(str::trim)
+            .take_while(|l| !l.is_empty())
             .collect::<Vec<_>>()
             .join(" ");
         let env: String = env.iter().map(|(k, v)| format!("{k}={v} ")).collect();

@@ -51,6 +51,10 @@ pub struct CycleMeta {
     /// [`super::limits::LIMITS`]).
     #[serde(default)]
     pub limits: BTreeMap<String, f64>,
+    /// How an importer made the cycle (`cycles from-can`, `from-tum`):
+    /// informational, nothing reads it.
+    #[serde(default)]
+    pub import: Option<toml::Table>,
 }
 
 /// One 10 Hz sample; fields as the columns of [`COLUMNS`].
@@ -418,6 +422,10 @@ pub fn meta_to_toml(meta: &CycleMeta) -> String {
         for (k, v) in &meta.limits {
             writeln!(out, "{k} = {v:?}").unwrap();
         }
+    }
+    if let Some(t) = &meta.import {
+        out.push_str("\n[import]\n");
+        out.push_str(&toml::to_string(t).expect("a TOML table serializes"));
     }
     out
 }
