@@ -22,6 +22,7 @@ pub mod outset;
 pub mod paper;
 pub mod params;
 pub mod pareto;
+pub mod plausible;
 pub mod plot;
 pub mod pso;
 pub mod report;
@@ -31,5 +32,6 @@ pub mod shard;
 pub mod space;
 pub mod study;
 pub mod sweep;
+pub mod tomlerr;
 
 pub use error::{Error, Result};

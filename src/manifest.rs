@@ -23,6 +23,7 @@ pub const COMMIT: &str = env!("TRACTOR_SWEEP_COMMIT");
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Manifest {
     /// "sweep", "shard" or "merge".
     pub kind: String,
@@ -38,6 +39,7 @@ pub struct Manifest {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Program {
     pub name: String,
     pub version: String,
@@ -51,13 +53,17 @@ impl Program {
             name: "tractor-sweep".into(),
             version: VERSION.into(),
             commit: COMMIT.into(),
-            command_line: std::env::args().collect(),
+            // args_os: `std::env::args` panics on an argument that is not UTF-8
+            command_line: std::env::args_os()
+                .map(|a| a.to_string_lossy().into_owned())
+                .collect(),
         }
     }
 }
 
 /// What the results depend on; equal for every shard of one sweep.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct InputsId {
     /// SHA-256 of `config.toml` in this folder: the effective configuration.
     pub config_sha256: String,
@@ -67,11 +73,16 @@ pub struct InputsId {
     /// Candidates of the whole design space (not only this shard's).
     pub candidates: usize,
     pub cycles: Vec<CycleId>,
-    /// SHA-256 of each map file (csv, full-load csv, sidecar).
+    /// SHA-256 of each map file (csv, full-load csv, sidecar), the engine
+    /// map's included.
     pub maps: BTreeMap<String, String>,
+    /// Where the engine map came from: the `--maps` folder's file, or the
+    /// built-in one (also when a `--maps` folder has none).
+    pub engine_map: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct CycleId {
     pub name: String,
     pub time_share: f64,
@@ -88,6 +99,7 @@ pub struct CycleId {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RunInfo {
     /// "cpu" or "gpu".
     pub backend: String,
@@ -106,6 +118,7 @@ pub struct RunInfo {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ShardInfo {
     /// 1-based.
     pub index: usize,
@@ -116,6 +129,7 @@ pub struct ShardInfo {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MergedShard {
     pub index: usize,
     pub count: usize,
@@ -128,6 +142,7 @@ pub struct MergedShard {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct FileInfo {
     pub name: String,
     /// Data rows (lines after the header) of a CSV; lines of other files.
@@ -167,12 +182,13 @@ impl Manifest {
         let p = dir.join(FILE_NAME);
         let text = std::fs::read_to_string(&p).map_err(|e| Error::io(&p, e))?;
         toml::from_str(&text).map_err(|e| {
+            let t = crate::tomlerr::TomlError::new(&text, &e);
             Error::input(
                 &p,
-                0,
-                "(file)",
-                "",
-                format!("not a manifest of this program: {}", e.message().trim()),
+                t.line,
+                t.path,
+                t.text,
+                format!("not a manifest of this program version: {}", t.message),
             )
         })
     }
@@ -268,12 +284,11 @@ pub fn inputs_differences(a: &InputsId, b: &InputsId) -> Vec<String> {
             );
         }
     }
-    for (k, v) in &a.maps {
-        cmp(
-            &format!("map {k}"),
-            short(v),
-            b.maps.get(k).map(|s| short(s)).unwrap_or("missing".into()),
-        );
+    let hash =
+        |m: &BTreeMap<String, String>, k: &str| m.get(k).map_or("missing".into(), |s| short(s));
+    let names: std::collections::BTreeSet<&String> = a.maps.keys().chain(b.maps.keys()).collect();
+    for k in names {
+        cmp(&format!("map {k}"), hash(&a.maps, k), hash(&b.maps, k));
     }
     d
 }
@@ -316,33 +331,7 @@ pub fn inputs_id(inputs: &Inputs, src: &Sources) -> Result<InputsId> {
             source,
         });
     }
-    let mut maps = BTreeMap::new();
-    for t in [crate::maps::MachineType::Psm, crate::maps::MachineType::Im] {
-        for stem in crate::maps::map_names(t) {
-            let files = [
-                format!("{stem}.csv"),
-                format!("{stem}_fullload.csv"),
-                format!("{stem}.toml"),
-            ];
-            let texts: Vec<Vec<u8>> = match &src.maps {
-                Some(dir) => files
-                    .iter()
-                    .map(|f| {
-                        let p = dir.join(f);
-                        std::fs::read(&p).map_err(|e| Error::io(&p, e))
-                    })
-                    .collect::<Result<_>>()?,
-                None => {
-                    let (a, b, c) =
-                        crate::maps::embedded_sources(&stem).expect("every map name is embedded");
-                    vec![a.into(), b.into(), c.into()]
-                }
-            };
-            for (f, t) in files.iter().zip(texts) {
-                maps.insert(f.clone(), sha256_hex(&t));
-            }
-        }
-    }
+    let (maps, engine_map) = maps_id(src.maps.as_deref())?;
     Ok(InputsId {
         config_sha256: sha256_hex(config_text.as_bytes()),
         space_sha256: sha256_hex(space_text.as_bytes()),
@@ -350,7 +339,54 @@ pub fn inputs_id(inputs: &Inputs, src: &Sources) -> Result<InputsId> {
         candidates: inputs.candidates.len(),
         cycles,
         maps,
+        engine_map,
     })
+}
+
+/// SHA-256 of every map file a run reads, by file name, and where the
+/// engine map came from.
+fn maps_id(dir: Option<&Path>) -> Result<(BTreeMap<String, String>, String)> {
+    let read = |p: &Path| std::fs::read(p).map_err(|e| Error::io(p, e));
+    let mut maps = BTreeMap::new();
+    for t in [crate::maps::MachineType::Psm, crate::maps::MachineType::Im] {
+        for stem in crate::maps::map_names(t) {
+            let (a, b, c) =
+                crate::maps::embedded_sources(&stem).expect("every map name is embedded");
+            for (f, embedded) in [
+                (format!("{stem}.csv"), a),
+                (format!("{stem}_fullload.csv"), b),
+                (format!("{stem}.toml"), c),
+            ] {
+                let bytes = match dir {
+                    Some(d) => read(&d.join(&f))?,
+                    None => embedded.as_bytes().to_vec(),
+                };
+                maps.insert(f, sha256_hex(&bytes));
+            }
+        }
+    }
+    let name = crate::maps::engine::ENGINE_MAP_NAME;
+    let file = dir.and_then(crate::maps::engine_map_file);
+    let (csv, fl, meta) = crate::maps::engine::EMBEDDED_ENGINE;
+    let texts: [Vec<u8>; 3] = match &file {
+        Some(p) => {
+            let (fl, meta) = crate::maps::format::companion_paths(p);
+            [read(p)?, read(&fl)?, read(&meta)?]
+        }
+        None => [csv.into(), fl.into(), meta.into()],
+    };
+    for (suffix, bytes) in [".csv", "_fullload.csv", ".toml"].iter().zip(texts) {
+        maps.insert(format!("{name}{suffix}"), sha256_hex(&bytes));
+    }
+    let source = match (&file, dir) {
+        (Some(p), _) => p.display().to_string(),
+        (None, Some(d)) => format!(
+            "built-in maps/{name} (the --maps folder {} has no {name}.csv)",
+            d.display()
+        ),
+        (None, None) => format!("built-in maps/{name}"),
+    };
+    Ok((maps, source))
 }
 
 /// SHA-256 over a demand's name and every number of it (f64 bits, little endian).

@@ -15,7 +15,9 @@
 //! `.tractor-sweep/checkpoint/` holds a running sweep's finished chunks for
 //! `--resume`; it is not part of the set and goes when the new set comes.
 //! Files in the target that are not sweep outputs are carried into the new
-//! set unchanged; a sub-folder that is not ours is refused up front.
+//! set unchanged; a sub-folder that is not ours is refused up front, and so is
+//! a folder of files without an output set of ours (its manifest) unless
+//! `--force`.
 
 use crate::error::{Error, Result};
 use std::ffi::OsString;
@@ -69,8 +71,10 @@ impl OutSet {
     /// working directory or above it, no foreign sub-folders), takes the lock,
     /// recovers from an interrupted switch, removes stale staging and
     /// temporary files, and checks that the file system has room for about
-    /// `estimate_bytes` twice over (the new set beside the old).
-    pub fn open(target: &Path, estimate_bytes: u64) -> Result<OutSet> {
+    /// `estimate_bytes` twice over (the new set beside the old). A folder
+    /// holding files but no output set of this program (its manifest) is
+    /// refused unless `force`: its README.md or config.toml would be replaced.
+    pub fn open(target: &Path, estimate_bytes: u64, force: bool) -> Result<OutSet> {
         let name = target
             .file_name()
             .filter(|n| *n != "." && *n != "..")
@@ -139,6 +143,9 @@ impl OutSet {
                 ));
             }
         }
+        if set.target.is_dir() && !force {
+            refuse_foreign_files(&set.target)?;
+        }
         // The lock proved the parent writable; probe the folder itself
         // (nothing is created in it until the run writes its checkpoint).
         if set.target.is_dir() {
@@ -149,20 +156,7 @@ impl OutSet {
                 .and_then(|_| std::fs::remove_file(&probe))
                 .map_err(|e| Error::output(&set.target, format!("is not writable: {e}")))?;
         }
-        if let Some(free) = free_bytes(&set.parent) {
-            let need = estimate_bytes.saturating_mul(2);
-            if free < need {
-                return Err(Error::output(
-                    &set.target,
-                    format!(
-                        "about {:.1} MB are needed (the new results beside the old, estimated), \
-                         {:.1} MB are free on its file system",
-                        need as f64 / 1e6,
-                        free as f64 / 1e6
-                    ),
-                ));
-            }
-        }
+        check_room(&set.parent, &set.target, estimate_bytes)?;
         Ok(set)
     }
 
@@ -321,6 +315,61 @@ fn foreign_dirs(dir: &Path) -> Result<Vec<String>> {
     Ok(out)
 }
 
+/// Whether `dir` holds an output set of this program: a manifest.toml whose
+/// `[program] name` is ours (read loosely, so an older version's counts).
+pub fn holds_output_set(dir: &Path) -> bool {
+    std::fs::read_to_string(dir.join(crate::manifest::FILE_NAME))
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+        .and_then(|t| {
+            t.get("program")?
+                .get("name")?
+                .as_str()
+                .map(|n| n == "tractor-sweep")
+        })
+        .unwrap_or(false)
+}
+
+/// Refuses a folder with files of its own and no output set of this program
+/// (the switch would replace its README.md, config.toml, sweep.csv); the
+/// work folder and temporary files of an interrupted run do not count.
+fn refuse_foreign_files(dir: &Path) -> Result<()> {
+    if holds_output_set(dir) {
+        return Ok(());
+    }
+    let mut names: Vec<String> = read_dir(dir)?
+        .iter()
+        .map(|e| e.file_name())
+        .filter(|n| n != WORK_DIR && !is_tmp(n))
+        .map(|n| n.to_string_lossy().into_owned())
+        .collect();
+    if names.is_empty() {
+        return Ok(());
+    }
+    names.sort();
+    let replaced: Vec<&str> = OUTPUT_NAMES
+        .iter()
+        .copied()
+        .filter(|n| names.iter().any(|m| m == n))
+        .collect();
+    let shown = names.len().min(5);
+    Err(Error::output(
+        dir,
+        format!(
+            "holds files ({}{}) but no output set of tractor-sweep (no manifest.toml of this \
+             program); the run would replace {}: give a new or empty folder, or --force to \
+             write into it (files that are not sweep outputs are kept)",
+            names[..shown].join(", "),
+            if names.len() > shown { ", …" } else { "" },
+            if replaced.is_empty() {
+                "nothing but would write its outputs among them".to_string()
+            } else {
+                replaced.join(", ")
+            }
+        ),
+    ))
+}
+
 fn remove_dir(p: &Path) -> Result<()> {
     match std::fs::remove_dir_all(p) {
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(Error::io(p, e)),
@@ -365,6 +414,27 @@ fn exchange(a: &Path, b: &Path) -> std::io::Result<()> {
         let _ = (a, b);
         Err(std::io::Error::other("no atomic exchange on this system"))
     }
+}
+
+/// Room on the file system of `parent` for about `estimate_bytes` twice over
+/// (the new set beside the old).
+fn check_room(parent: &Path, target: &Path, estimate_bytes: u64) -> Result<()> {
+    let Some(free) = free_bytes(parent) else {
+        return Ok(());
+    };
+    let need = estimate_bytes.saturating_mul(2);
+    if free < need {
+        return Err(Error::output(
+            target,
+            format!(
+                "about {:.1} MB are needed (the new results beside the old, estimated), \
+                 {:.1} MB are free on its file system",
+                need as f64 / 1e6,
+                free as f64 / 1e6
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Bytes free to an unprivileged user on the file system of `p`

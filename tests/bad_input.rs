@@ -4,6 +4,8 @@
 //! value, limit); the limits table and the refusal table of cycles/README.md
 //! are the code's; a sidecar can relax a limit, and says so.
 
+mod common;
+
 use std::path::Path;
 use tractor_sweep::config::Config;
 use tractor_sweep::cycle::limits::limits_markdown_table;
@@ -146,6 +148,22 @@ fn input_at(msg: &str, file: &str, row: usize, column: &str, value: &str) {
 }
 
 // ---------- the committed cycles pass ----------
+
+/// The config's value of `field` is refused with `value` and a reason holding `why`.
+fn config_refused(toml: &str, field: &str, value: &str, why: &str) {
+    match Config::from_toml_str(toml, "c.toml").and_then(|c| c.validate()) {
+        Err(Error::Config {
+            field: f,
+            value: v,
+            reason,
+            ..
+        }) => {
+            assert_eq!((f.as_str(), v.as_str()), (field, value), "{toml}: {reason}");
+            assert!(reason.contains(why), "{toml}: '{reason}' lacks '{why}'");
+        }
+        other => panic!("{toml}: {other:?}"),
+    }
+}
 
 #[test]
 fn committed_cycles_pass_every_limit() {
@@ -725,13 +743,7 @@ fn config_numbers_out_of_their_documented_range_are_refused() {
             "1e300",
         ),
     ] {
-        let e = Config::from_toml_str(toml, "c.toml").unwrap().validate();
-        match e {
-            Err(Error::Config {
-                field: f, value: v, ..
-            }) => assert_eq!((f.as_str(), v.as_str()), (field, value), "{toml}"),
-            other => panic!("{toml}: {other:?}"),
-        }
+        config_refused(toml, field, value, "");
     }
 }
 
@@ -790,6 +802,13 @@ fn default_toml_ranges_are_the_ones_enforced() {
         "tractor.mass_front_kg",
         "tractor.mass_rear_kg",
         "sim.max_stall_s",
+        // v_shift_kmh ≤ v_max_kmh
+        "tractor.v_max_kmh",
+        // ≥ min: at its lower bound below the default min
+        "space.ai_rear_kw.max_kw",
+        "space.ai_front_kw.max_kw",
+        "space.central_kw.max_kw",
+        "space.wheel_kw.max_kw",
         // ≤ max: at its upper bound above the default max
         "space.ai_rear_kw.min_kw",
         "space.ai_front_kw.min_kw",
@@ -808,7 +827,14 @@ fn default_toml_ranges_are_the_ones_enforced() {
         "hybrid.battery.cell_capacity_ah",
         "hybrid.battery.pack_voltage_v",
         "hybrid.battery.discharge_power_kw",
+        "hybrid.battery.pack_energy_kwh",
+        "hybrid.generator.power_kw",
         "hybrid.cvt.ratio_min",
+        // the supervisor's powers: p_d_opt ≤ the engine, p_b_max ≤ the charge limit
+        "hybrid.engine.power_kw",
+        "hybrid.battery.charge_power_kw",
+        // gear_2_ratio ≤ gear_1_ratio
+        "hybrid.amt.gear_1_ratio",
     ];
     for section in ["space", "gpu"] {
         assert!(
@@ -1156,20 +1182,25 @@ fn cli(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> (i32, String, String)
     )
 }
 
+/// The manifest that marks a folder as an output set of this program.
+const EARLIER_MANIFEST: &str = "kind = \"sweep\"\n[program]\nname = \"tractor-sweep\"\n";
+
 /// An output folder holding one earlier result, to see that a refusal leaves it alone.
 fn earlier_results(dir: &Path) -> std::path::PathBuf {
     let out = dir.join("out");
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("sweep.csv"), "earlier\n").unwrap();
+    std::fs::write(out.join("manifest.toml"), EARLIER_MANIFEST).unwrap();
     out
 }
 
 fn untouched(out: &Path) {
-    let names: Vec<_> = std::fs::read_dir(out)
+    let mut names: Vec<_> = std::fs::read_dir(out)
         .unwrap()
         .map(|e| e.unwrap().file_name().into_string().unwrap())
         .collect();
-    assert_eq!(names, ["sweep.csv"], "{}", out.display());
+    names.sort();
+    assert_eq!(names, ["manifest.toml", "sweep.csv"], "{}", out.display());
     assert_eq!(
         std::fs::read_to_string(out.join("sweep.csv")).unwrap(),
         "earlier\n"
@@ -1187,7 +1218,7 @@ const SPACE_CASES: &[(&str, &str, &str, &str)] = &[
         "[space.ai_rear_kw]\nmax_kw = 1e300\n",
         "space.ai_rear_kw.max_kw",
         "1e300",
-        "must be in (0, 1000] kW",
+        "must be in [1, 1000] kW",
     ),
     (
         "[space]\nai_rear_kw = { step_kw = 1e-300 }\n",
@@ -1211,7 +1242,7 @@ const SPACE_CASES: &[(&str, &str, &str, &str)] = &[
         "[space.wheel_kw]\nmin_kw = nan\n",
         "space.wheel_kw.min_kw",
         "NaN",
-        "must be in (0, 1000] kW",
+        "must be in [1, 1000] kW",
     ),
     // 1001 rear × 701 front powers × (1 + 21 gear steps): 15.4 million
     (
@@ -1233,18 +1264,7 @@ const SPACE_CASES: &[(&str, &str, &str, &str)] = &[
 fn a_design_space_too_large_is_refused_before_anything_is_enumerated() {
     let t0 = std::time::Instant::now();
     for &(toml, field, value, why) in SPACE_CASES {
-        match Config::from_toml_str(toml, "c.toml").unwrap().validate() {
-            Err(Error::Config {
-                field: f,
-                value: v,
-                reason,
-                ..
-            }) => {
-                assert_eq!((f.as_str(), v.as_str()), (field, value), "{toml}");
-                assert!(reason.contains(why), "{toml}: {reason}");
-            }
-            other => panic!("{toml}: {other:?}"),
-        }
+        config_refused(toml, field, value, why);
     }
     // counted, not enumerated: 15 million candidates would take seconds and GBs
     assert!(t0.elapsed().as_secs_f64() < 1.0, "{:?}", t0.elapsed());
@@ -1339,6 +1359,9 @@ fn a_run_above_the_documented_size_needs_allow_large() {
             "estimate: ",
             " lane-steps, about ",
             " on cpu (f64 reference",
+            // how long it could take (issue 26)
+            "; up to ",
+            " if every lane ran to its time limit",
         ],
     );
     assert!(dir.join("one/sweep.csv").exists());
@@ -1589,11 +1612,17 @@ fn run_refusal_examples() -> Vec<(&'static str, String, String)> {
         }
         let (code, err, _) = cli(&dir, args, env);
         assert_ne!(code, 0, "{class}: accepted");
-        let msg = err
+        // the error and the lines after it up to a blank one (a list of
+        // differences), on one line
+        let at = err
+            .find("error: ")
+            .unwrap_or_else(|| panic!("{class}: {err}"));
+        let msg = err[at + 7..]
             .lines()
-            .find_map(|l| l.strip_prefix("error: "))
-            .unwrap_or_else(|| panic!("{class}: {err}"))
-            .to_string();
+            .map(str::trim)
+            .take_while(|l| !l.is_empty())
+            .collect::<Vec<_>>()
+            .join(" ");
         let env: String = env.iter().map(|(k, v)| format!("{k}={v} ")).collect();
         rows.push((class, format!("{env}tractor-sweep {}", args.join(" ")), msg));
     };
@@ -1649,6 +1678,104 @@ fn run_refusal_examples() -> Vec<(&'static str, String, String)> {
             &[("WGPU_BACKEND", "metal")],
         );
     }
+    // issue 26
+    let hybrid = |range: &str| format!("[space]\ntopologies = [\"series_amt\"]\n{range}\n");
+    run(
+        "hybrid size out of range",
+        Some(&hybrid(
+            "engine_kw = { min_kw = -157.0, max_kw = 157.0, step_kw = 157.0 }",
+        )),
+        &sweep,
+        &[],
+    );
+    run(
+        "hybrid range with a NaN",
+        Some(&hybrid(
+            "generator_kw = { min_kw = nan, max_kw = 141.0, step_kw = 10.0 }",
+        )),
+        &sweep,
+        &[],
+    );
+    run(
+        "speed factor out of range",
+        Some("[space]\nspeed_factors = [1e-9]\n"),
+        &sweep,
+        &[],
+    );
+    run(
+        "design implausible as a whole",
+        Some(
+            "[space]\ntopologies = [\"four_wheel_individual\"]\n\
+             wheel_kw = { min_kw = 500.0, max_kw = 1000.0, step_kw = 500.0 }\n",
+        ),
+        &sweep,
+        &[],
+    );
+    run(
+        "unknown key, with the nearest names",
+        Some("[sim.tire.cycles]\ntillage = { model = \"magic_formula\", sett = \"hard\" }\n"),
+        &sweep,
+        &[],
+    );
+    run(
+        "key naming no cycle",
+        Some("[space.draft_c_over_a]\ntilage = 0.1\n"),
+        &sweep,
+        &[],
+    );
+    run(
+        "lanes at their time limits",
+        Some("[space]\nspeed_factors = [0.1]\n[sim]\ntime_limit_factor = 100\n"),
+        &[
+            "sweep",
+            "--config",
+            "my.toml",
+            "--dt",
+            "0.005",
+            "--threads",
+            "2",
+        ],
+        &[],
+    );
+    std::fs::create_dir_all(dir.join("mine")).unwrap();
+    for f in ["README.md", "config.toml", "notes.txt"] {
+        std::fs::write(dir.join("mine").join(f), "mine\n").unwrap();
+    }
+    run(
+        "--out holds the user's files",
+        Some(ONE_CANDIDATE),
+        &["sweep", "--config", "my.toml", "--out", "mine"],
+        &[],
+    );
+    // hybrid shards and a checkpoint with another engine map
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("cycles/hybrid");
+    for f in ["config.toml", "z2p_ploughing.csv", "z2p_ploughing.toml"] {
+        std::fs::copy(root.join(f), dir.join(f.replace("config", "hybrid"))).unwrap();
+    }
+    maps_dir(&dir, true);
+    let hy = |out: &'static str, extra: &[&'static str]| {
+        hybrid_sweep(("hybrid.toml", "z2p_ploughing.csv"), out, extra)
+    };
+    for args in [
+        hy("a", &["--shard", "1/2"]),
+        hy("b", &["--shard", "2/2", "--maps", "maps-other-engine"]),
+    ] {
+        assert_eq!(cli(&dir, &args, &[]).0, 0, "{args:?}");
+    }
+    run(
+        "merge of shards with another engine map",
+        None,
+        &["merge", "a", "b", "--out", "merged"],
+        &[],
+    );
+    let first = hy("r", &["--checkpoint-every", "1"]);
+    assert_ne!(
+        cli(&dir, &first, &[("TRACTOR_SWEEP_FAULT", "chunk-1")]).0,
+        0
+    );
+    let mut resume = first.clone();
+    resume.extend(["--resume", "--maps", "maps-other-engine"]);
+    run("resume with another engine map", None, &resume, &[]);
     std::fs::remove_dir_all(&dir).unwrap();
     rows
 }
@@ -1699,17 +1826,7 @@ fn non_physical_tire_sets_are_refused_with_field_and_value() {
             "-1",
         ),
     ] {
-        match Config::from_toml_str(toml, "c.toml").unwrap().validate() {
-            Err(Error::Config {
-                field: f,
-                value: v,
-                reason,
-                ..
-            }) => {
-                assert_eq!((f.as_str(), v.as_str()), (field, value), "{toml}: {reason}");
-            }
-            other => panic!("{toml}: {other:?}"),
-        }
+        config_refused(toml, field, value, "");
     }
     let e = Config::from_toml_str("[sim.tire.magic_formula]\nb = 40.0\n", "c.toml")
         .unwrap()
@@ -1797,4 +1914,812 @@ fn bad_objectives_are_refused_before_simulating() {
         assert!(!err.contains("simulation"), "ran before refusing: {err}");
         untouched(&out);
     }
+}
+
+// ---------- issue 26: nothing absurd gets through ----------
+
+#[test]
+fn implausible_hybrid_sizes_are_refused_naming_field_value_and_range() {
+    let sized = |range: &str| format!("[space]\ntopologies = [\"series_amt\"]\n{range}\n");
+    let engine = "must be in [10, 1000] kW (tractor engines";
+    for (toml, field, value, why) in [
+        // the −157 kW engine that ran as a feasible design of 264 − 157 kW
+        (
+            sized("engine_kw = { min_kw = -157.0, max_kw = 157.0, step_kw = 157.0 }"),
+            "space.engine_kw.min_kw",
+            "-157",
+            engine,
+        ),
+        (
+            sized("engine_kw = { min_kw = 157.0, max_kw = 1e9, step_kw = 1e8 }"),
+            "space.engine_kw.max_kw",
+            "1000000000",
+            engine,
+        ),
+        (
+            sized("engine_kw = { min_kw = 0.0, max_kw = 0.0, step_kw = 1.0 }"),
+            "space.engine_kw.min_kw",
+            "0",
+            engine,
+        ),
+        (
+            sized("battery_kwh = { min = 15.0, max = 1e12, step = 5.0 }"),
+            "space.battery_kwh.max",
+            "1000000000000",
+            "must be in [1, 2000] kWh",
+        ),
+        // NaN, a zero step and min > max were "more than 2^64 candidates"
+        (
+            sized("generator_kw = { min_kw = nan, max_kw = 141.0, step_kw = 10.0 }"),
+            "space.generator_kw.min_kw",
+            "NaN",
+            "must be in [1, 2000] kW",
+        ),
+        (
+            sized("hybrid_motor_kw = { min_kw = 200.0, max_kw = 264.0, step_kw = 0.0 }"),
+            "space.hybrid_motor_kw.step_kw",
+            "0",
+            "must be in (0, 1000] kW",
+        ),
+        (
+            sized("engine_kw = { min_kw = 200.0, max_kw = 100.0, step_kw = 10.0 }"),
+            "space.engine_kw.max_kw",
+            "100",
+            "must be ≥ min_kw (200)",
+        ),
+        (
+            "[hybrid.engine]\npower_kw = -157.0\n".into(),
+            "hybrid.engine.power_kw",
+            "-157",
+            engine,
+        ),
+        (
+            "[hybrid.battery]\npack_energy_kwh = 1e12\n".into(),
+            "hybrid.battery.pack_energy_kwh",
+            "1000000000000",
+            "must be in [1, 2000] kWh",
+        ),
+    ] {
+        config_refused(&toml, field, value, why);
+    }
+}
+
+#[test]
+fn implausible_config_numbers_are_refused_naming_field_value_and_range() {
+    for (toml, field, value, why) in [
+        (
+            "[space]\nspeed_factors = [1e-9]\n",
+            "space.speed_factors",
+            "1e-9",
+            "must be in [0.1, 3] (a tenth",
+        ),
+        (
+            "[tractor.rear_tire]\nwidth_m = 1e-300\n",
+            "tractor.rear_tire.width_m",
+            "1e-300",
+            "must be in [0.1, 1.5] m",
+        ),
+        (
+            "[tractor]\nwheelbase_m = 1e-9\n",
+            "tractor.wheelbase_m",
+            "1e-9",
+            "must be in [0.5, 6] m",
+        ),
+        (
+            "[tractor]\neta_diff = 0.0001\n",
+            "tractor.eta_diff",
+            "0.0001",
+            "must be in [0.5, 1] (one gear stage",
+        ),
+        (
+            "[sim.tire.lugre]\nsigma0_per_m = 1e-9\n",
+            "sim.tire.lugre.sigma0_per_m",
+            "1e-9",
+            "must be in [1, 1000] 1/m",
+        ),
+        (
+            "[sim.slip_control]\ndown_per_s = 1e9\n",
+            "sim.slip_control.down_per_s",
+            "1000000000",
+            "must be in (0, 100] 1/s",
+        ),
+        // each motor plausible, the design not: 4 × 1000 kW on 6.38 t
+        (
+            "[space]\ntopologies = [\"four_wheel_individual\"]\n\
+             wheel_kw = { min_kw = 500.0, max_kw = 1000.0, step_kw = 500.0 }\n",
+            "space",
+            "627 kW/t",
+            "the strongest design has 4000 kW installed on a tractor of 6380 kg",
+        ),
+    ] {
+        config_refused(toml, field, value, why);
+    }
+    // every committed config passes
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for f in [
+        "cycles/4wid/config.toml",
+        "cycles/hybrid/config.toml",
+        "cycles/studies/energy_vs_capacity.toml",
+        "benches/families.toml",
+        "benches/fine.toml",
+    ] {
+        Config::from_file(&root.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+    }
+}
+
+#[test]
+fn implausible_sidecar_numbers_are_refused_on_their_line() {
+    let (t, toml) = Table::reference("seed_drill");
+    let line = |key: &str| toml.lines().position(|l| l.starts_with(key)).unwrap() + 1;
+    for (key, from, to, why) in [
+        // kWh/ha was 6e302
+        (
+            "width_m",
+            "width_m = 3.0",
+            "width_m = 1e-300",
+            "must be in [0.3, 60] m",
+        ),
+        // the preprocessing invented 48 kW of PTO power
+        (
+            "cone_index_kpa",
+            "cone_index_kpa = 450.0",
+            "cone_index_kpa = 1e-6",
+            "must be in [50, 10000] kPa",
+        ),
+    ] {
+        let side = toml.replace(from, to);
+        assert_ne!(side, toml);
+        let msg = refused(run_cycle(&t.text(), &side));
+        let value = to.split(" = ").nth(1).unwrap();
+        names(
+            &msg,
+            &[
+                "my_field.toml",
+                &format!("row {},", line(key)),
+                &format!("'{key}'"),
+                &format!("'{value}'"),
+                why,
+            ],
+        );
+    }
+    let side = format!("{STEADY_TOML}trailer_mass_kg = 1e9\n");
+    let msg = refused(run_cycle(&steady(200, 0.1, 5.0), &side));
+    names(
+        &msg,
+        &["'trailer_mass_kg'", "'1000000000'", "[100, 60000] kg"],
+    );
+    // derived: 60 kW for 200 s over 0.3 m × 16.7 m is 6600 kWh/ha
+    let side = format!("{STEADY_TOML}width_m = 0.3\n");
+    let msg = refused(run_cycle(&steady(2001, 0.1, 0.3), &side));
+    names(
+        &msg,
+        &[
+            "my_field.toml",
+            "row 4,",
+            "'width_m'",
+            "kWh/ha: the energy per hectare must be in [0, 5000] kWh/ha",
+        ],
+    );
+}
+
+#[test]
+fn readme_range_tables_are_the_code_table() {
+    use tractor_sweep::plausible::ranges_markdown_table;
+    const MAIN_README: &str = include_str!("../README.md");
+    for (doc, text, sidecar) in [
+        ("README.md", MAIN_README, false),
+        ("cycles/README.md", README, true),
+    ] {
+        let table = ranges_markdown_table(sidecar);
+        assert!(
+            text.contains(&table),
+            "{doc} lacks the plausibility table; it should read:\n{table}"
+        );
+    }
+}
+
+/// Every subcommand with hostile arguments in each path or name slot (a
+/// byte that is not UTF-8, empty, missing, a folder, "-") ends with an error
+/// or a result, never a panic (exit 101) nor a signal.
+#[cfg(unix)]
+#[test]
+fn hostile_arguments_never_panic() {
+    use std::ffi::OsString;
+    use std::os::unix::ffi::OsStringExt;
+    let dir = scratch("hostile");
+    std::fs::write(
+        dir.join("tiny.toml"),
+        format!("{ONE_CANDIDATE}[sim]\ndt_s = 0.1\n"),
+    )
+    .unwrap();
+    let log = Path::new(env!("CARGO_MANIFEST_DIR")).join("cycles/examples/seed_drill.candump.log");
+    let log = log.to_str().unwrap();
+    let folder = dir.join("a-folder");
+    std::fs::create_dir_all(&folder).unwrap();
+    let hostile: Vec<OsString> = vec![
+        OsString::from_vec(b"bad\xff".to_vec()),
+        "".into(),
+        "/nonexistent/x".into(),
+        folder.clone().into(),
+        "-".into(),
+    ];
+    let cpu = ["--backend", "cpu"];
+    let tiny = ["--config", "tiny.toml"];
+    let templates: Vec<Vec<&str>> = vec![
+        vec!["cycles", "info", "H"],
+        vec!["cycles", "from-can", "H", "--out", "can"],
+        vec!["cycles", "from-can", log, "--out", "H"],
+        vec!["cycles", "from-can", log, "--out", "can", "--dbc", "H"],
+        vec!["cycles", "from-can", log, "--out", "can", "--name", "H"],
+        vec!["maps", "info", "--dir", "H"],
+        vec!["maps", "engine", "--dir", "H"],
+        vec!["maps", "plot", "H"],
+        vec!["maps", "plot", "psm_motor", "--out", "H"],
+        vec!["space", "--config", "H"],
+        [&["sweep"], &tiny[..], &cpu, &["--out", "H"]].concat(),
+        [&["sweep"], &cpu[..], &["--config", "H", "--out", "o"]].concat(),
+        [
+            &["sweep"],
+            &tiny[..],
+            &cpu,
+            &["--cycles", "H", "--out", "o"],
+        ]
+        .concat(),
+        [&["sweep"], &tiny[..], &cpu, &["--maps", "H", "--out", "o"]].concat(),
+        [&["sweep"], &tiny[..], &cpu, &["--shard", "H", "--out", "o"]].concat(),
+        [
+            &["sweep"],
+            &tiny[..],
+            &cpu,
+            &["--shard", "1/2", "--out", "H{k}"],
+        ]
+        .concat(),
+        vec!["merge", "H", "--out", "m"],
+        vec!["merge", "o", "--out", "H"],
+        [
+            &["simulate"],
+            &tiny[..],
+            &["--id", "0", "--cycle", "tillage", "--trace", "H"],
+        ]
+        .concat(),
+        [
+            &["simulate"],
+            &tiny[..],
+            &["--id", "0", "--cycle", "H", "--trace", "t.csv"],
+        ]
+        .concat(),
+        [&["bench"], &cpu[..], &["--config", "H"]].concat(),
+        vec!["check", "--config", "H"],
+        vec!["converge", "--config", "H"],
+        vec!["optimize", "--config", "H"],
+        vec!["paper", "--config", "H"],
+        vec!["scenario", "4wid", "--write-cycles", "H"],
+    ];
+    let t0 = std::time::Instant::now();
+    for t in &templates {
+        for h in &hostile {
+            // "H" stands for the hostile argument, "H{k}" for it with a suffix
+            let args: Vec<OsString> = t
+                .iter()
+                .map(|a| match a.strip_prefix('H') {
+                    Some(rest) => {
+                        let mut x = h.clone();
+                        x.push(rest);
+                        x
+                    }
+                    None => OsString::from(a),
+                })
+                .collect();
+            let out = std::process::Command::new(EXE)
+                .current_dir(&dir)
+                .args(&args)
+                .env_remove("WGPU_BACKEND")
+                .output()
+                .unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(
+                out.status.code().is_some_and(|c| c != 101),
+                "{args:?}: {:?}\n{err}",
+                out.status
+            );
+        }
+    }
+    // a sweep into a folder and over a cycle whose names are not UTF-8
+    // finishes (it panicked after the whole simulation, exit 101)
+    let ref_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("cycles");
+    let stem = OsString::from_vec(b"till\xffage".to_vec());
+    for ext in ["csv", "toml"] {
+        let mut name = stem.clone();
+        name.push(format!(".{ext}"));
+        std::fs::copy(ref_dir.join(format!("tillage.{ext}")), dir.join(name)).unwrap();
+    }
+    let mut csv = stem.clone();
+    csv.push(".csv");
+    let out_dir = OsString::from_vec(b"out\xff".to_vec());
+    let out = std::process::Command::new(EXE)
+        .current_dir(&dir)
+        .args([
+            "sweep",
+            "--config",
+            "tiny.toml",
+            "--backend",
+            "cpu",
+            "--cycles",
+        ])
+        .arg(&csv)
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let manifest = std::fs::read_to_string(dir.join(&out_dir).join("manifest.toml")).unwrap();
+    assert!(manifest.contains("till\u{fffd}age.csv"), "{manifest}");
+    assert!(t0.elapsed().as_secs() < 120, "{:?}", t0.elapsed());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Unknown keys at every level of every TOML the program reads are refused
+/// with the key's dotted path and the nearest known names: a typo inside
+/// `[sim.tire.cycles]` or `[space.draft_c_over_a]` no longer drops silently.
+#[test]
+fn unknown_keys_are_refused_at_every_level_with_the_nearest_names() {
+    for (toml, field, why) in [
+        (
+            "[sim.tire.cycles]\ntillage = { model = \"magic_formula\", sett = \"hard\" }\n",
+            "sim.tire.cycles.tillage.sett",
+            "line 2: unknown field `sett`, expected `model` or `set`; did you mean `set`?",
+        ),
+        (
+            "[sim.tire.cycles.tillage]\nmodel = \"lugre\"\nsett = \"hard\"\n",
+            "sim.tire.cycles.tillage.sett",
+            "line 3: unknown field `sett`",
+        ),
+        (
+            "[space]\nai_rear_kw = { min_kw = 50.0, max = 100.0 }\n",
+            "space.ai_rear_kw.max",
+            "did you mean `max_kw`?",
+        ),
+        (
+            "[tractor.front_tyre]\nwidth_m = 0.6\n",
+            "tractor.front_tyre",
+            "did you mean `front_tire`?",
+        ),
+        (
+            "[hybrid.battery]\nsoc_mn = 0.2\n",
+            "hybrid.battery.soc_mn",
+            "did you mean `soc_min`?",
+        ),
+    ] {
+        match Config::from_toml_str(toml, "c.toml") {
+            Err(Error::Config {
+                field: f, reason, ..
+            }) => {
+                assert_eq!(f, field, "{toml}");
+                assert!(reason.contains(why), "{toml}: {reason}");
+            }
+            other => panic!("{toml}: {other:?}"),
+        }
+    }
+    // keys that name a cycle: checked against the run's cycles
+    let dir = scratch("cycle-keys");
+    for (toml, field) in [
+        (
+            "[space.draft_c_over_a]\ntilage = 0.1\n",
+            "space.draft_c_over_a.tilage",
+        ),
+        (
+            "[sim.tire.cycles]\nmowng = \"lugre\"\n",
+            "sim.tire.cycles.mowng",
+        ),
+    ] {
+        let cfg = dir.join("c.toml");
+        std::fs::write(&cfg, toml).unwrap();
+        let err = tractor_sweep::sweep::Inputs::load(&tractor_sweep::sweep::Sources {
+            config: Some(cfg),
+            ..Default::default()
+        })
+        .err()
+        .expect("refused")
+        .to_string();
+        names(
+            &err,
+            &[&format!("'{field}'"), "no cycle of that name; did you mean"],
+        );
+    }
+    // the default tillage entry may stay when no tillage cycle is run
+    let (t, side) = Table::reference("mowing");
+    std::fs::write(dir.join("mowing.csv"), t.text()).unwrap();
+    std::fs::write(dir.join("mowing.toml"), side).unwrap();
+    assert!(
+        tractor_sweep::sweep::Inputs::load(&tractor_sweep::sweep::Sources {
+            cycles: vec![dir.join("mowing.csv")],
+            ..Default::default()
+        })
+        .is_ok()
+    );
+    // a map's and a sidecar's metadata
+    let meta = MAP_META.replace("reference_power_kw", "reference_power_kW");
+    let e = load_map_from_str(&map_csv(|_, l| l), MAP_FULLLOAD, &meta, Path::new("m.csv"))
+        .unwrap_err()
+        .to_string();
+    names(
+        &e,
+        &[
+            "m.toml",
+            "reference_power_kW",
+            "did you mean `reference_power_kw`?",
+        ],
+    );
+    let (t, toml) = Table::reference("mowing");
+    let typo = toml.replacen("cone_index_kpa", "cone_index_kPa", 1);
+    names(
+        &refused(run_cycle(&t.text(), &typo)),
+        &[
+            "my_field.toml",
+            "cone_index_kPa",
+            "did you mean `cone_index_kpa`?",
+        ],
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+// ---------- issue 26: every input identified; merge and resume refuse what differs ----------
+
+/// The committed maps copied into `dir`, the engine map's sidecar changed
+/// (another engine map) or left out (`engine` false).
+fn maps_dir(dir: &Path, engine: bool) -> std::path::PathBuf {
+    let to = dir.join(if engine {
+        "maps-other-engine"
+    } else {
+        "maps-no-engine"
+    });
+    std::fs::create_dir_all(&to).unwrap();
+    let from = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps");
+    for e in std::fs::read_dir(&from).unwrap() {
+        let name = e.unwrap().file_name().into_string().unwrap();
+        let is_engine = name.starts_with("diesel_157kw");
+        if (name.ends_with(".csv") || name.ends_with(".toml")) && (engine || !is_engine) {
+            let mut text = std::fs::read_to_string(from.join(&name)).unwrap();
+            if is_engine && name.ends_with(".toml") {
+                text = text.replacen("generator = \"", "generator = \"re-measured: ", 1);
+            }
+            std::fs::write(to.join(&name), text).unwrap();
+        }
+    }
+    to
+}
+
+/// The committed hybrid config and its cycle.
+const HYBRID: (&str, &str) = (
+    concat!(env!("CARGO_MANIFEST_DIR"), "/cycles/hybrid/config.toml"),
+    concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/cycles/hybrid/z2p_ploughing.csv"
+    ),
+);
+
+/// A sweep of the hybrid paper's four designs (`files`: config and cycle)
+/// at dt = 0.1 s (a second).
+fn hybrid_sweep<'a>(files: (&'a str, &'a str), out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut v = vec![
+        "sweep",
+        "--config",
+        files.0,
+        "--cycles",
+        files.1,
+        "--dt",
+        "0.1",
+        "--backend",
+        "cpu",
+        "--out",
+        out,
+    ];
+    v.extend_from_slice(extra);
+    v
+}
+
+#[test]
+fn merge_and_resume_refuse_another_engine_map_naming_it() {
+    use common::cli::{cmd, fails, ok, s};
+    let dir = scratch("engine-map");
+    let other = maps_dir(&dir, true);
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    ok(&hybrid_sweep(HYBRID, s(&a), &["--shard", "1/2"]));
+    ok(&hybrid_sweep(
+        HYBRID,
+        s(&b),
+        &["--shard", "2/2", "--maps", s(&other)],
+    ));
+    let err = fails(&["merge", s(&a), s(&b), "--out", s(&dir.join("m"))]);
+    names(
+        &err,
+        &[
+            "the shards are not of one sweep; nothing was written",
+            "map diesel_157kw.toml: ",
+        ],
+    );
+    assert!(!dir.join("m").exists());
+    // a hybrid run killed after its first chunk, resumed with the other map
+    let out = dir.join("r");
+    let first = hybrid_sweep(HYBRID, s(&out), &["--checkpoint-every", "1"]);
+    let o = cmd(&first)
+        .env("TRACTOR_SWEEP_FAULT", "chunk-1")
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let mut resume = first.clone();
+    resume.extend(["--resume", "--maps", s(&other)]);
+    let err = fails(&resume);
+    names(
+        &err,
+        &[
+            "--resume: the checkpoint in",
+            "is from a different run; nothing was changed",
+            "map diesel_157kw.toml: ",
+        ],
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_maps_folder_without_an_engine_map_is_recorded() {
+    use common::cli::{ok, s};
+    let dir = scratch("no-engine-map");
+    let maps = maps_dir(&dir, false);
+    let out = dir.join("out");
+    let o = ok(&hybrid_sweep(HYBRID, s(&out), &["--maps", s(&maps)]));
+    let line = format!(
+        "engine map (hybrid designs): built-in maps/diesel_157kw (the --maps folder {} has no \
+         diesel_157kw.csv)",
+        maps.display()
+    );
+    names(&String::from_utf8_lossy(&o.stdout), &[&line]);
+    names(&String::from_utf8_lossy(&o.stderr), &[&line]);
+    let m = tractor_sweep::manifest::Manifest::read(&out).unwrap();
+    assert!(
+        m.inputs
+            .engine_map
+            .starts_with("built-in maps/diesel_157kw (the --maps"),
+        "{}",
+        m.inputs.engine_map
+    );
+    // its hash is the built-in map's
+    let sha =
+        tractor_sweep::hash::sha256_hex(tractor_sweep::maps::engine::EMBEDDED_ENGINE.2.as_bytes());
+    assert_eq!(m.inputs.maps["diesel_157kw.toml"], sha);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The tiny sweep's arguments (12 candidates, chunks of 2).
+fn tiny_sweep<'a>(config: &'a str, out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut v = vec![
+        "sweep",
+        "--config",
+        config,
+        "--backend",
+        "cpu",
+        "--checkpoint-every",
+        "2",
+        "--out",
+        out,
+    ];
+    v.extend_from_slice(extra);
+    v
+}
+
+#[test]
+fn a_changed_or_foreign_checkpoint_chunk_is_run_again_never_used() {
+    use common::cli::{cmd, ok, results, s, scratch, tiny_config};
+    use std::os::unix::process::ExitStatusExt;
+    let dir = scratch("bad-chunks");
+    let config = tiny_config(&dir, "");
+    let cfg = s(&config);
+    let whole = dir.join("whole");
+    ok(&tiny_sweep(cfg, s(&whole), &[]));
+    let want = results(&whole);
+    let killed = |out: &Path, after: &str, extra: &[&str]| {
+        let o = cmd(&tiny_sweep(cfg, s(out), extra))
+            .env("TRACTOR_SWEEP_FAULT", format!("chunk-{after}"))
+            .output()
+            .unwrap();
+        assert_eq!(o.status.signal(), Some(9));
+        out.join(".tractor-sweep/checkpoint")
+    };
+    // a chunk edited to hold NaN
+    let out = dir.join("nan");
+    let chunk = killed(&out, "2", &[]).join("chunk-000000.csv");
+    let text = std::fs::read_to_string(&chunk).unwrap();
+    let row: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
+    let edited = text.replacen(
+        &row[..4].join(","),
+        &format!("{},NaN,{}", row[..2].join(","), row[3]),
+        1,
+    );
+    assert_ne!(edited, text);
+    std::fs::write(&chunk, edited).unwrap();
+    let o = ok(&tiny_sweep(cfg, s(&out), &["--resume"]));
+    let err = String::from_utf8_lossy(&o.stderr);
+    names(
+        &err,
+        &[
+            "chunk-000000.csv: its hash does not verify",
+            "its candidates are run again",
+            "1 of 6 chunks finished earlier are taken from the checkpoint",
+        ],
+    );
+    assert_eq!(results(&out), want);
+    // a chunk of a LuGre run copied into a Brixius run's checkpoint
+    let lugre = killed(&dir.join("lugre"), "2", &["--tire-model", "lugre"]);
+    let out = dir.join("brixius");
+    let brixius = killed(&out, "1", &[]);
+    std::fs::copy(
+        lugre.join("chunk-000001.csv"),
+        brixius.join("chunk-000001.csv"),
+    )
+    .unwrap();
+    let o = ok(&tiny_sweep(cfg, s(&out), &["--resume"]));
+    names(
+        &String::from_utf8_lossy(&o.stderr),
+        &[
+            "chunk-000001.csv: its hash does not verify",
+            "copied from another run",
+            "1 of 6 chunks finished earlier",
+        ],
+    );
+    assert_eq!(results(&out), want);
+}
+
+/// The run estimate counts what the run will do: the speed factors' slower
+/// cycles, the time limits, the cost of hybrid steps and iterative tire
+/// models; a run whose lanes could run for days at their time limits is
+/// refused before it starts (`speed_factors = [1e-9]` ran for days on an
+/// estimate of seconds).
+#[test]
+fn the_run_estimate_counts_what_the_run_will_do() {
+    use tractor_sweep::params::TireModelKind;
+    use tractor_sweep::sweep::run::{LUGRE_STEP_COST, SERIES_HYBRID_STEP_COST};
+    use tractor_sweep::sweep::{Inputs, Sources};
+    let dir = scratch("estimate");
+    let size = |toml: &str, tire: Option<TireModelKind>| {
+        let cfg = dir.join("c.toml");
+        std::fs::write(&cfg, toml).unwrap();
+        let inputs = Inputs::load(&Sources {
+            config: Some(cfg),
+            tire_model: tire,
+            ..Default::default()
+        })
+        .unwrap();
+        let prepared = inputs.prepare_speed_factors();
+        let job = inputs.job(&inputs.candidates, &prepared);
+        job.run_size(&(0..job.n_lanes()).collect::<Vec<_>>())
+    };
+    let base = size(ONE_CANDIDATE, None);
+    assert_eq!(base.work, base.lane_steps);
+    // every lane may run to 3 × its recorded duration
+    assert!((2.5..4.0).contains(&(base.bound / base.work)), "{base:?}");
+    let slow = size(&format!("{ONE_CANDIDATE}speed_factors = [0.5]\n"), None);
+    assert!(
+        (1.9..2.2).contains(&(slow.lane_steps / base.lane_steps)),
+        "{slow:?}"
+    );
+    assert!((1.9..2.2).contains(&(slow.bound / base.bound)), "{slow:?}");
+    let lugre = size(ONE_CANDIDATE, Some(TireModelKind::Lugre));
+    assert_eq!(lugre.lane_steps, base.lane_steps);
+    let near = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b;
+    assert!(
+        near(lugre.work, LUGRE_STEP_COST * base.lane_steps),
+        "{lugre:?}"
+    );
+    let series = size("[space]\ntopologies = [\"series_amt\"]\n", None);
+    assert!(
+        near(series.work, SERIES_HYBRID_STEP_COST * series.lane_steps),
+        "{series:?}"
+    );
+    // up to the time limits: 76 120 slow lanes × 100 × their duration
+    std::fs::write(
+        dir.join("slow.toml"),
+        "[space]\nspeed_factors = [0.1]\n[sim]\ntime_limit_factor = 100\n",
+    )
+    .unwrap();
+    let out = earlier_results(&dir);
+    let (code, err, _) = cli(
+        &dir,
+        &[
+            "sweep",
+            "--config",
+            "slow.toml",
+            "--dt",
+            "0.005",
+            "--out",
+            "out",
+        ],
+        &[],
+    );
+    assert_eq!(code, 1, "{err}");
+    names(
+        &err,
+        &[
+            "sweep: lane-steps up to the time limits: value '1.",
+            "runs until its time limit",
+            "above the limit of 1e12",
+            "--allow-large",
+        ],
+    );
+    untouched(&out);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `--out` refuses a folder of the user's own files (no manifest of this
+/// program) before simulating, unless `--force`; a folder holding an earlier
+/// output set, or only an interrupted run's checkpoint, is written as before.
+#[test]
+fn out_refuses_a_folder_of_the_user_s_files_unless_forced() {
+    let dir = scratch("user-folder");
+    std::fs::write(dir.join("one.toml"), ONE_CANDIDATE).unwrap();
+    let mine = dir.join("mine");
+    std::fs::create_dir_all(&mine).unwrap();
+    let own = [
+        ("README.md", "my notes\n"),
+        ("config.toml", "# mine\n"),
+        ("sweep.csv", "a,b\n"),
+    ];
+    for (name, text) in own {
+        std::fs::write(mine.join(name), text).unwrap();
+    }
+    let sweep = |out: &str, extra: &[&str]| {
+        let mut args = vec![
+            "sweep",
+            "--config",
+            "one.toml",
+            "--backend",
+            "cpu",
+            "--out",
+            out,
+        ];
+        args.extend_from_slice(extra);
+        cli(&dir, &args, &[])
+    };
+    let (code, err, _) = sweep("mine", &[]);
+    assert_eq!(code, 1, "{err}");
+    names(
+        &err,
+        &[
+            "mine: holds files (README.md, config.toml, sweep.csv) but no output set of tractor-sweep",
+            "the run would replace sweep.csv, README.md, config.toml",
+            "--force",
+        ],
+    );
+    assert!(
+        !err.contains("simulated"),
+        "refused only after simulating: {err}"
+    );
+    for (name, text) in own {
+        assert_eq!(std::fs::read_to_string(mine.join(name)).unwrap(), text);
+    }
+    // merge refuses it too
+    let (code, err, _) = cli(&dir, &["merge", "mine", "--out", "mine"], &[]);
+    assert_ne!(code, 0, "{err}");
+    // --force writes into it; files that are not outputs stay
+    std::fs::write(mine.join("notes.txt"), "keep\n").unwrap();
+    let (code, err, _) = sweep("mine", &["--force"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(std::fs::read_to_string(mine.join("README.md")).unwrap() != "my notes\n");
+    assert_eq!(
+        std::fs::read_to_string(mine.join("notes.txt")).unwrap(),
+        "keep\n"
+    );
+    // now it holds an output set: written again without --force
+    let (code, err, _) = sweep("mine", &[]);
+    assert_eq!(code, 0, "{err}");
+    // an empty folder, and one holding only a checkpoint folder
+    std::fs::create_dir_all(dir.join("empty")).unwrap();
+    assert_eq!(sweep("empty", &[]).0, 0);
+    std::fs::create_dir_all(dir.join("killed/.tractor-sweep/checkpoint")).unwrap();
+    let (code, err, _) = sweep("killed", &["--resume"]);
+    assert_eq!(code, 0, "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
 }

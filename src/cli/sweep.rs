@@ -8,7 +8,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use tractor_sweep::checkpoint::{Checkpoint, CheckpointId};
+use tractor_sweep::checkpoint::{chunk_key, Checkpoint, CheckpointId};
 use tractor_sweep::gpu::BackendChoice;
 use tractor_sweep::lanes::LaneRow;
 use tractor_sweep::manifest::{
@@ -146,6 +146,10 @@ pub struct SweepArgs {
     /// (`sweep::run::LARGE_RUN_LANE_STEPS`, 1e11: hours of work).
     #[arg(long)]
     pub allow_large: bool,
+    /// Write into an `--out` folder that holds files but no earlier output
+    /// set of this program (its README.md, config.toml, … are replaced).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// The shard the flags ask for (the whole space without shard flags).
@@ -170,9 +174,14 @@ fn shard_out(out: &Path, shard: Option<Shard>) -> Result<PathBuf> {
     }
     let Some(s) = shard else {
         bail!(
-            "--out: value '{text}': {{k}} and {{n}} stand for the shard index and count;              give --shard or --shard-from-env"
+            "--out: value '{text}': {{k}} and {{n}} stand for the shard index and count; \
+             give --shard or --shard-from-env"
         );
     };
+    if out.to_str().is_none() {
+        // the lossy text would name another folder than the one given
+        bail!("--out: value '{text}': a name that is not UTF-8 cannot hold {{k}} and {{n}}");
+    }
     Ok(PathBuf::from(
         text.replace("{k}", &s.index.to_string())
             .replace("{n}", &s.count.to_string()),
@@ -233,16 +242,23 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
     let job = inputs.job(&cands, &prepared);
     let n_cycles = job.cycles.len();
     let all_lanes: Vec<usize> = (0..job.n_lanes()).collect();
-    super::estimate::guard("sweep", job.estimated_lane_steps(&all_lanes), a.allow_large)?;
+    super::estimate::guard("sweep", job.run_size(&all_lanes), a.allow_large)?;
     let set = OutSet::open(
         &a.out,
         estimate_bytes(cands.len(), n_cycles, shard.is_some()),
+        a.force,
     )
     .context("checking the output folder before simulating")?;
     for n in &set.notices {
         eprintln!("{n}");
     }
     let inputs_id = tractor_sweep::manifest::inputs_id(&inputs, &src)?;
+    // the built-in engine map under a --maps folder without one is said, not silent
+    let engine_line =
+        hybrids.then(|| format!("engine map (hybrid designs): {}", inputs_id.engine_map));
+    if let Some(l) = &engine_line {
+        eprintln!("{l}");
+    }
     let lanes: Vec<usize> = (0..job.n_lanes()).collect();
     eprintln!(
         "{}{} candidates × {} cycles = {} lanes, about {:.2e} lane-steps at dt = {} s; PTO: {} {:.1} kW",
@@ -327,7 +343,7 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
     if let Some(n) = &sel.notice {
         eprintln!("{n}");
     }
-    super::estimate::print(job.estimated_lane_steps(&all_lanes), &sel);
+    super::estimate::print(job.run_size(&all_lanes), &sel);
     let mut backend = sel.backend;
     id.backend = backend_key(&backend);
     if id.chunk_candidates == 0 {
@@ -364,7 +380,11 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
                     id.backend
                 );
             }
-            done = checkpoint.load_chunks(&keys)?;
+            let notices;
+            (done, notices) = checkpoint.load_chunks(&keys, &chunk_key(old))?;
+            for n in notices {
+                eprintln!("{n}");
+            }
             eprintln!(
                 "--resume: {} of {n_chunks} chunks finished earlier are taken from the checkpoint",
                 done.len()
@@ -372,6 +392,7 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
         }
         None => checkpoint.start(&id)?,
     }
+    let key = chunk_key(resume_from.as_ref().unwrap_or(&id));
     let resumed_lanes: usize = done.values().map(|r| r.len()).sum();
 
     let description = backend.describe();
@@ -424,7 +445,7 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
                 }
             })
             .collect();
-        checkpoint.write_chunk(k, &rows)?;
+        checkpoint.write_chunk(k, &rows, &key)?;
         done.insert(k, rows);
         written += 1;
         tractor_sweep::outset::fault(&format!("chunk-{written}"));
@@ -508,29 +529,7 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
         .with_context(|| format!("switching the new results into {}", a.out.display()))?;
 
     match &table {
-        Some(table) => {
-            println!(
-                "{}",
-                tractor_sweep::report::summary(table, job.sim.battery_kwh)
-            );
-            if let Some(l) = tractor_sweep::report::near_threshold_line(table, job.sim.dt_s) {
-                println!("{l}");
-            }
-            println!("backend: {description}; dt = {} s", job.sim.dt_s);
-            println!(
-                "PTO drive (every lane): {} {:.1} kW, sized for the largest PTO demand over the cycles; mean efficiency {:.1} %",
-                prepared.pto_machine,
-                prepared.pto_rated_kw,
-                100.0 * prepared.pto_mean_efficiency
-            );
-            for l in &inputs.relaxed_limits {
-                println!("limit relaxed in a cycle's sidecar: {l}");
-            }
-            println!(
-                "wrote {}/sweep.csv, pareto.csv, best.csv, pareto.svg, efficiency.svg, report.html, README.md, manifest.toml, config.toml",
-                a.out.display()
-            );
-        }
+        Some(table) => print_summary(table, &job, &description, &prepared, &inputs, &a.out),
         None => println!(
             "shard {}: {} candidates × {n_cycles} cycles; wrote {}/lanes.csv, manifest.toml, \
              config.toml (combine the shards with `tractor-sweep merge`)",
@@ -538,6 +537,9 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
             cands.len(),
             a.out.display()
         ),
+    }
+    if let Some(l) = &engine_line {
+        println!("{l}");
     }
     eprintln!(
         "simulation {wall:.1} s, tables and files {:.2} s (ranking {ranked_s:.2} s, \
@@ -552,6 +554,39 @@ pub fn sweep(mut a: SweepArgs) -> Result<()> {
         )),
         None => Ok(()),
     }
+}
+
+/// The run's summary after a whole sweep: the ranking, the backend, the PTO
+/// drive, the limits the sidecars relaxed and the files written.
+fn print_summary(
+    table: &tractor_sweep::report::Table,
+    job: &SweepJob,
+    description: &str,
+    prepared: &tractor_sweep::sweep::Prepared,
+    inputs: &Inputs,
+    out: &Path,
+) {
+    println!(
+        "{}",
+        tractor_sweep::report::summary(table, job.sim.battery_kwh)
+    );
+    if let Some(l) = tractor_sweep::report::near_threshold_line(table, job.sim.dt_s) {
+        println!("{l}");
+    }
+    println!("backend: {description}; dt = {} s", job.sim.dt_s);
+    println!(
+        "PTO drive (every lane): {} {:.1} kW, sized for the largest PTO demand over the cycles; mean efficiency {:.1} %",
+        prepared.pto_machine,
+        prepared.pto_rated_kw,
+        100.0 * prepared.pto_mean_efficiency
+    );
+    for l in &inputs.relaxed_limits {
+        println!("limit relaxed in a cycle's sidecar: {l}");
+    }
+    println!(
+        "wrote {}/sweep.csv, pareto.csv, best.csv, pareto.svg, efficiency.svg, report.html, README.md, manifest.toml, config.toml",
+        out.display()
+    );
 }
 
 /// Candidates per checkpoint chunk: 1/32 of the run, but enough lanes per
@@ -1162,7 +1197,7 @@ fn bench_by_family(
         let cands = spread_candidates(&all, a.candidates);
         let job = inputs.job(&cands, prepared);
         let lanes: Vec<usize> = (0..job.n_lanes()).collect();
-        super::estimate::guard("bench", job.estimated_lane_steps(&lanes), a.allow_large)?;
+        super::estimate::guard("bench", job.run_size(&lanes), a.allow_large)?;
         let c = cpu.then(|| tractor_sweep::gpu::time_cpu(&job, &lanes).0);
         let g = match &ctx {
             Some(ctx) => Some(tractor_sweep::gpu::time_gpu(ctx, &job, &lanes)?.0),
@@ -1221,7 +1256,7 @@ pub fn bench(a: BenchArgs) -> Result<()> {
         job.sim.dt_s,
         rayon::current_num_threads()
     );
-    super::estimate::guard("bench", job.estimated_lane_steps(&lanes), a.allow_large)?;
+    super::estimate::guard("bench", job.run_size(&lanes), a.allow_large)?;
     let mut rates = Vec::new();
     if a.backend == BenchBackend::Auto {
         let sel = select(

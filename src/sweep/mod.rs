@@ -47,6 +47,37 @@ impl SweepJob<'_> {
         lanes.iter().map(|&l| per_cycle[self.lane(l).1]).sum()
     }
 
+    /// What the lanes will do, as the size guard and the time estimate count
+    /// it: steps following the target speeds (each speed factor's cycle
+    /// scaled), capped at the lane's time limit, weighted by the cost of its
+    /// step (hybrids, iterative tire models), and the same if every lane ran
+    /// to its time limit.
+    pub fn run_size(&self, lanes: &[usize]) -> run::RunSize {
+        let per_cycle: Vec<(f64, f64, f64)> = self
+            .cycles
+            .iter()
+            .enumerate()
+            .map(|(y, c)| {
+                let limit = c.time_limit_s / self.sim.dt_s;
+                (
+                    self.estimated_steps(y).min(limit),
+                    limit,
+                    run::tire_step_cost(&c.tire),
+                )
+            })
+            .collect();
+        let mut size = run::RunSize::default();
+        for &l in lanes {
+            let (ci, yi) = self.lane(l);
+            let (steps, limit, tire) = per_cycle[yi];
+            let cost = run::topology_step_cost(self.candidates[ci].topology) + tire - 1.0;
+            size.lane_steps += steps;
+            size.work += steps * cost;
+            size.bound += limit * cost;
+        }
+        size
+    }
+
     /// Runs one lane on the CPU.
     pub fn run_lane_cpu(&self, l: usize) -> LaneMetrics {
         let (ci, yi) = self.lane(l);
@@ -134,20 +165,7 @@ impl Inputs {
                 .collect::<crate::Result<Vec<_>>>()?
         };
         crate::cycle::validate_mix(&demands)?;
-        for name in config.sim.tire.cycles.keys() {
-            if !demands.iter().any(|d| &d.name == name) {
-                let names: Vec<&str> = demands.iter().map(|d| d.name.as_str()).collect();
-                return Err(crate::Error::Config {
-                    source_name: src
-                        .config
-                        .as_ref()
-                        .map_or("config".into(), |p| p.display().to_string()),
-                    field: format!("sim.tire.cycles.{name}"),
-                    value: name.clone(),
-                    reason: format!("no cycle of that name (cycles: {})", names.join(", ")),
-                });
-            }
-        }
+        check_cycle_keys(src, &config, &demands)?;
         let lib = match &src.maps {
             Some(d) => Library::load_dir(d)?,
             None => Library::embedded()?,
@@ -245,6 +263,54 @@ impl Inputs {
             .map(crate::report::CycleInfo::from_demand)
             .collect()
     }
+}
+
+/// Keys of `[sim.tire.cycles]` and `[space.draft_c_over_a]` name a cycle of
+/// the run (a misspelt one would silently leave its cycle on the defaults);
+/// the default draft entry may stay when its operation is not run.
+fn check_cycle_keys(
+    src: &Sources,
+    config: &crate::config::Config,
+    demands: &[crate::cycle::Demand],
+) -> crate::Result<()> {
+    let names: Vec<String> = demands.iter().map(|d| d.name.clone()).collect();
+    let default_draft = crate::space::SpaceConfig::default().draft_c_over_a;
+    let tire = config
+        .sim
+        .tire
+        .cycles
+        .keys()
+        .map(|k| ("sim.tire.cycles", k));
+    let draft = config
+        .space
+        .draft_c_over_a
+        .iter()
+        .filter(|(k, v)| default_draft.get(*k) != Some(v))
+        .map(|(k, _)| ("space.draft_c_over_a", k));
+    for (table, name) in tire.chain(draft) {
+        if names.contains(name) {
+            continue;
+        }
+        let near = crate::tomlerr::nearest(name, &names);
+        let hint = if near.is_empty() {
+            String::new()
+        } else {
+            format!("did you mean `{}`? ", near.join("` or `"))
+        };
+        return Err(crate::Error::Config {
+            source_name: src
+                .config
+                .as_ref()
+                .map_or("config".into(), |p| p.display().to_string()),
+            field: format!("{table}.{name}"),
+            value: name.clone(),
+            reason: format!(
+                "no cycle of that name; {hint}(cycles: {})",
+                names.join(", ")
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// Cycles prepared with the chosen PTO drive.
