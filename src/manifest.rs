@@ -137,10 +137,25 @@ pub struct FileInfo {
 }
 
 impl FileInfo {
+    /// Streamed through a small buffer: one pass hashes and counts lines,
+    /// without holding a large CSV in memory.
     pub fn of(dir: &Path, name: &str) -> Result<FileInfo> {
+        use std::io::Read as _;
         let p = dir.join(name);
-        let bytes = std::fs::read(&p).map_err(|e| Error::io(&p, e))?;
-        let lines = bytes.iter().filter(|&&b| b == b'\n').count();
+        let mut file = std::fs::File::open(&p).map_err(|e| Error::io(&p, e))?;
+        let mut buf = vec![0u8; 1 << 18];
+        let (mut hash, mut bytes, mut lines) = (Sha256::new(), 0u64, 0usize);
+        loop {
+            let n = match file.read(&mut buf) {
+                Ok(0) => break,
+                Ok(n) => n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                Err(e) => return Err(Error::io(&p, e)),
+            };
+            hash.update(&buf[..n]);
+            lines += memchr::memchr_iter(b'\n', &buf[..n]).count();
+            bytes += n as u64;
+        }
         Ok(FileInfo {
             name: name.into(),
             rows: if name.ends_with(".csv") {
@@ -148,8 +163,8 @@ impl FileInfo {
             } else {
                 lines
             },
-            bytes: bytes.len() as u64,
-            sha256: sha256_hex(&bytes),
+            bytes,
+            sha256: hash.hex(),
         })
     }
 }
