@@ -1,7 +1,7 @@
 //! The repository documents its own model (docs/model.md): no text file of the
-//! project may point to the sibling folder outside it (issue 15, part 2). One
-//! use is allowed: the published reference maps that `maps info` and
-//! tests/maps.rs validate against live there and must not be copied in.
+//! project may point to the sibling folder outside it (issue 15, part 2), and
+//! none does: the published reference maps' figures that `maps info` and
+//! tests/maps.rs validate against are in maps/reference/ (issue 25).
 //!
 //! Files are read from CARGO_MANIFEST_DIR and the folders walked with std::fs.
 
@@ -15,10 +15,12 @@ fn needle() -> String {
 }
 
 /// Single files that are checked.
-const FILES: &[&str] = &["README.md", "cycles/README.md", "maps/README.md", ".ci/run"];
+const FILES: &[&str] = &["README.md", "cycles/README.md", ".ci/run"];
 
 /// Folders walked recursively.
-const DIRS: &[&str] = &["docs", "src", "shaders", "tests", "benches"];
+const DIRS: &[&str] = &[
+    "docs", "src", "shaders", "tests", "benches", "maps", "examples",
+];
 
 fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
     let entries = fs::read_dir(dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
@@ -60,7 +62,7 @@ fn files_to_check(root: &Path) -> Vec<PathBuf> {
 fn lines_with(text: &str, needle: &str) -> Vec<usize> {
     text.lines()
         .enumerate()
-        .filter(|(_, l)| l.contains(needle) && !l.contains(&format!("{needle}/reference-maps")))
+        .filter(|(_, l)| l.contains(needle))
         .map(|(i, _)| i + 1)
         .collect()
 }
@@ -70,10 +72,13 @@ fn no_text_file_points_outside_the_repository() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let needle = needle();
     let files = files_to_check(root);
-    assert!(
-        files.iter().any(|p| p.ends_with("docs/model.md")),
-        "docs/model.md, the model's description, is missing"
-    );
+    for f in [
+        "docs/model.md",
+        "maps/README.md",
+        "maps/reference/README.md",
+    ] {
+        assert!(files.iter().any(|p| p.ends_with(f)), "{f} is not checked");
+    }
     let mut hits = Vec::new();
     for p in &files {
         let bytes = fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
@@ -100,5 +105,8 @@ fn the_search_finds_a_pointer() {
     let text = format!("a\nsee {needle}/notes.md §6\nb {needle}\n");
     assert_eq!(lines_with(&text, &needle), vec![2, 3]);
     assert!(lines_with("see docs/model.md §6", &needle).is_empty());
-    assert!(lines_with(&format!("maps in {needle}/reference-maps"), &needle).is_empty());
+    assert_eq!(
+        lines_with(&format!("maps in {needle}/reference-maps"), &needle),
+        vec![1]
+    );
 }

@@ -260,19 +260,21 @@ fn scaling_a_generated_map() {
     assert_eq!(l.eta, m.lookup(12000.0, m.torque_max(12000.0)).eta);
 }
 
+/// Against the published maps' committed figures (maps/reference/: every 7th
+/// speed and torque of each 160 × 160 grid, the peak and the full-load curve).
 #[test]
 fn motor_maps_match_the_published_maps() {
     let lib = Library::embedded().unwrap();
-    let dir = validate::default_reference_dir();
     for t in MachineType::ALL {
         let m = &lib.machine(t).motor;
-        let r = validate::Reference::load(dir, validate::reference_name(t)).unwrap();
+        let r = validate::Reference::embedded(t).unwrap();
         let v = validate::validate(m, &r);
         let dpeak = (v.peak_ours.0 - v.peak_ref.0) * 100.0;
         eprintln!(
-            "{t}: peak Δ {dpeak:+.2} points, mean |Δη| {:.2} points over {}, IoU {:.3}",
+            "{t}: peak Δ {dpeak:+.2} points, mean |Δη| {:.2} points over {} of {}, IoU {:.3}",
             v.mean_abs_diff * 100.0,
             v.n_common,
+            r.points.len(),
             v.iou
         );
         assert!(dpeak.abs() <= 1.5, "{t}: peak differs by {dpeak} points");
@@ -281,12 +283,48 @@ fn motor_maps_match_the_published_maps() {
             "{t}: mean |Δη| = {}",
             v.mean_abs_diff
         );
+        // The full grids' > 10 000 common points: over half of the published points.
         assert!(
-            v.n_common > 10_000,
-            "{t}: only {} common points",
-            v.n_common
+            2 * v.n_common > r.points.len(),
+            "{t}: only {} of {} points in common",
+            v.n_common,
+            r.points.len()
         );
         assert!(v.iou >= 0.5, "{t}: near-peak IoU {}", v.iou);
+    }
+}
+
+/// The committed figures are what maps/reference/README.md says: a few
+/// hundred points on a subgrid of at most 24 speeds, the published peak, and
+/// the whole full-load curve (160 points up to the published maximum torque).
+#[test]
+fn committed_reference_figures_are_the_published_ones_sampled() {
+    for (t, peak, t_max, n_max) in [
+        (MachineType::Psm, 0.9832, 301.3302, 16000.0),
+        (MachineType::Im, 0.9625, 302.284, 11985.965),
+    ] {
+        let r = validate::Reference::embedded(t).unwrap();
+        assert!(
+            (300..600).contains(&r.points.len()),
+            "{t}: {}",
+            r.points.len()
+        );
+        let mut speeds: Vec<u64> = r.points.iter().map(|p| p.0.to_bits()).collect();
+        speeds.sort_unstable();
+        speeds.dedup();
+        // 160 speeds, every 7th and the last: 24, and the peak's own one.
+        assert!(speeds.len() <= 25, "{t}: {} speeds", speeds.len());
+        assert!((r.peak().0 - peak).abs() < 5e-5, "{t}: peak {:?}", r.peak());
+        assert_eq!((r.max_torque_nm, r.max_speed_rpm), (t_max, n_max), "{t}");
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/reference");
+        let text = std::fs::read_to_string(
+            dir.join(format!("{}_fullload.csv", validate::reference_name(t))),
+        )
+        .unwrap();
+        assert_eq!(text.lines().count(), 161, "{t}: header and 160 points");
+        // what `maps info --reference maps/reference` reads is what is compiled in
+        let loaded = validate::Reference::load(&dir, validate::reference_name(t)).unwrap();
+        assert_eq!(loaded.points, r.points);
     }
 }
 

@@ -17,7 +17,9 @@ pub enum MapsCmd {
         /// Read the maps from this folder instead of the compiled-in ones.
         #[arg(long)]
         dir: Option<PathBuf>,
-        /// Folder with the published reference maps.
+        /// Read the published reference maps from this folder (the same file
+        /// names as maps/reference/, e.g. the full grids) instead of the
+        /// compiled-in samples.
         #[arg(long)]
         reference: Option<PathBuf>,
     },
@@ -76,14 +78,16 @@ pub fn run(cmd: MapsCmd) -> anyhow::Result<()> {
                 Some(d) => Library::load_dir(d)?,
                 None => Library::embedded()?,
             };
-            let refdir =
-                reference.unwrap_or_else(|| validate::default_reference_dir().to_path_buf());
             let mut out = std::io::stdout().lock();
             for m in lib.iter() {
                 info(&mut out, m)?;
                 if m.meta.component == "motor" {
-                    let name = validate::reference_name(m.meta.machine);
-                    match validate::Reference::load(&refdir, name) {
+                    let t = m.meta.machine;
+                    let r = match &reference {
+                        Some(d) => validate::Reference::load(d, validate::reference_name(t)),
+                        None => validate::Reference::embedded(t),
+                    };
+                    match r {
                         Ok(r) => print_validation(&mut out, &validate::validate(m, &r))?,
                         Err(e) => writeln!(out, "  validation skipped: {e}")?,
                     }

@@ -1,7 +1,10 @@
-//! Map figures and the comparison of a generated motor map with a published one
-//! (../shared/reference-maps, see its README). The reference lists in-envelope
-//! points of its own grid; our map, scaled to the reference's maximum torque, is
-//! evaluated there with the simulation's lookup.
+//! Map figures and the comparison of a generated motor map with a published one.
+//! The published maps' figures are committed in `maps/reference/` (a sampled
+//! subgrid of each map and its full-load curve, with their source and licence
+//! in its README) and compiled in; `maps info --reference DIR` reads the same
+//! files from a folder instead, e.g. the full published grids. The reference
+//! lists in-envelope points of its own grid; our map, scaled to the
+//! reference's maximum torque, is evaluated there with the simulation's lookup.
 
 use super::grid::{EffMap, MachineType};
 use crate::error::{Error, Result};
@@ -15,12 +18,21 @@ pub fn reference_name(t: MachineType) -> &'static str {
     }
 }
 
-/// The reference folder beside the crate.
-pub fn default_reference_dir() -> &'static Path {
-    Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../shared/reference-maps"
-    ))
+/// The committed reference figures of each published map: (efficiency CSV,
+/// full-load CSV), in `maps/reference/`.
+fn embedded_texts(t: MachineType) -> (&'static str, &'static str) {
+    macro_rules! files {
+        ($name:literal) => {
+            (
+                include_str!(concat!("../../maps/reference/", $name, "_efficiency.csv")),
+                include_str!(concat!("../../maps/reference/", $name, "_fullload.csv")),
+            )
+        };
+    }
+    match t {
+        MachineType::Psm => files!("PSM_M300_n16000_0.3"),
+        MachineType::Im => files!("ASM_M300_n12000_0.3"),
+    }
 }
 
 /// Highest efficiency at grid points inside the envelope above 1 % of max speed
@@ -53,8 +65,8 @@ pub struct Reference {
     pub max_torque_nm: f64,
 }
 
-fn read_columns(path: &Path, cols: &[&str]) -> Result<Vec<Vec<f64>>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+/// The columns `cols` of CSV `text` as numbers; `path` names it in errors.
+fn read_columns(text: &str, path: &Path, cols: &[&str]) -> Result<Vec<Vec<f64>>> {
     let mut rdr = csv::Reader::from_reader(text.as_bytes());
     let h = rdr
         .headers()
@@ -85,15 +97,31 @@ fn read_columns(path: &Path, cols: &[&str]) -> Result<Vec<Vec<f64>>> {
 }
 
 impl Reference {
+    /// `<name>_efficiency.csv` and `<name>_fullload.csv` from `dir`.
     pub fn load(dir: &Path, name: &str) -> Result<Reference> {
-        let pts = read_columns(
-            &dir.join(format!("{name}_efficiency.csv")),
-            &["speed_rpm", "torque_nm", "efficiency"],
-        )?;
-        let fl = read_columns(
-            &dir.join(format!("{name}_fullload.csv")),
-            &["speed_rpm", "torque_max_nm"],
-        )?;
+        let read = |suffix: &str| {
+            let p = dir.join(format!("{name}_{suffix}.csv"));
+            std::fs::read_to_string(&p)
+                .map(|t| (t, p.clone()))
+                .map_err(|e| Error::io(&p, e))
+        };
+        let (eff, eff_path) = read("efficiency")?;
+        let (fl, fl_path) = read("fullload")?;
+        Self::parse(name, (&eff, &eff_path), (&fl, &fl_path))
+    }
+
+    /// The committed figures of `t`'s published map (`maps/reference/`).
+    pub fn embedded(t: MachineType) -> Result<Reference> {
+        let name = reference_name(t);
+        let (eff, fl) = embedded_texts(t);
+        let at = |suffix: &str| Path::new("maps/reference").join(format!("{name}_{suffix}.csv"));
+        Self::parse(name, (eff, &at("efficiency")), (fl, &at("fullload")))
+    }
+
+    /// A reference from its two CSV texts, each with the path errors name.
+    fn parse(name: &str, eff: (&str, &Path), fullload: (&str, &Path)) -> Result<Reference> {
+        let pts = read_columns(eff.0, eff.1, &["speed_rpm", "torque_nm", "efficiency"])?;
+        let fl = read_columns(fullload.0, fullload.1, &["speed_rpm", "torque_max_nm"])?;
         let points: Vec<_> = pts.iter().map(|v| (v[0], v[1], v[2])).collect();
         Ok(Reference {
             name: name.into(),
