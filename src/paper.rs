@@ -283,6 +283,9 @@ pub struct Rank {
     pub infeasible_reason: String,
 }
 
+/// A machine type's best design: (type, design, mix kWh/h, η_DE per cycle).
+pub type MachineBest = (MachineType, Candidate, f64, Vec<(String, f64)>);
+
 /// The measured causes of the model's optimum (docs/paper-comparison.md,
 /// "Why this model's optimum differs from the paper's").
 #[derive(Debug, Clone, PartialEq)]
@@ -291,7 +294,7 @@ pub struct Causes {
     /// 2 gears, step 1.6) for each machine type: (type, % per 10 kW, designs).
     pub energy_per_10kw: Vec<(MachineType, f64, usize)>,
     /// Best feasible AI2 design of each machine type: mix kWh/h and η_DE per cycle.
-    pub by_machine: Vec<(MachineType, Candidate, f64, Vec<(String, f64)>)>,
+    pub by_machine: Vec<MachineBest>,
     /// Why the designs of the grid fail: (reason, designs), most frequent first.
     pub binding: Vec<(String, usize)>,
     /// The overall best design's largest full-throttle time and its cycle.

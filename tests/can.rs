@@ -1083,7 +1083,7 @@ fn no_log_crashes_or_allocates_from_its_timestamps() {
     let (gap, from, to) = (num("a gap of "), num(" s from "), num(" s to "));
     let end = seed_drill().duration_s();
     assert!(from > end && from < end + 2.0, "{err}");
-    assert!(to >= 1e7 && to < 1e7 + 1.0, "{err}");
+    assert!((1e7..1e7 + 1.0).contains(&to), "{err}");
     assert!(
         (gap - (to - from)).abs() < 0.06 && err.contains("--gaps split"),
         "{err}"

@@ -458,7 +458,6 @@ fn hybrid_bus(
 
 /// The trace record of a hybrid step: the motor as unit 0, the engine as unit 1.
 #[allow(clippy::too_many_arguments)]
-#[allow(clippy::too_many_arguments)]
 fn hybrid_record(
     time_s: f64,
     x_m: f64,
