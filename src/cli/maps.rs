@@ -1,7 +1,7 @@
 use anyhow::Context;
 use clap::Subcommand;
 use std::io::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use tractor_sweep::maps::{self, generate, plot, validate, EffMap, Library};
 
 #[derive(Subcommand)]
@@ -53,6 +53,31 @@ pub enum MapsCmd {
     },
 }
 
+/// `maps info`: every map's figures, each motor map against its published
+/// reference (compiled in, or read from `reference`).
+fn info_all(dir: Option<&Path>, reference: Option<&Path>) -> anyhow::Result<()> {
+    let lib = match dir {
+        Some(d) => Library::load_dir(d)?,
+        None => Library::embedded()?,
+    };
+    let mut out = std::io::stdout().lock();
+    for m in lib.iter() {
+        info(&mut out, m)?;
+        if m.meta.component == "motor" {
+            let t = m.meta.machine;
+            let r = match reference {
+                Some(d) => validate::Reference::load(d, validate::reference_name(t)),
+                None => validate::Reference::embedded(t),
+            };
+            match r {
+                Ok(r) => print_validation(&mut out, &validate::validate(m, &r))?,
+                Err(e) => writeln!(out, "  validation skipped: {e}")?,
+            }
+        }
+    }
+    Ok(())
+}
+
 pub fn run(cmd: MapsCmd) -> anyhow::Result<()> {
     match cmd {
         MapsCmd::Generate { out } => {
@@ -73,27 +98,7 @@ pub fn run(cmd: MapsCmd) -> anyhow::Result<()> {
             maps::engine::load_engine_map(&out.join(format!("{}.csv", engine.meta.name)))
                 .context("re-reading the generated engine map")?;
         }
-        MapsCmd::Info { dir, reference } => {
-            let lib = match &dir {
-                Some(d) => Library::load_dir(d)?,
-                None => Library::embedded()?,
-            };
-            let mut out = std::io::stdout().lock();
-            for m in lib.iter() {
-                info(&mut out, m)?;
-                if m.meta.component == "motor" {
-                    let t = m.meta.machine;
-                    let r = match &reference {
-                        Some(d) => validate::Reference::load(d, validate::reference_name(t)),
-                        None => validate::Reference::embedded(t),
-                    };
-                    match r {
-                        Ok(r) => print_validation(&mut out, &validate::validate(m, &r))?,
-                        Err(e) => writeln!(out, "  validation skipped: {e}")?,
-                    }
-                }
-            }
-        }
+        MapsCmd::Info { dir, reference } => info_all(dir.as_deref(), reference.as_deref())?,
         MapsCmd::Engine { dir } => {
             let m = match &dir {
                 Some(d) => maps::engine::load_engine_map(
