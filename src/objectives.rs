@@ -2,8 +2,10 @@
 //! front (docs/model.md §8).
 //!
 //! Any numeric column of sweep.csv can be minimised or maximised, 2 to 4 in
-//! all; the default is the method paper's pair (mix kWh/h and installed kW,
-//! both minimised). A maximised objective is ranked as its negative.
+//! all; the default is mix kWh/h against the mix hour's mean throttle, both
+//! minimised: energy against reserve (README, "The default objectives"). The
+//! method paper's pair (mix kWh/h, installed kW) is [`Objective::paper_pair`].
+//! A maximised objective is ranked as its negative.
 //!
 //! Hypervolume: each objective is normalised over the feasible designs,
 //! (x − min)/(max − min) for a minimised one and (max − x)/(max − min) for a
@@ -42,7 +44,10 @@ pub struct ObjectivesConfig {
 impl Default for ObjectivesConfig {
     fn default() -> Self {
         Self {
-            minimise: vec!["mix_energy_kwh_per_h".into(), "installed_power_kw".into()],
+            minimise: vec![
+                "mix_energy_kwh_per_h".into(),
+                "mix_mean_throttle_pct".into(),
+            ],
             maximise: Vec::new(),
         }
     }
@@ -56,9 +61,20 @@ pub struct Objective {
 }
 
 impl Objective {
-    /// The method paper's pair: mix kWh/h and installed kW, both minimised.
+    /// The default: mix kWh/h and mix mean throttle, both minimised.
     pub fn defaults() -> Vec<Objective> {
         ObjectivesConfig::default().list()
+    }
+    /// The method paper's pair: mix kWh/h and installed kW, both minimised
+    /// (on this model one design is near the best in both: README, "The
+    /// default objectives").
+    pub fn paper_pair() -> Vec<Objective> {
+        ["mix_energy_kwh_per_h", "installed_power_kw"]
+            .map(|c| Objective {
+                column: c.into(),
+                maximise: false,
+            })
+            .to_vec()
     }
     /// "min mix_energy_kwh_per_h" / "max …".
     pub fn label(&self) -> String {
@@ -190,8 +206,15 @@ pub fn normalised_hypervolume(points: &[Vec<f64>]) -> Option<f64> {
                 .collect()
         })
         .collect();
+    // Dominated points add nothing; leaving them out keeps the slicing, which
+    // is quadratic in the points it is given, to the front.
+    let front: Vec<Vec<f64>> = crate::pareto::non_dominated_fronts(&norm)
+        .swap_remove(0)
+        .into_iter()
+        .map(|i| norm[i].clone())
+        .collect();
     let reference = vec![HV_REFERENCE; m];
-    Some(hypervolume(&norm, &reference) / HV_REFERENCE.powi(m as i32))
+    Some(hypervolume(&front, &reference) / HV_REFERENCE.powi(m as i32))
 }
 
 /// Volume of the region dominated by `points` (minimised) and bounded by
@@ -294,6 +317,18 @@ mod tests {
         let hv = normalised_hypervolume(&[vec![1.0, 20.0], vec![2.0, 10.0]]).unwrap();
         close(hv, 0.21 / 1.21);
         assert!(normalised_hypervolume(&[]).is_none());
+        // dominated designs inside the same bounds change nothing
+        let with_dominated = [
+            vec![1.0, 20.0],
+            vec![2.0, 20.0],
+            vec![1.5, 20.0],
+            vec![2.0, 15.0],
+            vec![2.0, 10.0],
+        ];
+        close(
+            normalised_hypervolume(&with_dominated).unwrap(),
+            0.21 / 1.21,
+        );
     }
 
     #[test]

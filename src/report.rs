@@ -7,7 +7,9 @@
 //!   kWh/h_mix = Σ wᵢ·kWh/hᵢ,  runtime = battery / kWh/h_mix,
 //!   η_DE,mix = Σ wᵢ·wheelᵢ/tᵢ / Σ wᵢ·tractionᵢ/tᵢ,
 //!   η_TE,mix = Σ wᵢ·productiveᵢ/tᵢ / Σ wᵢ·wheelᵢ/tᵢ,  η_PDE,mix = η_DE,mix·η_TE,mix
-//! (efficiencies are ratios of time-share-weighted mean powers).
+//! (efficiencies are ratios of time-share-weighted mean powers),
+//!   throttle_mix = Σ wᵢ·mean throttleᵢ (the mix hour's mean throttle: what
+//!   the design has in reserve is 100 % − it; a default objective).
 
 use crate::error::{Error, Result};
 use crate::model::metrics::LaneMetrics;
@@ -124,6 +126,8 @@ pub struct MixMetrics {
     pub area_ha_per_h: f64,
     /// Mix energy per mix hectare, energy_kwh_per_h / area_ha_per_h.
     pub kwh_per_ha: f64,
+    /// Mean driver throttle over the mix hour, Σ wᵢ·mean throttleᵢ, %.
+    pub mean_throttle_pct: f64,
 }
 
 /// The reference mix weighted by time share (normalised by the sum of the
@@ -132,7 +136,7 @@ pub fn mix(per_cycle: &[LaneMetrics], cycles: &[CycleInfo], battery_kwh: f64) ->
     assert_eq!(per_cycle.len(), cycles.len(), "one LaneMetrics per cycle");
     let total: f64 = cycles.iter().map(|c| c.time_share).sum();
     let (mut kwh_h, mut wheel, mut traction, mut productive) = (0.0, 0.0, 0.0, 0.0);
-    let mut ha_h = 0.0;
+    let (mut ha_h, mut throttle) = (0.0, 0.0);
     for (m, c) in per_cycle.iter().zip(cycles) {
         let w = c.time_share / total;
         if w == 0.0 {
@@ -143,6 +147,7 @@ pub fn mix(per_cycle: &[LaneMetrics], cycles: &[CycleInfo], battery_kwh: f64) ->
         wheel += w * m.wheel_kwh / h;
         traction += w * m.traction_kwh / h;
         productive += w * m.productive_kwh / h;
+        throttle += w * m.mean_throttle_pct;
         if let Some(width) = c.width_m {
             ha_h += w * m.distance_m * width / 1e4 / h;
         }
@@ -157,6 +162,7 @@ pub fn mix(per_cycle: &[LaneMetrics], cycles: &[CycleInfo], battery_kwh: f64) ->
         eta_power_delivery: eta_drivetrain * eta_tractive,
         area_ha_per_h: ha_h,
         kwh_per_ha: kwh_h / ha_h,
+        mean_throttle_pct: throttle,
     }
 }
 
@@ -209,7 +215,8 @@ pub struct Table {
     pub objective_values: Vec<Vec<f64>>,
 }
 
-/// `build_table_with` on the default objectives (mix kWh/h, installed kW).
+/// `build_table_with` on the default objectives (mix kWh/h and mix mean
+/// throttle, both minimised).
 pub fn build_table(results: Vec<CandidateResult>, cycles: &[CycleInfo], sim: &SimParams) -> Table {
     build_table_with(results, cycles, sim, &Objective::defaults())
         .expect("the default objectives are columns of every table")
@@ -311,21 +318,24 @@ fn better_design(a: &Row, b: &Row) -> Ordering {
 }
 
 impl Table {
-    /// Rows of the first feasible front, by installed power (then mix energy, id).
+    /// Rows of the first feasible front, best first in the first objective
+    /// (then the next ones, then id): along a two-objective front, from one
+    /// end to the other.
     pub fn front(&self) -> Vec<&Row> {
-        let mut f: Vec<&Row> = self
+        let mut f: Vec<(&Row, Vec<f64>)> = self
             .rows
             .iter()
-            .filter(|r| r.pareto_rank == Some(0))
+            .zip(&self.objective_values)
+            .filter(|(r, _)| r.pareto_rank == Some(0))
+            .map(|(r, v)| (r, crate::objectives::ranked(&self.objectives, v)))
             .collect();
         f.sort_by(|a, b| {
-            a.candidate
-                .installed_power_kw()
-                .total_cmp(&b.candidate.installed_power_kw())
-                .then(a.mix.energy_kwh_per_h.total_cmp(&b.mix.energy_kwh_per_h))
-                .then(a.candidate.id.cmp(&b.candidate.id))
+            let by_objectives = a.1.iter().zip(&b.1).map(|(x, y)| x.total_cmp(y));
+            by_objectives
+                .fold(Ordering::Equal, Ordering::then)
+                .then(a.0.candidate.id.cmp(&b.0.candidate.id))
         });
-        f
+        f.into_iter().map(|(r, _)| r).collect()
     }
 
     /// The header of every CSV file.
@@ -382,6 +392,7 @@ impl Table {
             num(r.mix.eta_drivetrain),
             num(r.mix.eta_tractive),
             num(r.mix.eta_power_delivery),
+            num(r.mix.mean_throttle_pct),
             r.pareto_rank.map(|x| x.to_string()).unwrap_or_default(),
             r.crowding.map(num).unwrap_or_default(),
         ];
@@ -439,29 +450,6 @@ impl Table {
     }
 }
 
-/// An axis label for a sweep.csv column: its name with the unit spelled out.
-fn axis_label(column: &str) -> String {
-    let units = [
-        ("_kwh_per_h", " (kWh/h)"),
-        ("_kwh_per_ha", " (kWh/ha)"),
-        ("_ha_per_h", " (ha/h)"),
-        ("_kwh", " (kWh)"),
-        ("_kw", " (kW)"),
-        ("_pct", " (%)"),
-        ("_s", " (s)"),
-        ("_h", " (h)"),
-        ("_kmh", " (km/h)"),
-        ("_kg", " (kg)"),
-        ("_m", " (m)"),
-    ];
-    for (suffix, unit) in units {
-        if let Some(stem) = column.strip_suffix(suffix) {
-            return format!("{}{unit}", stem.replace('_', " "));
-        }
-    }
-    column.replace('_', " ")
-}
-
 /// The hypervolume of the feasible designs, with what it means.
 pub fn hypervolume_line(t: &Table) -> String {
     let labels: Vec<String> = t.objectives.iter().map(Objective::label).collect();
@@ -504,21 +492,6 @@ pub fn header_for(cycles: &[CycleInfo], hybrids: bool, speeds: bool) -> Vec<Stri
     h
 }
 
-/// Colour of a (topology, gear count) series in pareto.svg.
-fn series_colour(t: Topology, gears: u32) -> &'static str {
-    match (t, gears) {
-        (Topology::AxleIndividual, 1) => "#9ecae1",
-        (Topology::AxleIndividual, _) => "#3182bd",
-        (Topology::CentralMotor, 1) => "#fdae6b",
-        (Topology::CentralMotor, _) => "#e6550d",
-        (Topology::FourWheelIndividual, _) => "#31a354",
-        (Topology::SeriesAmt, _) => "#756bb1",
-        (Topology::SeriesCvt, _) => "#9e9ac8",
-        (Topology::PowerSplit1pg, _) => "#636363",
-        (Topology::PowerSplit2pg, _) => "#bdbdbd",
-    }
-}
-
 /// Rust's f64 Display: shortest text that parses back to the same value;
 /// ∞ is written `inf`, NaN `NaN`.
 fn num(x: f64) -> String {
@@ -526,7 +499,7 @@ fn num(x: f64) -> String {
 }
 
 /// Candidate and mix columns with their meaning (the README lists them).
-pub const CANDIDATE_COLUMNS: [(&str, &str); 20] = [
+pub const CANDIDATE_COLUMNS: [(&str, &str); 21] = [
     ("candidate_id", "index of the design in the enumeration of the design space (0..N)"),
     ("topology", "axle_individual (one motor per axle), central_motor (one motor, transfer case) or four_wheel_individual (one motor and reducer per wheel)"),
     ("machine_front", "front motor type, psm or im (central_motor, four_wheel_individual: the one machine type)"),
@@ -545,6 +518,7 @@ pub const CANDIDATE_COLUMNS: [(&str, &str); 20] = [
     ("mix_eta_drivetrain", "η_DE of the mix: Σ wᵢ·wheel powerᵢ / Σ wᵢ·battery traction powerᵢ (mean powers)"),
     ("mix_eta_tractive", "η_TE of the mix: Σ wᵢ·productive powerᵢ / Σ wᵢ·wheel powerᵢ (mean powers)"),
     ("mix_eta_power_delivery", "η_PDE of the mix = mix_eta_drivetrain · mix_eta_tractive"),
+    ("mix_mean_throttle_pct", "mean driver throttle over the mix hour, Σ wᵢ·<cycle>_mean_throttle_pctᵢ, %: how hard the design works; 100 − it is its reserve"),
     ("pareto_rank", "non-dominated front among the feasible candidates, 0 = Pareto front (empty when infeasible)"),
     ("crowding", "NSGA-II crowding distance within its front, normalised by the front's range; inf at the extremes (empty when infeasible)"),
 ];
@@ -656,7 +630,7 @@ pub fn write_outputs_with(table: &Table, out_dir: &Path, config_toml: Option<&st
         .map(|&i| &table.rows[i])
         .collect();
     write_csv(table, &out_dir.join("best.csv"), &best)?;
-    let svg = pareto_svg(table);
+    let svg = crate::study::pareto_svg(table);
     crate::io::write_atomic(&out_dir.join("pareto.svg"), |w| w.write_all(svg.as_bytes()))?;
     let eff = crate::study::efficiency_svg(table);
     crate::io::write_atomic(&out_dir.join("efficiency.svg"), |w| {
@@ -670,140 +644,6 @@ pub fn write_outputs_with(table: &Table, out_dir: &Path, config_toml: Option<&st
     crate::io::write_atomic(&out_dir.join("README.md"), |w| {
         w.write_all(readme.as_bytes())
     })
-}
-
-/// The trade-off for a person to look at: every feasible design as a dot at
-/// (second objective, first objective), by default (installed power, mix
-/// energy), coloured by topology × gears, and the Pareto front as a line (on
-/// more than two objectives its members ringed in that projection).
-pub fn pareto_svg(table: &Table) -> String {
-    let (w, h, ml, mr, mt, mb) = (860.0, 520.0, 70.0, 20.0, 40.0, 55.0);
-    // x: the second objective, y: the first (by default installed kW and mix kWh/h).
-    let (oy, ox) = (&table.objectives[0], &table.objectives[1]);
-    let pts: Vec<(f64, f64, &Row)> = table
-        .rows
-        .iter()
-        .zip(&table.objective_values)
-        .filter(|(r, v)| r.feasible && v.len() >= 2)
-        .map(|(r, v)| (v[1], v[0], r))
-        .filter(|p| p.0.is_finite() && p.1.is_finite())
-        .collect();
-    let title = format!(
-        "Feasible designs: {} vs {} ({} of {} feasible)",
-        oy.label(),
-        ox.label(),
-        pts.len(),
-        table.rows.len()
-    );
-    let mut out = crate::plot::svg_start(w, h, &title);
-    if pts.is_empty() {
-        return crate::plot::svg_placeholder(out, w, h, "no feasible design");
-    }
-    let span = |v: &mut dyn Iterator<Item = f64>| {
-        let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-            (a.min(x), b.max(x))
-        });
-        let pad = ((hi - lo) * 0.05).max(1e-6 * hi.abs().max(1.0));
-        (lo - pad, hi + pad)
-    };
-    let (x0, x1) = span(&mut pts.iter().map(|p| p.0));
-    let (y0, y1) = span(&mut pts.iter().map(|p| p.1));
-    let px = |x: f64| ml + (x - x0) / (x1 - x0) * (w - ml - mr);
-    let py = |y: f64| h - mb - (y - y0) / (y1 - y0) * (h - mt - mb);
-    // Axes with round ticks (multiples of 1, 2 or 5 × 10ⁿ).
-    let _ = writeln!(out, "<g stroke=\"#444\"><line x1=\"{ml}\" y1=\"{}\" x2=\"{}\" y2=\"{}\"/><line x1=\"{ml}\" y1=\"{mt}\" x2=\"{ml}\" y2=\"{}\"/></g>", h - mb, w - mr, h - mb, h - mb);
-    let (xt, xd) = crate::maps::plot::nice_ticks(x0, x1, 6);
-    for xv in xt {
-        let _ = writeln!(
-            out,
-            "<line x1=\"{x:.1}\" y1=\"{}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"#444\"/><text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{xv:.xd$}</text>",
-            h - mb,
-            h - mb + 5.0,
-            h - mb + 18.0,
-            x = px(xv),
-        );
-    }
-    let (yt, yd) = crate::maps::plot::nice_ticks(y0, y1, 6);
-    for yv in yt {
-        let _ = writeln!(
-            out,
-            "<line x1=\"{}\" y1=\"{y:.1}\" x2=\"{ml}\" y2=\"{y:.1}\" stroke=\"#444\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{yv:.yd$}</text>",
-            ml - 5.0,
-            ml - 7.0,
-            py(yv) + 4.0,
-            y = py(yv),
-        );
-    }
-    let _ = writeln!(
-        out,
-        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
-        (ml + w - mr) / 2.0,
-        h - 12.0,
-        axis_label(&ox.column)
-    );
-    let _ = writeln!(
-        out,
-        "<text transform=\"translate(18 {}) rotate(-90)\" text-anchor=\"middle\">{}</text>",
-        (mt + h - mb) / 2.0,
-        axis_label(&oy.column)
-    );
-    for (x, y, r) in &pts {
-        let colour = series_colour(r.candidate.topology, r.candidate.gears);
-        let _ = writeln!(
-            out,
-            "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"2\" fill=\"{colour}\" fill-opacity=\"0.6\"/>",
-            px(*x),
-            py(*y)
-        );
-    }
-    // The front: a line through it on two objectives, rings on a projection of more.
-    let mut front: Vec<(f64, f64)> = pts
-        .iter()
-        .filter(|p| p.2.pareto_rank == Some(0))
-        .map(|p| (p.0, p.1))
-        .collect();
-    front.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
-    if table.objectives.len() == 2 {
-        let line: Vec<String> = front
-            .iter()
-            .map(|&(x, y)| format!("{:.1},{:.1}", px(x), py(y)))
-            .collect();
-        let _ = writeln!(
-            out,
-            "<polyline points=\"{}\" fill=\"none\" stroke=\"black\" stroke-width=\"1.5\"/>",
-            line.join(" ")
-        );
-    } else {
-        for (x, y) in &front {
-            let _ = writeln!(
-                out,
-                "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"4\" fill=\"none\" stroke=\"black\"/>",
-                px(*x),
-                py(*y)
-            );
-        }
-    }
-    let mut legend: Vec<(String, &str)> = table
-        .best
-        .keys()
-        .map(|&(t, g)| {
-            (
-                format!(
-                    "{}, {g} gear{}",
-                    t.as_str().replace('_', " "),
-                    if g == 1 { "" } else { "s" }
-                ),
-                series_colour(t, g),
-            )
-        })
-        .collect();
-    legend.push(("Pareto front".into(), "black"));
-    for (n, (label, colour)) in legend.iter().enumerate() {
-        let y = mt + 12.0 + 16.0 * n as f64;
-        let _ = writeln!(out, "<rect x=\"{}\" y=\"{}\" width=\"10\" height=\"10\" fill=\"{colour}\"/><text x=\"{}\" y=\"{}\">{label}</text>", w - mr - 190.0, y - 9.0, w - mr - 175.0, y);
-    }
-    out.push_str("</svg>\n");
-    out
 }
 
 /// Rows a batch of [`write_csv`] formats in parallel before writing them.
@@ -843,11 +683,13 @@ fn readme(t: &Table) -> String {
     let _ = writeln!(
         s,
         "- `sweep.csv`: one row per candidate ({} rows).\n\
-         - `pareto.csv`: the Pareto front (pareto_rank 0) of the feasible candidates, sorted by installed_power_kw.\n\
+         - `pareto.csv`: the Pareto front (pareto_rank 0) of the feasible candidates, sorted by the first \
+         objective (best first; ties by the next ones, then candidate_id).\n\
          - `best.csv`: per topology × gear count, the feasible design with the lowest mix_energy_kwh_per_h \
          (ties: lower installed power, then lower id); a group with no feasible design has no row.\n\
          - `pareto.svg`: every feasible design at (second objective, first objective), coloured by \
-         topology and gear count, with the Pareto front as a line (ringed on more than two objectives).\n\
+         topology and gear count and marked by machine type (PSM a dot, IM an open square, a mixed \
+         front/rear pair a triangle), with the Pareto front as a line (ringed on more than two objectives).\n\
          - `efficiency.svg`: η_DE and η_TE per cycle and for the mix of each best design.\n\
          - `report.html`: one self-contained page (offline) with the best designs, the front, both plots, \
          the objectives and hypervolume, the effective configuration and the program version.\n\

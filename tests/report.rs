@@ -90,12 +90,14 @@ fn mix_weights_by_normalised_time_share() {
     // kWh/h = 0.75·10 + 0.25·6 = 9; runtime = 100/9 h
     // wheel = 0.75·7 + 0.25·4 = 6.25; traction = 0.75·9 + 0.25·5 = 8; productive = 0.75·4.5 + 0.25·2 = 3.875
     // η_DE = 6.25/8 = 0.78125; η_TE = 3.875/6.25 = 0.62; η_PDE = 0.484375
+    // mean throttle 0.75·40 + 0.25·80 = 50 % (by time share, not by cycle duration)
     let a = LaneMetrics {
         energy_kwh: 20.0,
         wheel_kwh: 14.0,
         traction_kwh: 18.0,
         productive_kwh: 9.0,
         time_s: 7200.0,
+        mean_throttle_pct: 40.0,
         ..Default::default()
     };
     let b = LaneMetrics {
@@ -104,6 +106,7 @@ fn mix_weights_by_normalised_time_share() {
         traction_kwh: 2.5,
         productive_kwh: 1.0,
         time_s: 1800.0,
+        mean_throttle_pct: 80.0,
         ..Default::default()
     };
     let m = mix(&[a, b], &cycles(), 100.0);
@@ -113,6 +116,7 @@ fn mix_weights_by_normalised_time_share() {
     close(m.eta_drivetrain, 0.78125);
     close(m.eta_tractive, 0.62);
     close(m.eta_power_delivery, 0.484375);
+    close(m.mean_throttle_pct, 50.0);
 }
 
 fn ai(id: usize, front: f64, rear: f64, gears: u32) -> Candidate {
@@ -161,21 +165,45 @@ fn result(c: Candidate, e: f64) -> CandidateResult {
     }
 }
 
-/// Installed kW / mix kWh/h:
-/// 0: 80 / 30    front (lowest power)
-/// 1: 120 / 20   front
-/// 2: 150 / 25   dominated by 1 → rank 1
-/// 3: 200 / 15   front (lowest energy among feasible); CM
-/// 4: 100 / 10   infeasible (transport full throttle), would dominate 1 and 2
-/// 5: 160 / 22   two gears, front? 160 ≥ 120 and 22 ≥ 20 → dominated by 1 → rank 1
+/// `result` with a mean throttle of `throttle` % in both cycles (so in the mix).
+fn result_at(c: Candidate, e: f64, throttle: f64) -> CandidateResult {
+    let mut r = result(c, e);
+    for m in &mut r.per_cycle {
+        m.mean_throttle_pct = throttle;
+    }
+    r
+}
+
+/// The method paper's pair, mix kWh/h and installed kW.
+fn paper_table(input: Vec<CandidateResult>) -> tractor_sweep::report::Table {
+    build_table_with(
+        input,
+        &cycles(),
+        &SimParams::default(),
+        &Objective::paper_pair(),
+    )
+    .unwrap()
+}
+
+/// Installed kW / mix kWh/h / mix mean throttle %; on the paper's pair
+/// (kWh/h, kW):
+/// 0: 80 / 30 / 20   front (lowest power)
+/// 1: 120 / 20 / 40  front
+/// 2: 150 / 25 / 35  dominated by 1 → rank 1
+/// 3: 200 / 15 / 60  front (lowest energy among feasible); CM, IM
+/// 4: 100 / 10 / 50  infeasible (transport full throttle), would dominate 1 and 2
+/// 5: 160 / 22 / 30  two gears, front? 160 ≥ 120 and 22 ≥ 20 → dominated by 1 → rank 1
+///
+/// On the default (kWh/h, throttle): 3 (15, 60), 1 (20, 40), 5 (22, 30) and
+/// 0 (30, 20) trade energy for reserve: the front; 2 (25, 35) is dominated by 5.
 fn synthetic() -> Vec<CandidateResult> {
     let mut r = vec![
-        result(ai(0, 30.0, 50.0, 1), 30.0),
-        result(ai(1, 40.0, 80.0, 1), 20.0),
-        result(ai(2, 50.0, 100.0, 1), 25.0),
-        result(cm(3, 200.0), 15.0),
-        result(ai(4, 30.0, 70.0, 1), 10.0),
-        result(ai(5, 60.0, 100.0, 2), 22.0),
+        result_at(ai(0, 30.0, 50.0, 1), 30.0, 20.0),
+        result_at(ai(1, 40.0, 80.0, 1), 20.0, 40.0),
+        result_at(ai(2, 50.0, 100.0, 1), 25.0, 35.0),
+        result_at(cm(3, 200.0), 15.0, 60.0),
+        result_at(ai(4, 30.0, 70.0, 1), 10.0, 50.0),
+        result_at(ai(5, 60.0, 100.0, 2), 22.0, 30.0),
     ];
     r[4].per_cycle[0].full_throttle_s = 35.2;
     // out of order on purpose: the table sorts by id
@@ -183,16 +211,54 @@ fn synthetic() -> Vec<CandidateResult> {
     r
 }
 
-/// The hypervolume of the synthetic front by hand. Normalised (mix 15..30,
-/// power 80..200): front (1, 0), (1/3, 1/3), (0, 1); slabs in power:
-/// [0, 1/3)·(1.1 − 1) + [1/3, 1)·(1.1 − 1/3) + [1, 1.1)·1.1, over 1.1².
+/// The hypervolume of the synthetic front on the paper's pair by hand.
+/// Normalised (mix 15..30, power 80..200): front (1, 0), (1/3, 1/3), (0, 1);
+/// slabs in power: [0, 1/3)·(1.1 − 1) + [1/3, 1)·(1.1 − 1/3) + [1, 1.1)·1.1,
+/// over 1.1².
 #[test]
-fn the_default_objectives_hypervolume_by_hand() {
-    let t = build_table(synthetic(), &cycles(), &SimParams::default());
+fn the_paper_pairs_hypervolume_by_hand() {
+    let t = paper_table(synthetic());
     let want = (0.1 / 3.0 + (1.1 - 1.0 / 3.0) * (2.0 / 3.0) + 1.1 * 0.1) / 1.21;
     let hv = t.hypervolume.unwrap();
     assert!((hv - want).abs() < 1e-12, "{hv} vs {want}");
     assert!(tractor_sweep::report::hypervolume_line(&t).contains("hypervolume 0.540"));
+}
+
+/// The default objectives, mix kWh/h against mix mean throttle, by hand.
+/// Front 3 (15, 60), 1 (20, 40), 5 (22, 30), 0 (30, 20); 2 (25, 35) rank 1.
+/// Crowding: kWh/h range 15..30: 1 gets (22 − 15)/15, 5 (30 − 20)/15;
+/// throttle range 20..60: 5 gets (40 − 20)/40, 1 (60 − 30)/40.
+/// Hypervolume, normalised (kWh/h − 15)/15 and (throttle − 20)/40: 0 (1, 0),
+/// 5 (7/15, 1/4), 1 (1/3, 1/2), 3 (0, 1); slabs in throttle, over 1.1².
+#[test]
+fn the_default_objectives_trade_energy_for_reserve_by_hand() {
+    let t = build_table(synthetic(), &cycles(), &SimParams::default());
+    let cols: Vec<&str> = t.objectives.iter().map(|o| o.column.as_str()).collect();
+    assert_eq!(cols, ["mix_energy_kwh_per_h", "mix_mean_throttle_pct"]);
+    assert!(t.objectives.iter().all(|o| !o.maximise));
+    let rank: Vec<Option<usize>> = t.rows.iter().map(|r| r.pareto_rank).collect();
+    assert_eq!(
+        rank,
+        vec![Some(0), Some(0), Some(1), Some(0), None, Some(0)]
+    );
+    let close = |x: Option<f64>, y: f64| {
+        let x = x.unwrap();
+        assert!((x - y).abs() < 1e-12, "{x} vs {y}")
+    };
+    close(t.rows[1].crowding, 7.0 / 15.0 + 30.0 / 40.0);
+    close(t.rows[5].crowding, 10.0 / 15.0 + 20.0 / 40.0);
+    assert_eq!(t.rows[0].crowding, Some(f64::INFINITY));
+    assert_eq!(t.rows[3].crowding, Some(f64::INFINITY));
+    let want =
+        (0.25 * 0.1 + 0.25 * (1.1 - 7.0 / 15.0) + 0.5 * (1.1 - 1.0 / 3.0) + 0.1 * 1.1) / 1.21;
+    close(t.hypervolume, want);
+    // the front from the least energy to the most reserve
+    let front: Vec<usize> = t.front().iter().map(|r| r.candidate.id).collect();
+    assert_eq!(front, vec![3, 1, 5, 0]);
+    // on the paper's pair the same designs' front is 3, 1, 0 (by energy)
+    let t = paper_table(synthetic());
+    let front: Vec<usize> = t.front().iter().map(|r| r.candidate.id).collect();
+    assert_eq!(front, vec![3, 1, 0]);
 }
 
 /// Objectives from the config rank on any numeric column, maximised ones too:
@@ -244,7 +310,7 @@ fn objectives_from_the_config_rank_any_numeric_column() {
 
 #[test]
 fn table_ranks_only_feasible_candidates() {
-    let t = build_table(synthetic(), &cycles(), &SimParams::default());
+    let t = paper_table(synthetic());
     let ids: Vec<usize> = t.rows.iter().map(|r| r.candidate.id).collect();
     assert_eq!(ids, vec![0, 1, 2, 3, 4, 5]);
     let rank: Vec<Option<usize>> = t.rows.iter().map(|r| r.pareto_rank).collect();
@@ -287,7 +353,7 @@ fn out_dir(tag: &str) -> PathBuf {
     d
 }
 
-const CANDIDATE_HEADER: [&str; 20] = [
+const CANDIDATE_HEADER: [&str; 21] = [
     "candidate_id",
     "topology",
     "machine_front",
@@ -306,6 +372,7 @@ const CANDIDATE_HEADER: [&str; 20] = [
     "mix_eta_drivetrain",
     "mix_eta_tractive",
     "mix_eta_power_delivery",
+    "mix_mean_throttle_pct",
     "pareto_rank",
     "crowding",
 ];
@@ -348,6 +415,34 @@ fn expected_header() -> Vec<String> {
     h
 }
 
+/// pareto.svg's mark groups: (series, machine, element, count), in order.
+fn pareto_marks(svg: &str) -> Vec<(String, String, &'static str, usize)> {
+    let attr = |g: &str, name: &str| {
+        let start = g.find(&format!("{name}=\"")).unwrap() + name.len() + 2;
+        g[start..start + g[start..].find('"').unwrap()].to_string()
+    };
+    svg.split("<g data-series=")
+        .skip(1)
+        .map(|g| {
+            let g = &g[..g.find("</g>").unwrap()];
+            let g = format!("data-series={g}");
+            let element = ["<circle", "<rect", "<path"]
+                .into_iter()
+                .find(|e| g.contains(e))
+                .unwrap();
+            let count = g.matches(element).count();
+            // one kind of mark per group
+            assert_eq!(count, g.matches('<').count(), "{g}");
+            (
+                attr(&g, "data-series"),
+                attr(&g, "data-machine"),
+                element,
+                count,
+            )
+        })
+        .collect()
+}
+
 fn read(path: &std::path::Path) -> (Vec<String>, Vec<csv::StringRecord>) {
     let mut r = csv::Reader::from_path(path).unwrap();
     let h = r.headers().unwrap().iter().map(String::from).collect();
@@ -367,12 +462,27 @@ fn csv_files_parse_back_with_the_exact_header() {
     let (h, rows) = read(&dir.join("sweep.csv"));
     assert_eq!(h, expected_header());
     assert_eq!(rows.len(), 6);
-    // The plot beside the tables: one dot per feasible design, the front as a line.
+    // The plot beside the tables: one mark per feasible design, by machine
+    // type (PSM dots, the IM central motor a square), the front as a line.
     let svg = std::fs::read_to_string(dir.join("pareto.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
-    let feasible = t.rows.iter().filter(|r| r.feasible).count();
-    assert_eq!(svg.matches("<circle").count(), feasible);
+    let marks = pareto_marks(&svg);
+    assert_eq!(
+        marks,
+        vec![
+            ("axle individual, 1 gear".into(), "psm".into(), "<circle", 3),
+            (
+                "axle individual, 2 gears".into(),
+                "psm".into(),
+                "<circle",
+                1
+            ),
+            ("central motor, 1 gear".into(), "im".into(), "<rect", 1),
+        ]
+    );
     assert_eq!(svg.matches("<polyline").count(), 1);
+    assert!(svg.contains(">PSM</text>") && svg.contains(">IM</text>"));
+    assert!(svg.contains(">mix mean throttle (%)</text>"), "x axis");
     let col = |name: &str| h.iter().position(|c| c == name).unwrap();
     let r3 = &rows[3];
     assert_eq!(&r3[col("candidate_id")], "3");
@@ -385,6 +495,8 @@ fn csv_files_parse_back_with_the_exact_header() {
     assert_eq!(&r3[col("infeasible_reason")], "");
     assert_eq!(&r3[col("pareto_rank")], "0");
     assert_eq!(&r3[col("crowding")], "inf");
+    let throttle: f64 = r3[col("mix_mean_throttle_pct")].parse().unwrap();
+    assert!((throttle - 60.0).abs() < 1e-12, "{throttle}");
     // runtime on 100 kWh at 0.75·15 + 0.25·15 = 15 kWh/h (to rounding)
     let mix_e: f64 = r3[col("mix_energy_kwh_per_h")].parse().unwrap();
     assert!((mix_e - 15.0).abs() < 1e-12, "{mix_e}");
@@ -410,11 +522,11 @@ fn csv_files_parse_back_with_the_exact_header() {
     );
     assert_eq!((&r4[col("pareto_rank")], &r4[col("crowding")]), ("", ""));
 
-    // pareto.csv: the feasible rank-0 designs by installed power: 80, 120, 200 kW
+    // pareto.csv: the feasible rank-0 designs by mix energy: 15, 20, 22, 30 kWh/h
     let (hp, front) = read(&dir.join("pareto.csv"));
     assert_eq!(hp, expected_header());
     let ids: Vec<&str> = front.iter().map(|r| &r[0]).collect();
-    assert_eq!(ids, vec!["0", "1", "3"]);
+    assert_eq!(ids, vec!["3", "1", "5", "0"]);
 
     // best.csv: one row per topology × gears
     let (hb, best) = read(&dir.join("best.csv"));
@@ -431,8 +543,8 @@ fn csv_files_parse_back_with_the_exact_header() {
 
     // the README explains every column, names the objectives and the hypervolume
     let readme = std::fs::read_to_string(dir.join("README.md")).unwrap();
-    assert!(readme.contains("(min mix_energy_kwh_per_h, min installed_power_kw)"));
-    assert!(readme.contains("hypervolume 0.540"), "{readme}");
+    assert!(readme.contains("(min mix_energy_kwh_per_h, min mix_mean_throttle_pct)"));
+    assert!(readme.contains("hypervolume 0.559"), "{readme}");
     for c in CANDIDATE_HEADER {
         assert!(readme.contains(&format!("`{c}`")), "README lacks {c}");
     }
@@ -649,7 +761,7 @@ fn the_study_plots_and_report_hold_their_series() {
     assert_eq!(html.matches("<svg").count(), 2, "both plots inlined");
     assert!(!html.contains("<script") && !html.contains("href="));
     assert!(html.contains("Best design per topology") && html.contains("dt_s = 0.02"));
-    assert!(html.contains("hypervolume 0.540"));
+    assert!(html.contains("hypervolume 0.559"));
     // every best design appears in the best table
     for i in t.best.values().flatten() {
         assert!(html.contains(&format!("<td>{}</td>", t.rows[*i].candidate.id)));
@@ -706,4 +818,93 @@ fn threshold_distance_is_the_nearer_of_the_two_times() {
     assert_eq!(LIMITS.threshold_distance_s(&m), 1.0);
     let m = LaneMetrics { stall_s: 0.0, ..m };
     assert_eq!(LIMITS.threshold_distance_s(&m), 2.5);
+}
+
+/// The default objectives on a real (small) sweep: mix_mean_throttle_pct is
+/// the time-share-weighted mean of the cycles' mean throttles; the front
+/// trades energy for reserve (energy up, throttle down along pareto.csv) and
+/// holds more designs than the method paper's pair on the same grid;
+/// pareto.svg marks every feasible design by its machine type.
+#[test]
+fn the_default_front_trades_energy_for_reserve_on_a_real_sweep() {
+    let exe = env!("CARGO_BIN_EXE_tractor-sweep");
+    let dir = out_dir("default-front");
+    std::fs::create_dir_all(&dir).unwrap();
+    let space = "[space]\ntopologies = [\"axle_individual\"]\ngears = [2]\n\
+         ai_rear_kw = { min_kw = 60.0, max_kw = 150.0, step_kw = 30.0 }\n\
+         ai_front_kw = { min_kw = 30.0, max_kw = 90.0, step_kw = 30.0 }\n\
+         gear_step = { min = 1.2, max = 1.8, step = 0.3 }\n";
+    let run = |name: &str, extra: &str| {
+        let cfg = dir.join(format!("{name}.toml"));
+        std::fs::write(&cfg, format!("{space}{extra}")).unwrap();
+        let out = dir.join(name);
+        let st = std::process::Command::new(exe)
+            .args(["sweep", "--backend", "cpu", "--config"])
+            .arg(&cfg)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            st.status.success(),
+            "{}",
+            String::from_utf8_lossy(&st.stderr)
+        );
+        out
+    };
+    let out = run("default", "");
+    let readme = std::fs::read_to_string(out.join("README.md")).unwrap();
+    assert!(readme.contains("(min mix_energy_kwh_per_h, min mix_mean_throttle_pct)"));
+    // the cycles' time shares, from the README's table
+    let shares: Vec<(String, f64)> = readme
+        .lines()
+        .skip_while(|l| !l.starts_with("## Cycles"))
+        .filter_map(|l| {
+            let cells: Vec<&str> = l.split('|').map(str::trim).collect();
+            let share = cells.get(3)?.parse().ok()?;
+            (cells.len() == 5).then(|| (cells[1].to_string(), share))
+        })
+        .collect();
+    assert_eq!(shares.len(), 5, "{readme}");
+    let total: f64 = shares.iter().map(|s| s.1).sum();
+    let (head, rows) = read(&out.join("sweep.csv"));
+    let col = |n: &str| head.iter().position(|h| h == n).unwrap();
+    let num = |r: &csv::StringRecord, n: &str| r[col(n)].parse::<f64>().unwrap();
+    for r in &rows {
+        let want: f64 = shares
+            .iter()
+            .map(|(c, w)| w / total * num(r, &format!("{c}_mean_throttle_pct")))
+            .sum();
+        let got = num(r, "mix_mean_throttle_pct");
+        assert!((got - want).abs() < 1e-9 * want, "{got} vs {want}");
+    }
+    let (_, front) = read(&out.join("pareto.csv"));
+    assert!(front.len() >= 5, "{} designs on the front", front.len());
+    for pair in front.windows(2) {
+        let (a, b) = (&pair[0], &pair[1]);
+        assert!(num(a, "mix_energy_kwh_per_h") <= num(b, "mix_energy_kwh_per_h"));
+        assert!(num(a, "mix_mean_throttle_pct") > num(b, "mix_mean_throttle_pct"));
+    }
+    let paper = run(
+        "paper",
+        "[objectives]\nminimise = [\"mix_energy_kwh_per_h\", \"installed_power_kw\"]\n",
+    );
+    let (_, paper_front) = read(&paper.join("pareto.csv"));
+    assert!(paper_front.len() < front.len(), "{}", paper_front.len());
+    // one mark per feasible design, in a group of its machine type
+    let svg = std::fs::read_to_string(out.join("pareto.svg")).unwrap();
+    for m in ["psm", "im"] {
+        let feasible = rows
+            .iter()
+            .filter(|r| &r[col("feasible")] == "true" && &r[col("machine_front")] == m)
+            .count();
+        let marked: usize = pareto_marks(&svg)
+            .iter()
+            .filter(|g| g.1 == m)
+            .map(|g| g.3)
+            .sum();
+        assert!(feasible > 0, "{m}");
+        assert_eq!(marked, feasible, "{m}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }
