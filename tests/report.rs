@@ -1,6 +1,9 @@
 //! Result tables (docs/model.md §7, §8): feasibility, reference mix, Pareto columns,
 //! CSV files and their README. LaneMetrics here are fabricated for the tests.
 
+mod common;
+
+use common::cli::{ok, s};
 use std::path::PathBuf;
 use tractor_sweep::maps::MachineType;
 use tractor_sweep::model::metrics::LaneMetrics;
@@ -827,7 +830,6 @@ fn threshold_distance_is_the_nearer_of_the_two_times() {
 /// pareto.svg marks every feasible design by its machine type.
 #[test]
 fn the_default_front_trades_energy_for_reserve_on_a_real_sweep() {
-    let exe = env!("CARGO_BIN_EXE_tractor-sweep");
     let dir = out_dir("default-front");
     std::fs::create_dir_all(&dir).unwrap();
     let space = "[space]\ntopologies = [\"axle_individual\"]\ngears = [2]\n\
@@ -838,18 +840,15 @@ fn the_default_front_trades_energy_for_reserve_on_a_real_sweep() {
         let cfg = dir.join(format!("{name}.toml"));
         std::fs::write(&cfg, format!("{space}{extra}")).unwrap();
         let out = dir.join(name);
-        let st = std::process::Command::new(exe)
-            .args(["sweep", "--backend", "cpu", "--config"])
-            .arg(&cfg)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(
-            st.status.success(),
-            "{}",
-            String::from_utf8_lossy(&st.stderr)
-        );
+        ok(&[
+            "sweep",
+            "--backend",
+            "cpu",
+            "--config",
+            s(&cfg),
+            "--out",
+            s(&out),
+        ]);
         out
     };
     let out = run("default", "");
