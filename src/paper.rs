@@ -283,7 +283,8 @@ pub struct Rank {
     pub infeasible_reason: String,
 }
 
-/// A machine type's best design: (type, design, mix kWh/h, η_DE per cycle).
+/// A machine type's best feasible AI 2-gear design: its mix kWh/h and its
+/// drivetrain efficiency per cycle.
 pub type MachineBest = (MachineType, Candidate, f64, Vec<(String, f64)>);
 
 /// The measured causes of the model's optimum (docs/paper-comparison.md,
@@ -293,7 +294,7 @@ pub struct Causes {
     /// Mix energy per 10 kW of installed power along the paper's family (AI,
     /// 2 gears, step 1.6) for each machine type: (type, % per 10 kW, designs).
     pub energy_per_10kw: Vec<(MachineType, f64, usize)>,
-    /// Best feasible AI2 design of each machine type: mix kWh/h and η_DE per cycle.
+    /// Best feasible AI2 design of each machine type.
     pub by_machine: Vec<MachineBest>,
     /// Why the designs of the grid fail: (reason, designs), most frequent first.
     pub binding: Vec<(String, usize)>,

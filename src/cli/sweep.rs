@@ -1032,11 +1032,10 @@ fn trace_svg(title: &str, trace: &Trace) -> String {
     panels_svg(title, "distance (m)", &x, &panels)
 }
 
-/// A trace column: its name and how a hybrid record writes it.
-type HybridColumn = (&'static str, fn(&HybridRecord) -> String);
-
 /// A hybrid lane's trace columns after the battery-electric ones: the traction
 /// motor in its own terms, engine, generator, ring, SOC and mode.
+type HybridColumn = (&'static str, fn(&HybridRecord) -> String);
+
 const HYBRID_COLUMNS: [HybridColumn; 9] = [
     ("traction_motor_speed_rpm", |h| {
         format!("{:.1}", h.motor_speed_rpm)

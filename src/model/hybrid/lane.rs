@@ -456,7 +456,8 @@ fn hybrid_bus(
     (b.power_w, unserved)
 }
 
-/// The trace record of a hybrid step: the motor as unit 0, the engine as unit 1.
+/// The trace record of a hybrid step: the motor as unit 0 (the lane's terms),
+/// the engine, generator, ring, pack and mode in [`HybridRecord`].
 #[allow(clippy::too_many_arguments)]
 fn hybrid_record(
     time_s: f64,
