@@ -1,12 +1,11 @@
 //! The study outputs beside the CSVs: `pareto.svg` (every feasible design on
 //! the first two objectives, by topology, gears and machine type, and the
-//! front), `efficiency.svg` (η_DE and η_TE per
-//! cycle and for the mix of the best design of each topology × gears, the
-//! method paper's Fig. 7) and `report.html` (one self-contained file: the
-//! summary, best designs and front as tables, both plots inlined, the
-//! objectives and hypervolume, the effective config and the program version).
-//! Both depend only on the table and the config, so a merge writes them as a
-//! single run does.
+//! front), `efficiency.svg` (η_DE and η_TE per cycle and for the mix of the
+//! best design of each topology × gears, the method paper's Fig. 7) and
+//! `report.html` (one self-contained file: the summary, best designs and
+//! front as tables, the plots inlined, the objectives and hypervolume, the
+//! effective config and the program version). All depend only on the table
+//! and the config, so a merge writes them as a single run does.
 
 use crate::maps::plot::nice_ticks;
 use crate::plot::{escape, svg_start};
