@@ -634,7 +634,7 @@ fn speed_factors_give_a_row_per_design_and_factor() {
 #[test]
 fn the_study_plots_and_report_hold_their_series() {
     let t = build_table(synthetic(), &cycles(), &SimParams::default());
-    let svg = tractor_sweep::study::efficiency_svg(&t);
+    let svg = tractor_sweep::report::html::efficiency_svg(&t);
     assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
     let designs = t.best.values().flatten().count();
     assert_eq!(designs, 3);
@@ -644,7 +644,7 @@ fn the_study_plots_and_report_hold_their_series() {
         assert_eq!(svg.matches(&format!("data-metric=\"{m}\"")).count(), 9);
     }
     assert!(svg.contains("data-group=\"mix\"") && svg.contains("η_DE"));
-    let html = tractor_sweep::study::report_html(&t, Some("[sim]\ndt_s = 0.02\n"));
+    let html = tractor_sweep::report::html::report_html(&t, Some("[sim]\ndt_s = 0.02\n"));
     assert!(html.starts_with("<!DOCTYPE html>"));
     assert_eq!(html.matches("<svg").count(), 2, "both plots inlined");
     assert!(!html.contains("<script") && !html.contains("href="));

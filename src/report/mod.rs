@@ -9,6 +9,8 @@
 //!   η_TE,mix = Σ wᵢ·productiveᵢ/tᵢ / Σ wᵢ·wheelᵢ/tᵢ,  η_PDE,mix = η_DE,mix·η_TE,mix
 //! (efficiencies are ratios of time-share-weighted mean powers).
 
+pub mod html;
+
 use crate::error::{Error, Result};
 use crate::model::metrics::LaneMetrics;
 use crate::params::SimParams;
@@ -658,11 +660,11 @@ pub fn write_outputs_with(table: &Table, out_dir: &Path, config_toml: Option<&st
     write_csv(table, &out_dir.join("best.csv"), &best)?;
     let svg = pareto_svg(table);
     crate::io::write_atomic(&out_dir.join("pareto.svg"), |w| w.write_all(svg.as_bytes()))?;
-    let eff = crate::study::efficiency_svg(table);
+    let eff = html::efficiency_svg(table);
     crate::io::write_atomic(&out_dir.join("efficiency.svg"), |w| {
         w.write_all(eff.as_bytes())
     })?;
-    let html = crate::study::report_html_with(table, config_toml, &svg, &eff);
+    let html = html::report_html_with(table, config_toml, &svg, &eff);
     crate::io::write_atomic(&out_dir.join("report.html"), |w| {
         w.write_all(html.as_bytes())
     })?;
