@@ -76,6 +76,11 @@ impl Checkpoint {
         }
     }
 
+    /// The folder holding the identity and the chunks.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
     /// The identity of the checkpoint there, if any.
     pub fn identity(&self) -> Result<Option<CheckpointId>> {
         let p = self.dir.join(IDENTITY_FILE);

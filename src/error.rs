@@ -50,9 +50,40 @@ pub enum Error {
     /// Cycles that cannot be combined into a mix (time shares, operation names).
     #[error("cycle mix: {reason} ({value})")]
     Mix { value: String, reason: String },
+    /// A run that cannot go ahead as asked: a setting (named as its flag),
+    /// a checkpoint of another run, shards that are not of one sweep.
+    #[error("{what}: {reason}")]
+    Run { what: String, reason: String },
+    /// Shard folders that do not make one sweep (`merge`), each problem on a line.
+    #[error("{reason}; nothing was written:\n  {}", problems.join("\n  "))]
+    Shards {
+        reason: String,
+        problems: Vec<String>,
+    },
+    /// What was being done when `source` happened (shown once, then the cause).
+    #[error("{doing}")]
+    During {
+        doing: String,
+        #[source]
+        source: Box<Error>,
+    },
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// `.during(|| "writing …")` on a result: the error with what was being done.
+pub trait During<T> {
+    fn during(self, doing: impl FnOnce() -> String) -> Result<T>;
+}
+
+impl<T> During<T> for Result<T> {
+    fn during(self, doing: impl FnOnce() -> String) -> Result<T> {
+        self.map_err(|source| Error::During {
+            doing: doing(),
+            source: Box::new(source),
+        })
+    }
+}
 
 impl Error {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
@@ -64,6 +95,12 @@ impl Error {
     pub fn output(path: impl Into<PathBuf>, reason: impl Into<String>) -> Self {
         Error::Output {
             path: path.into(),
+            reason: reason.into(),
+        }
+    }
+    pub fn run(what: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::Run {
+            what: what.into(),
             reason: reason.into(),
         }
     }

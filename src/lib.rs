@@ -30,6 +30,7 @@ pub mod rng;
 pub mod scenario;
 pub mod shard;
 pub mod space;
+pub mod study;
 pub mod sweep;
 pub mod tomlerr;
 

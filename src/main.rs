@@ -34,9 +34,9 @@ enum Command {
     /// every candidate exactly once.
     Merge(cli::merge::MergeArgs),
     /// Simulate one candidate on one cycle and write its time series.
-    Simulate(cli::sweep::SimulateArgs),
+    Simulate(cli::simulate::SimulateArgs),
     /// Lane-steps per second of each backend on a fixed workload.
-    Bench(cli::sweep::BenchArgs),
+    Bench(cli::bench::BenchArgs),
     /// Run a sample of lanes on GPU and CPU and compare them.
     Check(cli::check::CheckArgs),
     /// The method paper's published figures against this model (docs/paper-comparison.md).
@@ -80,8 +80,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Space(a) => cli::space::space(a)?,
         Command::Sweep(a) => cli::sweep::sweep(a)?,
         Command::Merge(a) => cli::merge::merge(a)?,
-        Command::Simulate(a) => cli::sweep::simulate(a)?,
-        Command::Bench(a) => cli::sweep::bench(a)?,
+        Command::Simulate(a) => cli::simulate::simulate(a)?,
+        Command::Bench(a) => cli::bench::bench(a)?,
         Command::Check(a) => return cli::check::check(a),
         Command::Converge(a) => cli::converge::converge(a)?,
         Command::Scenario(a) => cli::scenario::scenario(a)?,

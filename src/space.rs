@@ -375,6 +375,86 @@ impl Candidate {
             + 4.0 * self.power_wheel_kw
             + self.power_engine_kw
     }
+
+    /// Refuses a design no lane can run, naming the field and the value: the
+    /// powers of its topology in their ranges (`plausible::RANGES`) and its
+    /// other powers 0; the gears of its topology (four-wheel-individual and
+    /// the hybrids but the series AMT one gear, the series AMT two, the
+    /// others 1 or 2); a gear step in its range, 1 with one gear; one machine
+    /// type where the topology has one kind of machine.
+    pub fn validate(&self) -> crate::Result<()> {
+        use crate::plausible::{check, Q};
+        let who = match self.id {
+            usize::MAX => "candidate (custom)".to_string(),
+            id => format!("candidate {id}"),
+        };
+        let fail = |field: &str, value: String, reason: String| {
+            crate::Error::run(
+                format!("{who}: {field}"),
+                format!("value '{value}': {reason}"),
+            )
+        };
+        let t = self.topology;
+        let (used, gears): (Vec<(&str, Q)>, &[u32]) = match t {
+            Topology::AxleIndividual => (
+                vec![
+                    ("power_front_kw", Q::MotorPower),
+                    ("power_rear_kw", Q::MotorPower),
+                ],
+                &[1, 2],
+            ),
+            Topology::CentralMotor => (vec![("power_central_kw", Q::MotorPower)], &[1, 2]),
+            Topology::FourWheelIndividual => (vec![("power_wheel_kw", Q::MotorPower)], &[1]),
+            _ => (
+                vec![
+                    ("power_central_kw", Q::HybridMotorPower),
+                    ("power_engine_kw", Q::EnginePower),
+                    ("power_generator_kw", Q::GeneratorPower),
+                    ("battery_kwh", Q::PackEnergy),
+                ],
+                if t == Topology::SeriesAmt { &[2] } else { &[1] },
+            ),
+        };
+        for (field, v) in self.sizes() {
+            let num = crate::error::fmt_num(v);
+            match used.iter().find(|u| u.0 == field) {
+                Some(&(_, q)) => check(q, v).map_err(|r| fail(field, num, r))?,
+                None if v != 0.0 => return Err(fail(field, num, format!("must be 0 for {t}"))),
+                None => {}
+            }
+        }
+        if !gears.contains(&self.gears) {
+            let allowed: Vec<String> = gears.iter().map(u32::to_string).collect();
+            let reason = format!("{t} has {} gear(s)", allowed.join(" or "));
+            return Err(fail("gears", self.gears.to_string(), reason));
+        }
+        let step = crate::error::fmt_num(self.gear_step);
+        if self.gears == 1 && self.gear_step != 1.0 {
+            return Err(fail("gear_step", step, "must be 1 with one gear".into()));
+        }
+        check(Q::GearStep, self.gear_step).map_err(|r| fail("gear_step", step, r))?;
+        if t != Topology::AxleIndividual && self.machine_front != self.machine_rear {
+            let reason = format!(
+                "{t} has one machine type; machine_front is {}",
+                self.machine_front
+            );
+            return Err(fail("machine_rear", self.machine_rear.to_string(), reason));
+        }
+        Ok(())
+    }
+
+    /// The sizes by field name, in `design_variables` order (the gear step aside).
+    fn sizes(&self) -> [(&'static str, f64); 7] {
+        [
+            ("power_front_kw", self.power_front_kw),
+            ("power_rear_kw", self.power_rear_kw),
+            ("power_central_kw", self.power_central_kw),
+            ("power_wheel_kw", self.power_wheel_kw),
+            ("power_engine_kw", self.power_engine_kw),
+            ("power_generator_kw", self.power_generator_kw),
+            ("battery_kwh", self.battery_kwh),
+        ]
+    }
 }
 
 /// A motor power range, inclusive at both ends.

@@ -2,7 +2,7 @@
 //! a fine reference on the CPU, on the CPU and the GPU, as one table (the rule
 //! is in `tractor_sweep::converge`).
 
-use super::sweep::InputArgs;
+use super::settings::InputArgs;
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
@@ -12,8 +12,10 @@ use tractor_sweep::converge::{
     chosen_step, compare_step, near_threshold_candidates, Criteria, StepResult, Table,
 };
 use tractor_sweep::gpu::GpuContext;
+use tractor_sweep::model::metrics::LaneMetrics;
 use tractor_sweep::report::Feasibility;
 use tractor_sweep::space::Candidate;
+use tractor_sweep::study::{Progress, Study};
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ConvergeBackend {
@@ -65,13 +67,13 @@ pub fn converge(a: ConvergeArgs) -> Result<()> {
             bail!("--steps-ms / --reference-ms: value '{ms}': must be a positive number of ms");
         }
     }
-    let mut inputs = a.inputs.load()?;
-    let n_cycles = inputs.demands.len();
-    let mut picked = sample_candidates(&inputs.candidates, n_cycles, Some(a.lanes), a.seed);
-    let feas = Feasibility::from_sim(&inputs.config.sim);
+    let mut study = Study::load(a.inputs.sources())?;
+    let n_cycles = study.inputs.demands.len();
+    let mut picked = sample_candidates(&study.inputs.candidates, n_cycles, Some(a.lanes), a.seed);
+    let feas = Feasibility::from_sim(&study.inputs.config.sim);
     let coarsest = a.steps_ms.iter().copied().fold(a.reference_ms, f64::max);
-    let screen_note = screen(&a, &mut inputs, &mut picked, coarsest, &feas)?;
-    let cands: Vec<Candidate> = picked.iter().map(|&i| inputs.candidates[i]).collect();
+    let screen_note = screen(&a, &mut study, &mut picked, coarsest, &feas)?;
+    let cands: Vec<Candidate> = picked.iter().map(|&i| study.inputs.candidates[i]).collect();
     let lanes = lanes_of(&(0..cands.len()).collect::<Vec<_>>(), n_cycles);
     eprintln!(
         "{} candidates × {n_cycles} cycles = {} lanes; reference {} ms on the CPU",
@@ -79,97 +81,20 @@ pub fn converge(a: ConvergeArgs) -> Result<()> {
         lanes.len(),
         a.reference_ms
     );
-    let ctx = match a.backend {
-        ConvergeBackend::Cpu => None,
-        ConvergeBackend::Gpu => Some(
-            GpuContext::new(a.adapter.as_deref(), &inputs.config.gpu)
-                .context("--backend gpu needs an adapter")?,
-        ),
-        ConvergeBackend::Both => match GpuContext::new(a.adapter.as_deref(), &inputs.config.gpu) {
-            Ok(c) => Some(c),
-            // A WGPU_BACKEND typo is an error, not a quiet CPU-only table.
-            Err(e @ tractor_sweep::Error::Env { .. }) => return Err(e.into()),
-            Err(e) => {
-                eprintln!("notice: no usable GPU adapter ({e}); the CPU only");
-                None
-            }
-        },
-    };
+    let ctx = gpu_context(&a, &study)?;
     if let Some(c) = &ctx {
         eprintln!("adapter: {}", c.adapter);
     }
-    {
-        // The reference on the CPU, then every step on each backend.
-        let prepared = inputs.prepare();
-        let job = inputs.job(&cands, &prepared);
-        let size = job.run_size(&lanes);
-        let at = |ms: f64| job.sim.dt_s / (ms / 1e3); // the run at `ms` over this one
-        let gpu = ctx.is_some() && a.backend != ConvergeBackend::Cpu;
-        let backends = if gpu && a.backend == ConvergeBackend::Both {
-            2.0
-        } else {
-            1.0
-        };
-        let k = at(a.reference_ms) + backends * a.steps_ms.iter().map(|&ms| at(ms)).sum::<f64>();
-        let est = size.scaled(k);
-        super::estimate::guard("converge", est, a.allow_large)?;
-        eprintln!(
-            "estimate: {:.2e} lane-steps in all, the reference {}",
-            est.lane_steps,
-            tractor_sweep::sweep::run::estimate_text(
-                size.scaled(at(a.reference_ms)).work,
-                &tractor_sweep::sweep::run::Backend::Cpu,
-                None
-            )
-        );
-    }
-    let cycles = inputs.cycle_infos();
-    let battery = inputs.config.sim.battery_kwh;
-    let criteria = Criteria::default();
-
-    let mut run = |dt_ms: f64, gpu: bool| {
-        let ctx = if gpu { ctx.as_ref() } else { None };
-        run_at(&mut inputs, &cands, &lanes, dt_ms, ctx, None)
+    guard_and_estimate(&a, &study, &cands, &lanes, ctx.is_some())?;
+    let run = Run {
+        cands: &cands,
+        lanes: &lanes,
+        ctx: ctx.as_ref(),
     };
-    let (reference, ref_s, _) = run(a.reference_ms, false)?;
+    let (reference, ref_s, _) = run.at(&mut study, a.reference_ms, false, None)?;
     eprintln!("reference: {ref_s:.1} s");
-    let mut results: Vec<StepResult> = Vec::new();
-    let backends: Vec<bool> = match (&ctx, a.backend) {
-        (_, ConvergeBackend::Cpu) => vec![false],
-        (Some(_), ConvergeBackend::Gpu) => vec![true],
-        (Some(_), _) => vec![false, true],
-        (None, _) => vec![false],
-    };
-    let mut steps = a.steps_ms.clone();
-    steps.sort_by(f64::total_cmp);
-    for &gpu in &backends {
-        for &ms in &steps {
-            let (m, wall, name) = run(ms, gpu)?;
-            let r = compare_step(
-                ms / 1e3,
-                &name,
-                &m,
-                &reference,
-                &cycles,
-                &feas,
-                battery,
-                &criteria,
-                wall,
-            );
-            let (c, y) = (r.worst_lane / n_cycles, r.worst_lane % n_cycles);
-            eprintln!(
-                "{} ms on {name}: energy median {:.2e}, max {:.2e} ({} on {}), flips {} ({} outside), {wall:.1} s",
-                ms,
-                r.energy_median_rel,
-                r.energy_max_rel,
-                cands[c].describe(),
-                cycles[y].name,
-                r.feasibility_flips,
-                r.flips_outside_margin
-            );
-            results.push(r);
-        }
-    }
+    let results = measure(&a, &mut study, &run, &reference, &feas)?;
+    let criteria = Criteria::default();
     let table = Table(&results, criteria).to_string();
     println!("{table}");
     let verdict = match chosen_step(&results, &criteria) {
@@ -197,6 +122,110 @@ pub fn converge(a: ConvergeArgs) -> Result<()> {
     Ok(())
 }
 
+/// The GPU context `--backend` asks for: none for `cpu`; for `both` none
+/// when no adapter can run the kernel (a notice), but a `WGPU_BACKEND` typo
+/// is an error, not a quiet CPU-only table.
+fn gpu_context(a: &ConvergeArgs, study: &Study) -> Result<Option<GpuContext>> {
+    let gpu = &study.inputs.config.gpu;
+    Ok(match a.backend {
+        ConvergeBackend::Cpu => None,
+        ConvergeBackend::Gpu => Some(
+            GpuContext::new(a.adapter.as_deref(), gpu).context("--backend gpu needs an adapter")?,
+        ),
+        ConvergeBackend::Both => match GpuContext::new(a.adapter.as_deref(), gpu) {
+            Ok(c) => Some(c),
+            Err(e @ tractor_sweep::Error::Env { .. }) => return Err(e.into()),
+            Err(e) => {
+                eprintln!("notice: no usable GPU adapter ({e}); the CPU only");
+                None
+            }
+        },
+    })
+}
+
+/// The backends the steps run on (`true`: the GPU).
+fn backends(a: &ConvergeArgs, gpu: bool) -> Vec<bool> {
+    match (gpu, a.backend) {
+        (_, ConvergeBackend::Cpu) => vec![false],
+        (true, ConvergeBackend::Gpu) => vec![true],
+        (true, _) => vec![false, true],
+        (false, _) => vec![false],
+    }
+}
+
+/// Holds the whole measurement (the reference, then every step on each
+/// backend) to the documented size, and prints its estimate.
+fn guard_and_estimate(
+    a: &ConvergeArgs,
+    study: &Study,
+    cands: &[Candidate],
+    lanes: &[usize],
+    gpu: bool,
+) -> Result<()> {
+    let job = study.inputs.job(cands, &study.prepared);
+    let size = job.run_size(lanes);
+    let at = |ms: f64| job.sim.dt_s / (ms / 1e3); // the run at `ms` over this one
+    let n_backends = backends(a, gpu).len() as f64;
+    let k = at(a.reference_ms) + n_backends * a.steps_ms.iter().map(|&ms| at(ms)).sum::<f64>();
+    let est = size.scaled(k);
+    super::estimate::guard("converge", est, a.allow_large)?;
+    eprintln!(
+        "estimate: {:.2e} lane-steps in all, the reference {}",
+        est.lane_steps,
+        tractor_sweep::sweep::run::estimate_text(
+            size.scaled(at(a.reference_ms)).work,
+            &tractor_sweep::sweep::run::Backend::Cpu,
+            None
+        )
+    );
+    Ok(())
+}
+
+/// Every step on each backend against the reference, a line each.
+fn measure(
+    a: &ConvergeArgs,
+    study: &mut Study,
+    run: &Run,
+    reference: &[LaneMetrics],
+    feas: &Feasibility,
+) -> Result<Vec<StepResult>> {
+    let cycles = study.inputs.cycle_infos();
+    let battery = study.inputs.config.sim.battery_kwh;
+    let n_cycles = cycles.len();
+    let mut steps = a.steps_ms.clone();
+    steps.sort_by(f64::total_cmp);
+    let mut results: Vec<StepResult> = Vec::new();
+    for gpu in backends(a, run.ctx.is_some()) {
+        for &ms in &steps {
+            let (m, wall, name) = run.at(study, ms, gpu, None)?;
+            let r = compare_step(
+                ms / 1e3,
+                &name,
+                &m,
+                reference,
+                &cycles,
+                feas,
+                battery,
+                &Criteria::default(),
+                wall,
+            );
+            let (c, y) = (r.worst_lane / n_cycles, r.worst_lane % n_cycles);
+            eprintln!(
+                "{} ms on {name}: energy median {:.2e}, max {:.2e} ({} on {}), flips {} ({} outside), {wall:.1} s",
+                ms,
+                r.energy_median_rel,
+                r.energy_max_rel,
+                run.cands[c].describe(),
+                cycles[y].name,
+                r.feasibility_flips,
+                r.flips_outside_margin
+            );
+            results.push(r);
+        }
+    }
+    Ok(results)
+}
+
 /// Times within this of a threshold at the coarsest step mark a candidate for the sample.
 const SCREEN_BAND_S: f64 = 1.0;
 
@@ -206,13 +235,13 @@ const SCREEN_BAND_S: f64 = 1.0;
 /// feasibility. Returns a line saying what was screened and added.
 fn screen(
     a: &ConvergeArgs,
-    inputs: &mut tractor_sweep::sweep::Inputs,
+    study: &mut Study,
     picked: &mut Vec<usize>,
     coarsest_ms: f64,
     feas: &Feasibility,
 ) -> Result<String> {
-    let n_cycles = inputs.demands.len();
-    let n = inputs.candidates.len();
+    let n_cycles = study.inputs.demands.len();
+    let n = study.inputs.candidates.len();
     if a.screen == 0 || n == picked.len() {
         return Ok("no screening".to_string());
     }
@@ -226,18 +255,19 @@ fn screen(
         }
         set.into_iter().collect()
     };
-    let cands: Vec<Candidate> = screened.iter().map(|&i| inputs.candidates[i]).collect();
+    let cands: Vec<Candidate> = screened
+        .iter()
+        .map(|&i| study.inputs.candidates[i])
+        .collect();
     let lanes = lanes_of(&(0..cands.len()).collect::<Vec<_>>(), n_cycles);
-    let saved = inputs.config.sim.dt_s;
-    let (metrics, wall_s, _) = run_at(
-        inputs,
-        &cands,
-        &lanes,
-        coarsest_ms,
-        None,
-        Some(a.allow_large),
-    )?;
-    inputs.config.sim.dt_s = saved;
+    let saved = study.inputs.config.sim.dt_s;
+    let run = Run {
+        cands: &cands,
+        lanes: &lanes,
+        ctx: None,
+    };
+    let (metrics, wall_s, _) = run.at(study, coarsest_ms, false, Some(a.allow_large))?;
+    study.set_dt(saved)?;
     let max = picked.len().div_ceil(5).max(1);
     let added = near_threshold_candidates(
         &metrics,
@@ -260,38 +290,46 @@ fn screen(
     Ok(note)
 }
 
-/// `lanes` of `cands` at a step of `dt_ms` on the GPU context given, else the
-/// CPU, with a progress bar: (metrics, wall s, backend name). With `guard`
-/// the run is first held to the documented size (`--allow-large` when true).
-fn run_at(
-    inputs: &mut tractor_sweep::sweep::Inputs,
-    cands: &[Candidate],
-    lanes: &[usize],
-    dt_ms: f64,
-    ctx: Option<&GpuContext>,
-    guard: Option<bool>,
-) -> Result<(Vec<tractor_sweep::model::metrics::LaneMetrics>, f64, String)> {
-    inputs.config.sim.dt_s = dt_ms / 1e3;
-    inputs
-        .config
-        .validate()
-        .with_context(|| format!("step {dt_ms} ms"))?;
-    let prepared = inputs.prepare();
-    let job = inputs.job(cands, &prepared);
-    if let Some(allow_large) = guard {
-        super::estimate::guard("converge", job.run_size(lanes), allow_large)?;
+/// The lanes a measurement runs, and the GPU context if any.
+struct Run<'a> {
+    cands: &'a [Candidate],
+    lanes: &'a [usize],
+    ctx: Option<&'a GpuContext>,
+}
+
+impl Run<'_> {
+    /// The lanes at a step of `dt_ms` on the GPU (`gpu` and a context) or
+    /// the CPU, with a progress bar: (metrics, wall s, backend name). With
+    /// `guard` the run is first held to the documented size (`--allow-large`
+    /// when true).
+    fn at(
+        &self,
+        study: &mut Study,
+        dt_ms: f64,
+        gpu: bool,
+        guard: Option<bool>,
+    ) -> Result<(Vec<LaneMetrics>, f64, String)> {
+        study
+            .set_dt(dt_ms / 1e3)
+            .with_context(|| format!("step {dt_ms} ms"))?;
+        let job = study.inputs.job(self.cands, &study.prepared);
+        if let Some(allow_large) = guard {
+            super::estimate::guard("converge", job.run_size(self.lanes), allow_large)?;
+        }
+        let t0 = Instant::now();
+        let bar = super::progress::Bar::default();
+        let all = job.estimated_lane_steps(self.lanes);
+        bar.start(self.lanes.len(), 0, all / self.lanes.len().max(1) as f64);
+        let progress = |n: usize| bar.advance(n);
+        let (m, name) = match self.ctx.filter(|_| gpu) {
+            Some(c) => (
+                c.run_lanes(&job, self.lanes, &progress)
+                    .map_err(|f| anyhow::anyhow!("{}", f.error))?,
+                c.adapter.name.clone(),
+            ),
+            None => (job.run_cpu(self.lanes, &progress), "cpu".to_string()),
+        };
+        bar.finish();
+        Ok((m, t0.elapsed().as_secs_f64(), name))
     }
-    let t0 = Instant::now();
-    let pb = super::sweep::progress_bar(&job, lanes);
-    let progress = |n: usize| pb.inc(n as u64);
-    let (m, name) = match ctx {
-        Some(c) => (
-            c.run_lanes(&job, lanes, &progress)
-                .map_err(|f| anyhow::anyhow!("{}", f.error))?,
-            c.adapter.name.clone(),
-        ),
-        None => (job.run_cpu(lanes, &progress), "cpu".to_string()),
-    };
-    pb.finish_and_clear();
-    Ok((m, t0.elapsed().as_secs_f64(), name))
 }

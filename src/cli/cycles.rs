@@ -184,7 +184,7 @@ fn info(files: &[PathBuf]) -> anyhow::Result<()> {
     let recordings: Vec<Recording> = if files.is_empty() {
         reference_recordings().context("embedded reference cycles")?
     } else {
-        super::sweep::cycle_files(files)
+        super::settings::cycle_files(files)
             .iter()
             .map(|f| load(f).with_context(|| format!("reading cycle {}", f.display())))
             .collect::<anyhow::Result<_>>()?

@@ -47,7 +47,7 @@ pub enum MapsCmd {
         #[arg(long, default_value_t = 0)]
         unit: usize,
         #[command(flatten)]
-        inputs: super::sweep::InputArgs,
+        inputs: super::settings::InputArgs,
     },
 }
 
@@ -153,7 +153,7 @@ pub fn run(cmd: MapsCmd) -> anyhow::Result<()> {
 
 /// The chain map of a design's unit scaled to its size, and its lane's load points.
 fn candidate_plot(
-    inputs: &super::sweep::InputArgs,
+    inputs: &super::settings::InputArgs,
     id: usize,
     cycle: &str,
     unit: usize,

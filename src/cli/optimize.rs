@@ -3,17 +3,16 @@
 //! `--compare-seeds N` also the exhaustive sweep of the same space and the
 //! swarm's result for seeds 1..=N ranked against it.
 
-use super::sweep::{set_threads, InputArgs};
+use super::settings::{set_threads, InputArgs};
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use std::fmt::Write as _;
 use std::time::Instant;
 use tractor_sweep::gpu::BackendChoice;
 use tractor_sweep::pso::{optimize as run_pso, PsoParams, INFEASIBLE_PENALTY};
-use tractor_sweep::report::build_table;
 use tractor_sweep::space::Candidate;
-use tractor_sweep::sweep::run::{select, Backend};
-use tractor_sweep::sweep::{collect_results, Inputs, Prepared};
+use tractor_sweep::study::Study;
+use tractor_sweep::sweep::run::Backend;
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Method {
@@ -62,65 +61,55 @@ pub struct OptimizeArgs {
     pub allow_large: bool,
 }
 
-/// Costs (module doc of pso.rs) of candidates simulated on `backend`.
+/// Costs (module doc of pso.rs) of candidates simulated on `backend`: the
+/// reference-mix kWh/h, the penalty added where infeasible.
 fn simulate_costs(
-    inputs: &Inputs,
-    prepared: &Prepared,
+    study: &Study,
     backend: &Backend,
     cands: &[Candidate],
-) -> Vec<f64> {
-    let job = inputs.job(cands, prepared);
-    let lanes: Vec<usize> = (0..job.n_lanes()).collect();
-    let out = backend.run(&job, &lanes, &|_| {});
-    let table = build_table(
-        collect_results(&job, out.metrics),
-        &inputs.cycle_infos(),
-        &job.sim,
-    );
-    // rows come back in id order; map them to the order asked
-    let by_id: std::collections::HashMap<usize, f64> = table
-        .rows
+) -> tractor_sweep::Result<Vec<f64>> {
+    let evaluated = study.evaluate(cands, backend, &super::progress::Bar::default())?;
+    Ok(evaluated
         .iter()
         .map(|r| {
             let e = r.mix.energy_kwh_per_h;
-            let cost = if r.feasible && e.is_finite() {
+            if r.feasible && e.is_finite() {
                 e
             } else {
                 INFEASIBLE_PENALTY + if e.is_finite() { e } else { 0.0 }
-            };
-            (r.candidate.id, cost)
+            }
         })
-        .collect();
-    cands.iter().map(|c| by_id[&c.id]).collect()
+        .collect())
+}
+
+impl OptimizeArgs {
+    fn params(&self) -> PsoParams {
+        PsoParams {
+            particles: self.particles,
+            iterations: self.iterations,
+            inertia_start: self.inertia_start,
+            inertia_end: self.inertia_end,
+            c_self: self.c_self,
+            c_social: self.c_social,
+            tolerance: self.tolerance,
+            seed: self.seed,
+            ..PsoParams::default()
+        }
+    }
 }
 
 pub fn optimize(a: OptimizeArgs) -> Result<()> {
     set_threads(a.threads)?;
-    let params = PsoParams {
-        particles: a.particles,
-        iterations: a.iterations,
-        inertia_start: a.inertia_start,
-        inertia_end: a.inertia_end,
-        c_self: a.c_self,
-        c_social: a.c_social,
-        tolerance: a.tolerance,
-        seed: a.seed,
-        ..PsoParams::default()
-    };
+    let params = a.params();
     params.validate()?;
     if a.compare_seeds == Some(0) {
         anyhow::bail!("--compare-seeds: value '0': give at least one seed");
     }
-    let inputs = a.inputs.load()?;
-    let prepared = inputs.prepare();
-    let all = &inputs.candidates;
-    let job = inputs.job(all, &prepared);
-    let sel = select(a.backend, a.adapter.as_deref(), &inputs.config.gpu, &job)?;
-    if let Some(n) = &sel.notice {
-        eprintln!("{n}");
-    }
-    let backend = sel.backend;
-    let n_cycles = prepared.cycles.len();
+    let study = Study::load(a.inputs.sources())?;
+    let all = &study.inputs.candidates;
+    let progress = super::progress::Bar::default();
+    let backend = study.backend(a.backend, a.adapter.as_deref(), all, &progress)?;
+    let n_cycles = study.prepared.cycles.len();
     println!(
         "design space: {} candidates × {n_cycles} cycles; backend {}; PSO {} particles, {} iterations, inertia {} → {}, self {}, social {}, tolerance {}",
         all.len(),
@@ -133,14 +122,30 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         params.c_social,
         params.tolerance
     );
+    let pso_s = one_swarm(&study, &backend, &params)?;
+    let Some(n_seeds) = a.compare_seeds else {
+        return Ok(());
+    };
+    let md = compare_seeds(&a, &study, &backend, &params, n_seeds, pso_s)?;
+    print!("\n{md}");
+    if let Some(path) = &a.out {
+        tractor_sweep::io::write_atomic(path, |w| w.write_all(md.as_bytes()))
+            .with_context(|| format!("writing {}", path.display()))?;
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
+}
 
-    // One swarm with real simulations.
+/// One swarm with real simulations, its best printed; its wall time.
+fn one_swarm(study: &Study, backend: &Backend, params: &PsoParams) -> Result<f64> {
+    let all = &study.inputs.candidates;
+    let n_cycles = study.prepared.cycles.len();
     let t0 = Instant::now();
     let mut lanes_run = 0usize;
-    let r = run_pso(all, &params, |ids| {
+    let r = run_pso(all, params, |ids| {
         let cands: Vec<Candidate> = ids.iter().map(|&i| all[i]).collect();
         lanes_run += cands.len() * n_cycles;
-        Ok(simulate_costs(&inputs, &prepared, &backend, &cands))
+        simulate_costs(study, backend, &cands)
     })?;
     let pso_s = t0.elapsed().as_secs_f64();
     let best = &all[r.best];
@@ -160,15 +165,26 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         100.0 * r.evaluations as f64 / all.len() as f64,
         r.iterations_run
     );
-    let Some(n_seeds) = a.compare_seeds else {
-        return Ok(());
-    };
+    Ok(pso_s)
+}
 
-    // The exhaustive sweep of the same space, then the swarm on its results.
+/// The exhaustive sweep of the same space, then the swarm for seeds
+/// 1..=`n_seeds` on its results, as a Markdown table and a closing line.
+fn compare_seeds(
+    a: &OptimizeArgs,
+    study: &Study,
+    backend: &Backend,
+    params: &PsoParams,
+    n_seeds: u64,
+    pso_s: f64,
+) -> Result<String> {
+    let all = &study.inputs.candidates;
+    let n_cycles = study.prepared.cycles.len();
+    let job = study.inputs.job(all, &study.prepared);
     let size = job.run_size(&(0..job.n_lanes()).collect::<Vec<_>>());
     super::estimate::guard("optimize --compare-seeds", size, a.allow_large)?;
     let t1 = Instant::now();
-    let costs = simulate_costs(&inputs, &prepared, &backend, all);
+    let costs = simulate_costs(study, backend, all)?;
     let sweep_s = t1.elapsed().as_secs_f64();
     let mut order: Vec<usize> = (0..all.len()).collect();
     order.sort_by(|&i, &j| costs[i].total_cmp(&costs[j]).then(i.cmp(&j)));
@@ -188,9 +204,7 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         "| seed | best found | rank | gap to the optimum | candidates simulated | share of the space | iterations |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|");
-    let mut found = 0;
-    let mut gaps = Vec::new();
-    let mut evals = Vec::new();
+    let (mut found, mut gaps, mut evals) = (0, Vec::new(), Vec::new());
     for seed in 1..=n_seeds {
         let p = PsoParams {
             seed,
@@ -226,13 +240,7 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         pso_s / sweep_s.max(1e-9),
         backend.describe()
     );
-    print!("\n{md}");
-    if let Some(path) = &a.out {
-        tractor_sweep::io::write_atomic(path, |w| w.write_all(md.as_bytes()))
-            .with_context(|| format!("writing {}", path.display()))?;
-        eprintln!("wrote {}", path.display());
-    }
-    Ok(())
+    Ok(md)
 }
 
 fn fmt_cost(c: f64) -> String {

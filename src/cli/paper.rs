@@ -1,7 +1,7 @@
 //! `paper`: the method paper's published figures against this model
 //! (`tractor_sweep::paper`), printed and optionally written to a file.
 
-use super::sweep::{set_threads, InputArgs};
+use super::settings::{set_threads, InputArgs};
 use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;

@@ -9,15 +9,12 @@
 //!   `shaders/generated/state.wgsl` and of the read-back offsets.
 //! - `dispatch`: lanes in batches, each batch in dispatches of a bounded number of
 //!   steps until a done-counter says every lane of the batch has finished.
-//! - `bench`: lane-steps per second of either backend on the same lanes.
 
-pub mod bench;
 pub mod context;
 pub mod dispatch;
 pub mod layout;
 pub mod state;
 
-pub use bench::{time_cpu, time_gpu, Throughput};
 pub use context::{AdapterSummary, BackendChoice, GpuContext};
 pub use dispatch::GpuFailure;
 

@@ -1,6 +1,7 @@
 //! Runs lanes on a backend. A lane is one (candidate, cycle) pair; lane index
 //! l = candidate_index·n_cycles + cycle_index.
 
+pub mod bench;
 pub mod run;
 
 use crate::maps::Library;
@@ -131,6 +132,9 @@ pub struct Sources {
     pub tire_model: Option<crate::params::TireModelKind>,
     /// Turns `[sim.slip_control]` on.
     pub slip_control: bool,
+    /// Override the config's `[gpu]` (validated with it).
+    pub steps_per_dispatch: Option<u32>,
+    pub workgroup_size: Option<u32>,
 }
 
 impl Inputs {
@@ -147,6 +151,12 @@ impl Inputs {
             config.sim.tire.cycles.clear();
         }
         config.sim.slip_control.enabled |= src.slip_control;
+        if let Some(s) = src.steps_per_dispatch {
+            config.gpu.steps_per_dispatch = s;
+        }
+        if let Some(w) = src.workgroup_size {
+            config.gpu.workgroup_size = w;
+        }
         config.validate()?;
         let pp = &config.preprocess;
         let mut relaxed_limits = Vec::new();
@@ -352,4 +362,12 @@ pub fn collect_factor_results(
                 .collect::<Vec<_>>()
         })
         .collect()
+}
+
+/// Every k-th candidate so that `n` are taken (the bench's documented workload).
+pub fn spread_candidates(all: &[Candidate], n: usize) -> Vec<Candidate> {
+    if n >= all.len() {
+        return all.to_vec();
+    }
+    (0..n).map(|i| all[i * all.len() / n]).collect()
 }

@@ -446,3 +446,52 @@ pub fn calibrate(ctx: &GpuContext, job: &SweepJob) -> crate::Result<Calibration>
         gpu_lane_steps_per_s: rate(&gpu, gpu_s),
     })
 }
+
+/// Refuses a run above the documented size unless `allow_large`
+/// ([`refuse_large_run`], [`refuse_unbounded_run`]); a large run that goes
+/// ahead gets a line saying so.
+pub fn size_guard(what: &str, size: RunSize, allow_large: bool) -> crate::Result<Option<String>> {
+    refuse_large_run(what, size.work, allow_large)?;
+    refuse_unbounded_run(what, size.bound, allow_large)?;
+    Ok((size.work > LARGE_RUN_LANE_STEPS).then(|| {
+        format!(
+            "{what}: {:.2e} lane-steps, above {LARGE_RUN_LANE_STEPS:.0e}: running as --allow-large asks",
+            size.work
+        )
+    }))
+}
+
+/// "estimate: 4.52e8 lane-steps, about 98 s on cpu (…) at 4.6e6 lane-steps/s
+/// (nominal …)", with the weighted count where steps cost more than a
+/// battery-electric Brixius one, and the time if every lane ran to its limit.
+pub fn estimate_line(size: RunSize, sel: &Selection) -> String {
+    let weighted = if size.work > size.lane_steps * (1.0 + 1e-9) {
+        format!(
+            " ({:.2e} as battery-electric Brixius lane-steps: hybrid steps and iterative tire \
+             models cost more)",
+            size.work
+        )
+    } else {
+        String::new()
+    };
+    // a calibration measured this job's own lanes, their costs included
+    let (steps, bound) = match sel.measured_rate {
+        Some(_) => (
+            size.lane_steps,
+            size.bound * size.lane_steps / size.work.max(1e-300),
+        ),
+        None => (size.work, size.bound),
+    };
+    let rate = expected_rate(sel.adapter(), sel.measured_rate);
+    let up_to = rate.map_or(String::new(), |r| {
+        format!(
+            "; up to {} if every lane ran to its time limit",
+            fmt_duration(bound / r)
+        )
+    });
+    format!(
+        "estimate: {:.2e} lane-steps{weighted}, {}{up_to}",
+        size.lane_steps,
+        estimate_text(steps, &sel.backend, sel.measured_rate)
+    )
+}

@@ -1,10 +1,10 @@
 //! Lane-steps per second of either backend on the same lanes (for
 //! `tractor-sweep bench`): the set-up (context, job) stays outside the timing.
 
-use super::context::GpuContext;
+use super::SweepJob;
 use crate::error::Result;
+use crate::gpu::GpuContext;
 use crate::model::metrics::LaneMetrics;
-use crate::sweep::SweepJob;
 use std::time::Instant;
 
 /// One timed run.

@@ -1,0 +1,101 @@
+//! Lanes in memory, for a caller that wants numbers rather than files: any
+//! list of candidates (from the space or made up) evaluated on a chosen
+//! backend, each with its metrics per cycle, feasibility and reference-mix
+//! figures; and the whole sweep of the config as the `report::Table` a run
+//! writes, without writing it.
+
+use super::{Progress, RunSettings, Study};
+use crate::error::{Error, Result};
+use crate::gpu::BackendChoice;
+use crate::model::metrics::LaneMetrics;
+use crate::report::{feasibility, mix, Feasibility, MixMetrics, Table};
+use crate::space::Candidate;
+use crate::sweep::run::{select, Backend};
+
+/// One candidate over the study's cycles.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    pub candidate: Candidate,
+    /// In the order of the study's cycles.
+    pub per_cycle: Vec<LaneMetrics>,
+    /// Every cycle completed within the full-throttle and stall thresholds.
+    pub feasible: bool,
+    /// Why not, "; "-joined; empty when feasible.
+    pub infeasible_reason: String,
+    /// The reference mix (time-share weighted) of the cycles.
+    pub mix: MixMetrics,
+}
+
+impl Study {
+    /// The backend `choice` gives for runs of `candidates` over the study's
+    /// cycles (`auto` may calibrate on them), its decision noted; the config's
+    /// `[gpu]` sizes the dispatches.
+    pub fn backend(
+        &self,
+        choice: BackendChoice,
+        adapter: Option<&str>,
+        candidates: &[Candidate],
+        progress: &dyn Progress,
+    ) -> Result<Backend> {
+        let job = self.inputs.job(candidates, &self.prepared);
+        let sel = select(choice, adapter, &self.inputs.config.gpu, &job)?;
+        if let Some(n) = &sel.notice {
+            progress.note(n);
+        }
+        Ok(sel.backend)
+    }
+
+    /// Runs every candidate over every cycle of the study on `backend` and
+    /// returns them in the order given. Each candidate is checked first
+    /// (`Candidate::validate`), so one that is not of the enumerated space
+    /// runs as it is or is refused naming its field. A GPU that fails part
+    /// way leaves the rest to the CPU, with a note.
+    pub fn evaluate(
+        &self,
+        candidates: &[Candidate],
+        backend: &Backend,
+        progress: &dyn Progress,
+    ) -> Result<Vec<Evaluation>> {
+        for c in candidates {
+            c.validate()?;
+        }
+        let job = self.inputs.job(candidates, &self.prepared);
+        let lanes: Vec<usize> = (0..job.n_lanes()).collect();
+        let out = backend.run(&job, &lanes, &|n| progress.advance(n));
+        if let Some(e) = &out.gpu_error {
+            progress.note(&format!(
+                "the GPU failed ({e}); {} lanes were finished on the CPU",
+                out.finished_on_cpu
+            ));
+        }
+        let cycles = self.inputs.cycle_infos();
+        let sim = &self.inputs.config.sim;
+        let feas = Feasibility::from_sim(sim);
+        let per_candidate = out.metrics.chunks(cycles.len().max(1));
+        Ok(candidates
+            .iter()
+            .zip(per_candidate)
+            .map(|(c, m)| {
+                let (feasible, infeasible_reason) = feasibility(m, &cycles, &feas);
+                Evaluation {
+                    candidate: *c,
+                    per_cycle: m.to_vec(),
+                    feasible,
+                    infeasible_reason,
+                    mix: mix(m, &cycles, sim.battery_kwh),
+                }
+            })
+            .collect())
+    }
+
+    /// The whole sweep of the config on `backend` as the table a run writes
+    /// (the same rows, ranks and best designs), with no file written.
+    pub fn table(&self, backend: BackendChoice, progress: &dyn Progress) -> Result<Table> {
+        let outcome = self
+            .plan(RunSettings::in_memory(backend), progress)?
+            .run(progress)?;
+        outcome
+            .table
+            .ok_or_else(|| Error::run("sweep", "a run in memory builds its table"))
+    }
+}
