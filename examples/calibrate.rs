@@ -20,9 +20,10 @@ use tractor_sweep::config::Config;
 use tractor_sweep::cycle::synth::{synthesize_spec, OpKind, OpSpec, Operation, REFERENCE_SEED};
 use tractor_sweep::cycle::{preprocess, Demand};
 use tractor_sweep::maps::Library;
-use tractor_sweep::model::lane::{choose_pto, simulate, PreparedCycle, Vehicle};
+use tractor_sweep::model::lane::{simulate, Vehicle};
 use tractor_sweep::model::metrics::LaneMetrics;
 use tractor_sweep::paper;
+use tractor_sweep::sweep::prepare::{choose_pto, prepared_cycle};
 
 struct World {
     config: Config,
@@ -46,7 +47,7 @@ impl World {
         let (_, _, pto) = choose_pto(&self.lib, &self.demands);
         let sim = &self.config.sim;
         let veh = Vehicle::new(&self.config.tractor, sim);
-        let cyc = PreparedCycle::new(&self.demands[i], &pto, sim);
+        let cyc = prepared_cycle(&self.demands[i], &pto, sim);
         let train = paper::paper_design().drivetrain(&self.lib, &veh);
         let m = simulate(&train, &cyc, &veh, &self.lib, sim, &mut ());
         eprintln!(

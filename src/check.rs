@@ -21,13 +21,13 @@
 //! The f32 kernel cannot match the f64 loop bit for bit (WGSL has no f64 and
 //! may reassociate), so no comparison here is exact.
 
+use crate::batch::LaneBatch;
 use crate::maps::MachineType;
 use crate::model::lane::PreparedCycle;
 use crate::model::metrics::LaneMetrics;
 use crate::report::{CycleInfo, Feasibility};
 use crate::rng::SplitMix64;
 use crate::space::{Candidate, Topology};
-use crate::sweep::SweepJob;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::{self, Write as _};
 
@@ -275,7 +275,7 @@ fn near_threshold(a: &LaneMetrics, b: &LaneMetrics, f: &Feasibility, margin: f64
 /// per job cycle, for the mix), candidates whose every cycle is among the
 /// lanes also get their Pareto fronts compared.
 pub fn compare(
-    job: &SweepJob,
+    job: &LaneBatch,
     lanes: &[usize],
     cpu: &[LaneMetrics],
     gpu: &[LaneMetrics],
@@ -289,7 +289,7 @@ pub fn compare(
 /// GPU reads it. A lane whose CPU result moves beyond the tolerances under
 /// this rounding is ill-conditioned (it sits on a bifurcation, e.g. just at the
 /// power limit): no f32 kernel can be held to the f64 result there.
-pub fn rounded_demand_metrics(job: &SweepJob, lanes: &[usize]) -> BTreeMap<usize, LaneMetrics> {
+pub fn rounded_demand_metrics(job: &LaneBatch, lanes: &[usize]) -> BTreeMap<usize, LaneMetrics> {
     let cycles: Vec<PreparedCycle> = job
         .cycles
         .iter()
@@ -305,7 +305,7 @@ pub fn rounded_demand_metrics(job: &SweepJob, lanes: &[usize]) -> BTreeMap<usize
             ..c.clone()
         })
         .collect();
-    let rounded = SweepJob {
+    let rounded = LaneBatch {
         candidates: job.candidates,
         cycles: &cycles,
         lib: job.lib,
@@ -323,7 +323,7 @@ pub fn rounded_demand_metrics(job: &SweepJob, lanes: &[usize]) -> BTreeMap<usize
 /// (and listed) when `rounded` (from [`rounded_demand_metrics`]) shows the CPU
 /// itself differs beyond the same tolerances with f32-rounded demand.
 pub fn compare_conditioned(
-    job: &SweepJob,
+    job: &LaneBatch,
     lanes: &[usize],
     cpu: &[LaneMetrics],
     gpu: &[LaneMetrics],
@@ -453,7 +453,7 @@ type FrontComparison = (usize, usize, bool, Vec<String>, Vec<String>);
 
 /// Fronts of the fully covered candidates on (mix kWh/h, installed kW).
 fn compare_fronts(
-    job: &SweepJob,
+    job: &LaneBatch,
     lanes: &[usize],
     cpu: &[LaneMetrics],
     gpu: &[LaneMetrics],

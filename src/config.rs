@@ -13,11 +13,9 @@ use crate::gpu::GpuParams;
 use crate::model::hybrid::HybridParams;
 use crate::objectives::ObjectivesConfig;
 use crate::params::{SimParams, SoilCoefficients, Tire, Tractor};
-use crate::plausible::{range, Q};
+use crate::plausible::{range, Check, Q};
 use crate::space::{PowerRange, SpaceConfig, StepRange};
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeSet;
-use std::fmt::Display;
 use std::path::Path;
 
 /// The embedded default configuration file.
@@ -76,11 +74,11 @@ impl Config {
     }
 
     fn validate_in(&self, source: &str) -> Result<()> {
-        let c = Check { source };
+        let c = Check::new(source);
         validate_tractor(&c, &self.tractor)?;
         validate_sim(&c, &self.sim)?;
         validate_space(&c, &self.space)?;
-        validate_preprocess_params(source, &self.preprocess)?;
+        self.preprocess.validate(&c)?;
         validate_hybrid(&c, &self.hybrid)?;
         validate_hybrid_space(&c, &self.space, &self.hybrid)?;
         validate_power_to_mass(&c, self)?;
@@ -117,117 +115,6 @@ fn parse_error(text: &str, source_name: &str, e: &toml::de::Error) -> Error {
         },
         value,
         reason: format!("line {}: {}", t.line, t.message),
-    }
-}
-
-/// Range checks that name the field; every check refuses NaN.
-struct Check<'a> {
-    source: &'a str,
-}
-
-impl Check<'_> {
-    fn fail(&self, field: &str, value: impl Display, reason: impl Into<String>) -> Error {
-        Error::Config {
-            source_name: self.source.to_string(),
-            field: field.to_string(),
-            value: value.to_string(),
-            reason: reason.into(),
-        }
-    }
-    /// `v` in the plausibility range of `q` ([`crate::plausible::RANGES`]).
-    fn q(&self, q: Q, field: &str, v: f64) -> Result<()> {
-        crate::plausible::check(q, v).map_err(|reason| self.fail(field, fmt_num(v), reason))
-    }
-    /// Several fields of one range.
-    fn qs(&self, q: Q, fields: &[(&str, f64)]) -> Result<()> {
-        fields.iter().try_for_each(|&(f, v)| self.q(q, f, v))
-    }
-    /// lo ≤ v ≤ hi, or lo < v ≤ hi with `open_lo`; `unit` goes into the message.
-    fn range(
-        &self,
-        field: &str,
-        v: f64,
-        lo: f64,
-        hi: f64,
-        open_lo: bool,
-        unit: &str,
-    ) -> Result<()> {
-        let above = if open_lo { v > lo } else { v >= lo };
-        if above && v <= hi {
-            Ok(())
-        } else {
-            let (b, u) = (
-                if open_lo { '(' } else { '[' },
-                if unit.is_empty() {
-                    String::new()
-                } else {
-                    format!(" {unit}")
-                },
-            );
-            Err(self.fail(field, fmt_num(v), format!("must be in {b}{lo}, {hi}]{u}")))
-        }
-    }
-    /// [lo, hi].
-    fn within(&self, field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<()> {
-        self.range(field, v, lo, hi, false, unit)
-    }
-    /// (lo, hi].
-    fn above_to(&self, field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<()> {
-        self.range(field, v, lo, hi, true, unit)
-    }
-    fn non_empty<T>(&self, field: &str, v: &[T]) -> Result<()> {
-        if v.is_empty() {
-            Err(self.fail(field, "[]", "must not be empty"))
-        } else {
-            Ok(())
-        }
-    }
-    fn unique<T: Ord + Display + Copy>(&self, field: &str, v: &[T]) -> Result<()> {
-        let mut seen = BTreeSet::new();
-        for &x in v {
-            if !seen.insert(x) {
-                return Err(self.fail(field, x, "listed twice"));
-            }
-        }
-        Ok(())
-    }
-    /// A grid {min, max, step} whose fields passed their ranges: max ≥ min, and
-    /// at most `MAX_GRID_POINTS` points (counted without overflow).
-    fn grid_size(
-        &self,
-        field: &str,
-        names: [&str; 3],
-        min: f64,
-        max: f64,
-        step: f64,
-    ) -> Result<()> {
-        use crate::space::{checked_grid_count, grid_points_f64, MAX_GRID_POINTS};
-        let [n_min, n_max, n_step] = names;
-        if max.is_nan() || min.is_nan() || max < min {
-            return Err(self.fail(
-                &format!("{field}.{n_max}"),
-                fmt_num(max),
-                format!("must be ≥ {n_min} ({})", fmt_num(min)),
-            ));
-        }
-        if checked_grid_count(min, max, step).is_none() {
-            return Err(self.fail(
-                &format!("{field}.{n_step}"),
-                fmt_num(step),
-                format!(
-                    "({} − {}) / {} + 1 = {} grid points, above the limit of \
-                     {MAX_GRID_POINTS} per range",
-                    fmt_num(max),
-                    fmt_num(min),
-                    fmt_num(step),
-                    match grid_points_f64(min, max, step).floor() {
-                        n if n < 1e15 => format!("{n}"),
-                        n => format!("{n:.1e}"),
-                    }
-                ),
-            ));
-        }
-        Ok(())
     }
 }
 
@@ -312,38 +199,6 @@ fn validate_tractor(c: &Check, t: &Tractor) -> Result<()> {
     )?;
     c.q(Q::Efficiency, "tractor.eta_wheel_unit", t.eta_wheel_unit)?;
     Ok(())
-}
-
-/// The documented ranges of `[preprocess]` (src/default.toml); `preprocess`
-/// applies them too, to parameters that did not come from a config file.
-pub fn validate_preprocess_params(source_name: &str, p: &PreprocessParams) -> Result<()> {
-    let c = Check {
-        source: source_name,
-    };
-    c.q(Q::DxM, "preprocess.dx_m", p.dx_m)?;
-    c.qs(
-        Q::Efficiency,
-        &[
-            ("preprocess.eta_t_f314", p.eta_t_f314),
-            ("preprocess.eta_pto_f314", p.eta_pto_f314),
-        ],
-    )?;
-    c.q(Q::AuxShare, "preprocess.aux_share", p.aux_share)?;
-    c.q(
-        Q::TrailerRollingResistance,
-        "preprocess.trailer_c_rr",
-        p.trailer_c_rr,
-    )?;
-    c.q(
-        Q::AltitudeSmoothing,
-        "preprocess.altitude_smoothing_m",
-        p.altitude_smoothing_m,
-    )?;
-    c.q(
-        Q::PtoSpeedMin,
-        "preprocess.pto_speed_min_rpm",
-        p.pto_speed_min_rpm,
-    )
 }
 
 fn validate_soil(c: &Check, s: &SoilCoefficients) -> Result<()> {
@@ -458,6 +313,45 @@ fn validate_tire_models(c: &Check, s: &SimParams) -> Result<()> {
     Ok(())
 }
 
+/// A grid {min, max, step} whose fields passed their ranges: max ≥ min, and
+/// at most `MAX_GRID_POINTS` points (counted without overflow).
+fn grid_size(
+    c: &Check,
+    field: &str,
+    names: [&str; 3],
+    min: f64,
+    max: f64,
+    step: f64,
+) -> Result<()> {
+    use crate::space::{checked_grid_count, grid_points_f64, MAX_GRID_POINTS};
+    let [n_min, n_max, n_step] = names;
+    if max.is_nan() || min.is_nan() || max < min {
+        return Err(c.fail(
+            &format!("{field}.{n_max}"),
+            fmt_num(max),
+            format!("must be ≥ {n_min} ({})", fmt_num(min)),
+        ));
+    }
+    if checked_grid_count(min, max, step).is_none() {
+        return Err(c.fail(
+            &format!("{field}.{n_step}"),
+            fmt_num(step),
+            format!(
+                "({} − {}) / {} + 1 = {} grid points, above the limit of \
+                 {MAX_GRID_POINTS} per range",
+                fmt_num(max),
+                fmt_num(min),
+                fmt_num(step),
+                match grid_points_f64(min, max, step).floor() {
+                    n if n < 1e15 => format!("{n}"),
+                    n => format!("{n:.1e}"),
+                }
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// A power range of `[space]`: each end in the range of `q`, the step in
 /// (0, 1000] kW, max ≥ min and at most `MAX_GRID_POINTS` points.
 fn validate_power_range(c: &Check, field: &str, r: &PowerRange, q: Q) -> Result<()> {
@@ -465,7 +359,8 @@ fn validate_power_range(c: &Check, field: &str, r: &PowerRange, q: Q) -> Result<
     c.q(q, &f("min_kw"), r.min_kw)?;
     c.q(q, &f("max_kw"), r.max_kw)?;
     c.q(Q::MotorPowerStep, &f("step_kw"), r.step_kw)?;
-    c.grid_size(
+    grid_size(
+        c,
         field,
         ["min_kw", "max_kw", "step_kw"],
         r.min_kw,
@@ -480,7 +375,7 @@ fn validate_step_range(c: &Check, field: &str, r: &StepRange, q: Q, step: Q) -> 
     c.q(q, &f("min"), r.min)?;
     c.q(q, &f("max"), r.max)?;
     c.q(step, &f("step"), r.step)?;
-    c.grid_size(field, ["min", "max", "step"], r.min, r.max, r.step)
+    grid_size(c, field, ["min", "max", "step"], r.min, r.max, r.step)
 }
 
 fn validate_space(c: &Check, s: &SpaceConfig) -> Result<()> {

@@ -175,7 +175,7 @@ pub fn prepared(cfg: &Config, lib: &Library) -> Result<(Vehicle, PreparedCycle, 
     let veh = Vehicle::new(&cfg.tractor, &cfg.sim).with_hybrid(&cfg.hybrid);
     // No PTO in Z2P: any drive will do.
     let pto = PtoDrive::new(lib.machine(MachineType::Psm), 1.0);
-    let cycle = PreparedCycle::new(&d, &pto, &cfg.sim);
+    let cycle = crate::sweep::prepare::prepared_cycle(&d, &pto, &cfg.sim);
     Ok((veh, cycle, designs(cfg)))
 }
 

@@ -5,6 +5,21 @@ use crate::error::{Error, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// Test-only fault injection: when the environment variable
+/// `TRACTOR_SWEEP_FAULT` equals `point`, the process kills itself with
+/// SIGKILL right there (no destructors, no cleanup: what a kill -9 or a power
+/// cut leaves).
+pub fn fault(point: &str) {
+    if std::env::var("TRACTOR_SWEEP_FAULT").is_ok_and(|v| v == point) {
+        eprintln!("TRACTOR_SWEEP_FAULT: killed at {point}");
+        #[cfg(unix)]
+        unsafe {
+            libc::kill(libc::getpid(), libc::SIGKILL);
+        }
+        std::process::abort();
+    }
+}
+
 /// Writes `path` atomically: `f` fills a buffered writer on `path.tmp`, which is
 /// renamed over `path` only when `f` and the flush succeed.
 pub fn write_atomic<F>(path: &Path, f: F) -> Result<()>
@@ -35,9 +50,9 @@ where
         let file = w.into_inner().map_err(|e| e.into_error())?;
         file.sync_all()?;
         let name = path.file_name().unwrap_or_default().to_string_lossy();
-        crate::outset::fault(&format!("write:{name}"));
+        fault(&format!("write:{name}"));
         std::fs::rename(&tmp, path)?;
-        crate::outset::fault(&format!("wrote:{name}"));
+        fault(&format!("wrote:{name}"));
         Ok(())
     })();
     if let Err(e) = result {
@@ -98,7 +113,7 @@ pub fn write_set_atomic(files: &[(PathBuf, Vec<u8>)]) -> Result<()> {
             return Err(Error::io(path, e));
         }
         let name = path.file_name().unwrap_or_default().to_string_lossy();
-        crate::outset::fault(&format!("write:{name}"));
+        fault(&format!("write:{name}"));
     }
     for (k, (path, _)) in files.iter().enumerate() {
         if let Err(e) = std::fs::rename(&written[k], path) {

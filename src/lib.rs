@@ -3,6 +3,7 @@
 //!
 //! Data flow: cycle → demand → lane → step → metrics → Pareto → CSV.
 
+pub mod batch;
 pub mod check;
 pub mod checkpoint;
 pub mod config;

@@ -9,7 +9,6 @@
 
 use crate::error::{Error, Result};
 use crate::hash::{sha256_hex, Sha256};
-use crate::sweep::{Inputs, Sources};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -298,54 +297,9 @@ pub fn short(h: &str) -> String {
     h.chars().take(12).collect()
 }
 
-/// The inputs' identity: hashes of the effective config (as written to
-/// `config.toml`), the space, each cycle and map.
-pub fn inputs_id(inputs: &Inputs, src: &Sources) -> Result<InputsId> {
-    let config_text = inputs.config.to_toml_string();
-    let space_text = toml::to_string(&inputs.config.space).expect("space serializes");
-    let mut cycles = Vec::new();
-    for (i, d) in inputs.demands.iter().enumerate() {
-        let (csv, sidecar, source) = if src.cycles.is_empty() {
-            let (name, csv, toml) = crate::cycle::reference::REFERENCE_FILES[i];
-            (
-                csv.as_bytes().to_vec(),
-                toml.as_bytes().to_vec(),
-                format!("embedded reference {name}"),
-            )
-        } else {
-            let p = &src.cycles[i];
-            let s = crate::cycle::recording::sidecar_path(p);
-            (
-                std::fs::read(p).map_err(|e| Error::io(p, e))?,
-                std::fs::read(&s).map_err(|e| Error::io(&s, e))?,
-                p.display().to_string(),
-            )
-        };
-        cycles.push(CycleId {
-            name: d.name.clone(),
-            time_share: d.time_share,
-            width_m: d.width_m,
-            csv_sha256: sha256_hex(&csv),
-            sidecar_sha256: sha256_hex(&sidecar),
-            demand_sha256: demand_sha256(d),
-            source,
-        });
-    }
-    let (maps, engine_map) = maps_id(src.maps.as_deref())?;
-    Ok(InputsId {
-        config_sha256: sha256_hex(config_text.as_bytes()),
-        space_sha256: sha256_hex(space_text.as_bytes()),
-        dt_s: inputs.config.sim.dt_s,
-        candidates: inputs.candidates.len(),
-        cycles,
-        maps,
-        engine_map,
-    })
-}
-
 /// SHA-256 of every map file a run reads, by file name, and where the
 /// engine map came from.
-fn maps_id(dir: Option<&Path>) -> Result<(BTreeMap<String, String>, String)> {
+pub fn maps_id(dir: Option<&Path>) -> Result<(BTreeMap<String, String>, String)> {
     let read = |p: &Path| std::fs::read(p).map_err(|e| Error::io(p, e));
     let mut maps = BTreeMap::new();
     for t in [crate::maps::MachineType::Psm, crate::maps::MachineType::Im] {

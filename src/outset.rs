@@ -40,21 +40,6 @@ pub const OUTPUT_NAMES: [&str; 10] = [
 /// The work folder inside the target (checkpoint).
 pub const WORK_DIR: &str = ".tractor-sweep";
 
-/// Test-only fault injection: when the environment variable
-/// `TRACTOR_SWEEP_FAULT` equals `point`, the process kills itself with
-/// SIGKILL right there (no destructors, no cleanup: what a kill -9 or a power
-/// cut leaves).
-pub fn fault(point: &str) {
-    if std::env::var("TRACTOR_SWEEP_FAULT").is_ok_and(|v| v == point) {
-        eprintln!("TRACTOR_SWEEP_FAULT: killed at {point}");
-        #[cfg(unix)]
-        unsafe {
-            libc::kill(libc::getpid(), libc::SIGKILL);
-        }
-        std::process::abort();
-    }
-}
-
 /// An output folder held for writing: locked, recovered from earlier
 /// interrupted runs, checked usable.
 pub struct OutSet {
@@ -208,18 +193,18 @@ impl OutSet {
             }
         }
         sync_dir(&staging);
-        fault("switch:before");
+        crate::io::fault("switch:before");
         if !self.target.exists() {
             std::fs::rename(&staging, &self.target).map_err(|e| Error::io(&self.target, e))?;
         } else if exchange(&staging, &self.target).is_ok() {
-            fault("switch:exchanged");
+            crate::io::fault("switch:exchanged");
             // `staging` now holds the old set.
             remove_dir(&staging)?;
         } else {
             std::fs::rename(&self.target, &old).map_err(|e| Error::io(&old, e))?;
-            fault("switch:old-moved");
+            crate::io::fault("switch:old-moved");
             std::fs::rename(&staging, &self.target).map_err(|e| Error::io(&self.target, e))?;
-            fault("switch:renamed");
+            crate::io::fault("switch:renamed");
             remove_dir(&old)?;
         }
         sync_dir(&self.parent);

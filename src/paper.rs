@@ -13,10 +13,10 @@
 use crate::cycle::synth::OpSpec;
 use crate::maps::MachineType;
 use crate::model::drivetrain::PtoDrive;
-use crate::model::lane::pto_mean_efficiency;
 use crate::model::metrics::LaneMetrics;
 use crate::report::{self, CycleInfo, MixMetrics, Row, Table};
 use crate::space::{enumerate, Candidate, PowerRange, SpaceConfig, StepRange, Topology};
+use crate::sweep::prepare::pto_mean_efficiency;
 use crate::sweep::{collect_results, Inputs, Prepared};
 use std::collections::BTreeMap;
 use std::fmt::Write;

@@ -8,7 +8,9 @@
 //! and the range. Rules between fields (mass = front + rear, lower ≤ upper,
 //! a pack that carries the motor) stay beside the checks in `config.rs`.
 
-use crate::error::fmt_num;
+use crate::error::{fmt_num, Error, Result};
+use std::collections::BTreeSet;
+use std::fmt::Display;
 use std::fmt::Write as _;
 
 /// The quantities, in the order of [`RANGES`].
@@ -155,6 +157,87 @@ impl Range {
     /// The refusal's reason: "must be in [0.3, 60] m (why)".
     pub fn reason(&self) -> String {
         format!("must be in {} ({})", self.text(), self.why)
+    }
+}
+
+/// Range checks that name the config (or other source) and the field;
+/// every check refuses NaN. The config types' `validate` take one.
+pub struct Check<'a> {
+    source: &'a str,
+}
+
+impl<'a> Check<'a> {
+    pub fn new(source: &'a str) -> Self {
+        Check { source }
+    }
+    /// The source named in refusals.
+    pub fn source(&self) -> &str {
+        self.source
+    }
+    pub fn fail(&self, field: &str, value: impl Display, reason: impl Into<String>) -> Error {
+        Error::Config {
+            source_name: self.source.to_string(),
+            field: field.to_string(),
+            value: value.to_string(),
+            reason: reason.into(),
+        }
+    }
+    /// `v` in the plausibility range of `q` ([`crate::plausible::RANGES`]).
+    pub fn q(&self, q: Q, field: &str, v: f64) -> Result<()> {
+        crate::plausible::check(q, v).map_err(|reason| self.fail(field, fmt_num(v), reason))
+    }
+    /// Several fields of one range.
+    pub fn qs(&self, q: Q, fields: &[(&str, f64)]) -> Result<()> {
+        fields.iter().try_for_each(|&(f, v)| self.q(q, f, v))
+    }
+    /// lo ≤ v ≤ hi, or lo < v ≤ hi with `open_lo`; `unit` goes into the message.
+    pub fn range(
+        &self,
+        field: &str,
+        v: f64,
+        lo: f64,
+        hi: f64,
+        open_lo: bool,
+        unit: &str,
+    ) -> Result<()> {
+        let above = if open_lo { v > lo } else { v >= lo };
+        if above && v <= hi {
+            Ok(())
+        } else {
+            let (b, u) = (
+                if open_lo { '(' } else { '[' },
+                if unit.is_empty() {
+                    String::new()
+                } else {
+                    format!(" {unit}")
+                },
+            );
+            Err(self.fail(field, fmt_num(v), format!("must be in {b}{lo}, {hi}]{u}")))
+        }
+    }
+    /// [lo, hi].
+    pub fn within(&self, field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<()> {
+        self.range(field, v, lo, hi, false, unit)
+    }
+    /// (lo, hi].
+    pub fn above_to(&self, field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<()> {
+        self.range(field, v, lo, hi, true, unit)
+    }
+    pub fn non_empty<T>(&self, field: &str, v: &[T]) -> Result<()> {
+        if v.is_empty() {
+            Err(self.fail(field, "[]", "must not be empty"))
+        } else {
+            Ok(())
+        }
+    }
+    pub fn unique<T: Ord + Display + Copy>(&self, field: &str, v: &[T]) -> Result<()> {
+        let mut seen = BTreeSet::new();
+        for &x in v {
+            if !seen.insert(x) {
+                return Err(self.fail(field, x, "listed twice"));
+            }
+        }
+        Ok(())
     }
 }
 

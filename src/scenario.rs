@@ -17,7 +17,7 @@ use crate::cycle::recording::{
 use crate::error::Result;
 use crate::maps::{Library, MachineType};
 use crate::model::drivetrain::{motor_speed_rpm, PtoDrive};
-use crate::model::lane::{simulate, PreparedCycle, Vehicle};
+use crate::model::lane::{simulate, Vehicle};
 use crate::model::metrics::LaneMetrics;
 use crate::model::tire::{mobility_number, motion_resistance_ratio};
 use crate::params::{MagicFormula, SimParams, G};
@@ -287,7 +287,7 @@ pub fn run(cfg: &Config, lib: &Library) -> Result<Vec<CaseResult>> {
             let train = design.drivetrain(lib, &veh);
             // No PTO in this test: any drive will do.
             let pto = PtoDrive::new(lib.machine(MachineType::Im), 1.0);
-            let cycle = PreparedCycle::new(&d, &pto, sim);
+            let cycle = crate::sweep::prepare::prepared_cycle(&d, &pto, sim);
             Ok(simulate(&train, &cycle, &veh, lib, sim, &mut ()))
         };
         let plain = run_with(&cfg.sim)?;

@@ -1562,7 +1562,8 @@ fn a_lane_on_a_degenerate_cycle_ends_without_a_panic() {
     use tractor_sweep::cycle::Demand;
     use tractor_sweep::maps::{Library, MachineType};
     use tractor_sweep::model::drivetrain::PtoDrive;
-    use tractor_sweep::model::lane::{simulate, PreparedCycle, Vehicle};
+    use tractor_sweep::model::lane::{simulate, Vehicle};
+    use tractor_sweep::sweep::prepare::prepared_cycle;
     let lib = Library::embedded().unwrap();
     let sim = SimParams::default();
     let veh = Vehicle::new(&Tractor::default(), &sim);
@@ -1585,7 +1586,7 @@ fn a_lane_on_a_degenerate_cycle_ends_without_a_panic() {
             in_work: vec![false; n],
             towed_mass_kg: 0.0,
         };
-        let cycle = PreparedCycle::new(&d, &pto, &sim);
+        let cycle = prepared_cycle(&d, &pto, &sim);
         // far beyond the grid, and NaN: clamped to its ends
         for x in [1e300, f64::INFINITY, -1e300, f64::NAN] {
             assert!(

@@ -4,6 +4,7 @@
 //! (`WGPU_BACKEND=gl` for llvmpipe). Without an adapter the tests say loudly
 //! that they were skipped; with `CI=true` they fail instead.
 
+use tractor_sweep::batch::LaneBatch;
 use tractor_sweep::check::{compare, Tolerances};
 use tractor_sweep::cycle::Demand;
 use tractor_sweep::gpu::dispatch::{TestFn, TestKernel, TEST_INPUTS, TEST_OUTPUTS};
@@ -18,7 +19,7 @@ use tractor_sweep::params::{
 };
 use tractor_sweep::report::CycleInfo;
 use tractor_sweep::space::{Candidate, Topology};
-use tractor_sweep::sweep::SweepJob;
+use tractor_sweep::sweep::prepare::prepared_cycle;
 
 fn context() -> Option<GpuContext> {
     match GpuContext::new(None, &GpuParams::default()) {
@@ -900,7 +901,7 @@ fn lane_stages_with(ctx: &GpuContext, k: &TestKernel, f: &Fixture, model: TireMo
     let trains = stage_drivetrains(f);
     let d = demand("stage", 9.9, 17.0, 60.0, 0.0, 0.0);
     let pto = PtoDrive::new(&f.lib.psm, 30.0);
-    let mut cycle = PreparedCycle::new(&d, &pto, &f.sim);
+    let mut cycle = prepared_cycle(&d, &pto, &f.sim);
     // the WGSL side builds the same curves (test_tire_curve)
     cycle.tire = tire::TireCurve::resolve(model, &TireSettings::default(), f.sim.slip_limit);
     let tire_id = f64::from(cycle.tire.id());
@@ -1111,7 +1112,7 @@ fn slip_control_matches_its_rust_twin() {
     let k = kernel(&ctx, &f);
     let trains = stage_drivetrains(&f);
     let d = demand("stage", 9.9, 17.0, 60.0, 0.0, 0.0);
-    let cycle = PreparedCycle::new(&d, &PtoDrive::new(&f.lib.psm, 30.0), &f.sim);
+    let cycle = prepared_cycle(&d, &PtoDrive::new(&f.lib.psm, 30.0), &f.sim);
     let kc = LaneConstants::new(&trains[2], &cycle, &f.vehicle, &f.sim);
     let cases: Vec<Vec<f64>> = [
         (0.3, 1.0),
@@ -1237,10 +1238,10 @@ fn gpu_lanes_match_the_cpu_within_the_check_tolerances() {
     let pto = PtoDrive::new(&f.lib.psm, 30.0);
     let cycles: Vec<PreparedCycle> = demands
         .iter()
-        .map(|d| PreparedCycle::new(d, &pto, &f.sim))
+        .map(|d| prepared_cycle(d, &pto, &f.sim))
         .collect();
     let cands = candidates();
-    let job = SweepJob {
+    let job = LaneBatch {
         candidates: &cands,
         cycles: &cycles,
         lib: &f.lib,
@@ -1280,9 +1281,9 @@ fn lanes_run_in_several_batches_and_dispatches_give_the_same_metrics() {
     let f = fixture();
     let d = demand("short", 9.9, 12.0, 25.0, 0.0, 0.0);
     let pto = PtoDrive::new(&f.lib.psm, 10.0);
-    let cycles = vec![PreparedCycle::new(&d, &pto, &f.sim)];
+    let cycles = vec![prepared_cycle(&d, &pto, &f.sim)];
     let cands = candidates();
-    let job = SweepJob {
+    let job = LaneBatch {
         candidates: &cands,
         cycles: &cycles,
         lib: &f.lib,
@@ -1453,7 +1454,7 @@ fn lanes_with_iterative_tire_curves_finish_and_match_the_cpu() {
         ..TireSettings::default()
     };
     let with = |d: &Demand, kind| {
-        let mut c = PreparedCycle::new(d, &pto, &f.sim);
+        let mut c = prepared_cycle(d, &pto, &f.sim);
         c.tire = tire::TireCurve::resolve(kind, &settings, f.sim.slip_limit);
         c
     };
@@ -1462,7 +1463,7 @@ fn lanes_with_iterative_tire_curves_finish_and_match_the_cpu() {
         with(&road, TireModelKind::Lugre),
     ];
     let cands = candidates();
-    let job = SweepJob {
+    let job = LaneBatch {
         candidates: &cands,
         cycles: &cycles,
         lib: &f.lib,
@@ -2033,7 +2034,7 @@ fn hybrid_lanes_match_the_cpu() {
     let lib = Library::embedded().unwrap();
     let (vehicle, cycle, designs) = hs::prepared(&cfg, &lib).unwrap();
     let cycles = [cycle];
-    let job = SweepJob {
+    let job = LaneBatch {
         candidates: &designs,
         cycles: &cycles,
         lib: &lib,

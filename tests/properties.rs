@@ -632,9 +632,10 @@ fn config_parser(cases: u32, deterministic: bool) {
 use tractor_sweep::cycle::Demand;
 use tractor_sweep::maps::{Library, MachineType};
 use tractor_sweep::model::drivetrain::PtoDrive;
-use tractor_sweep::model::lane::{simulate, PreparedCycle, Vehicle};
+use tractor_sweep::model::lane::{simulate, Vehicle};
 use tractor_sweep::model::metrics::LaneMetrics;
 use tractor_sweep::space::{candidate_count, enumerate, Candidate, SpaceConfig, Topology};
+use tractor_sweep::sweep::prepare::prepared_cycle;
 
 /// `knots` spread evenly over `n` points, linearly interpolated.
 fn spread(knots: &[f64], n: usize) -> Vec<f64> {
@@ -793,7 +794,7 @@ fn run_lane(lib: &Library, c: &Candidate, d: &Demand, sim: &SimParams) -> LaneMe
         .map(|(t, n)| t * n * std::f64::consts::PI / 30.0 / 1e3)
         .fold(1.0, f64::max);
     let pto = PtoDrive::new(lib.machine(c.machine_rear), pto_kw);
-    let cycle = PreparedCycle::new(d, &pto, sim);
+    let cycle = prepared_cycle(d, &pto, sim);
     simulate(&c.drivetrain(lib, &veh), &cycle, &veh, lib, sim, &mut ())
 }
 

@@ -4,8 +4,9 @@
 
 use tractor_sweep::maps::{Library, MachineType};
 use tractor_sweep::model::drivetrain::PtoDrive;
-use tractor_sweep::model::lane::{simulate, PreparedCycle, Trace, Vehicle};
+use tractor_sweep::model::lane::{simulate, Trace, Vehicle};
 use tractor_sweep::scenario::{self, CaseResult};
+use tractor_sweep::sweep::prepare::prepared_cycle;
 
 fn results() -> Vec<CaseResult> {
     let cfg = scenario::config().unwrap();
@@ -113,7 +114,7 @@ fn slip_control_does_not_chatter_at_1_ms_or_the_default_step() {
         let veh = Vehicle::new(&cfg.tractor, &sim);
         let train = scenario::paper_design().drivetrain(&lib, &veh);
         let pto = PtoDrive::new(lib.machine(MachineType::Im), 1.0);
-        let cycle = PreparedCycle::new(&d, &pto, &sim);
+        let cycle = prepared_cycle(&d, &pto, &sim);
         let mut tr = Trace::new(1);
         let m = simulate(&train, &cycle, &veh, &lib, &sim, &mut tr);
         assert!(

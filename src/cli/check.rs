@@ -6,6 +6,7 @@ use super::settings::InputArgs;
 use anyhow::{Context, Result};
 use clap::Args;
 use std::process::ExitCode;
+use tractor_sweep::batch::LaneBatch;
 use tractor_sweep::check::{
     compare, compare_conditioned, lanes_of, rounded_demand_metrics, sample_candidates, CheckReport,
     Tolerances,
@@ -18,7 +19,6 @@ use tractor_sweep::report::CycleInfo;
 use tractor_sweep::space::Topology;
 use tractor_sweep::study::Study;
 use tractor_sweep::sweep::bench::{time_cpu, time_gpu};
-use tractor_sweep::sweep::SweepJob;
 
 #[derive(Args)]
 pub struct CheckArgs {
@@ -85,7 +85,7 @@ pub fn check(a: CheckArgs) -> Result<ExitCode> {
 
 /// The sample of the config's own space, with its estimates and throughputs;
 /// (passed, lanes compared).
-fn main_sample(a: &CheckArgs, b: &Bench, job: &SweepJob) -> Result<(bool, usize)> {
+fn main_sample(a: &CheckArgs, b: &Bench, job: &LaneBatch) -> Result<(bool, usize)> {
     let n_cycles = job.cycles.len();
     let sample = (!a.all).then_some(a.lanes);
     let picked = sample_candidates(job.candidates, n_cycles, sample, a.seed);
@@ -123,7 +123,7 @@ fn main_sample(a: &CheckArgs, b: &Bench, job: &SweepJob) -> Result<(bool, usize)
 /// with f32-rounded demand and compared again.
 fn compared(
     b: &Bench,
-    job: &SweepJob,
+    job: &LaneBatch,
     lanes: &[usize],
     cpu: &[tractor_sweep::model::metrics::LaneMetrics],
     gpu: &[tractor_sweep::model::metrics::LaneMetrics],
@@ -151,7 +151,7 @@ fn extra_samples(
     a: &CheckArgs,
     b: &Bench,
     study: &Study,
-    job: &SweepJob,
+    job: &LaneBatch,
     extra: usize,
 ) -> Result<bool> {
     let mut passed = true;
@@ -169,7 +169,7 @@ fn extra_samples(
                 ..c.clone()
             })
             .collect();
-        let tjob = SweepJob {
+        let tjob = LaneBatch {
             cycles: &cycles,
             vehicle: job.vehicle.clone(),
             sim: job.sim.clone(),
@@ -184,7 +184,7 @@ fn extra_samples(
         let mut space = config.space.clone();
         space.topologies = vec![Topology::FourWheelIndividual];
         let cands = tractor_sweep::space::enumerate(&space);
-        let fjob = SweepJob {
+        let fjob = LaneBatch {
             candidates: &cands,
             vehicle: job.vehicle.clone(),
             sim: job.sim.clone(),
@@ -197,7 +197,7 @@ fn extra_samples(
         let mut space = config.space.clone();
         space.topologies = Topology::HYBRIDS.to_vec();
         let cands = tractor_sweep::space::enumerate_with(&space, &config.hybrid);
-        let hjob = SweepJob {
+        let hjob = LaneBatch {
             candidates: &cands,
             vehicle: job.vehicle.clone(),
             sim: job.sim.clone(),
@@ -212,7 +212,7 @@ fn extra_samples(
 }
 
 /// A further sample of `n` lanes of `job`, compared and printed under `title`.
-fn extra_sample(b: &Bench, job: &SweepJob, title: &str, n: usize, seed: u64) -> Result<bool> {
+fn extra_sample(b: &Bench, job: &LaneBatch, title: &str, n: usize, seed: u64) -> Result<bool> {
     let n_cycles = job.cycles.len();
     let picked = sample_candidates(job.candidates, n_cycles, Some(n), seed);
     let lanes = lanes_of(&picked, n_cycles);

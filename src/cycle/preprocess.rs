@@ -39,6 +39,38 @@ pub struct PreprocessParams {
     pub pto_speed_min_rpm: f64,
 }
 
+impl PreprocessParams {
+    /// The documented ranges of `[preprocess]` (src/default.toml); `preprocess`
+    /// applies them too, to parameters that did not come from a config file.
+    pub fn validate(&self, c: &crate::plausible::Check) -> Result<()> {
+        use crate::plausible::Q;
+        c.q(Q::DxM, "preprocess.dx_m", self.dx_m)?;
+        c.qs(
+            Q::Efficiency,
+            &[
+                ("preprocess.eta_t_f314", self.eta_t_f314),
+                ("preprocess.eta_pto_f314", self.eta_pto_f314),
+            ],
+        )?;
+        c.q(Q::AuxShare, "preprocess.aux_share", self.aux_share)?;
+        c.q(
+            Q::TrailerRollingResistance,
+            "preprocess.trailer_c_rr",
+            self.trailer_c_rr,
+        )?;
+        c.q(
+            Q::AltitudeSmoothing,
+            "preprocess.altitude_smoothing_m",
+            self.altitude_smoothing_m,
+        )?;
+        c.q(
+            Q::PtoSpeedMin,
+            "preprocess.pto_speed_min_rpm",
+            self.pto_speed_min_rpm,
+        )
+    }
+}
+
 impl Default for PreprocessParams {
     fn default() -> Self {
         Self {
@@ -244,10 +276,8 @@ pub struct SampleLoads {
 }
 
 fn check_params(rec: &Recording, pp: &PreprocessParams) -> Result<()> {
-    crate::config::validate_preprocess_params(
-        &format!("preprocess for {}", rec.csv_file.display()),
-        pp,
-    )
+    let source = format!("preprocess for {}", rec.csv_file.display());
+    pp.validate(&crate::plausible::Check::new(&source))
 }
 
 /// Refuses a sample whose loads would lift an axle of the recorded tractor:

@@ -10,13 +10,13 @@
 use super::context::GpuContext;
 use super::layout::{self, GpuBatch, GpuCycle, GpuDrivetrain, GpuGlobals, GpuGrid, GpuHybrid};
 use super::state::{self, ReadBack};
+use crate::batch::LaneBatch;
 use crate::error::{Error, Result};
 use crate::maps::{Library, MachineMaps, MachineType};
 use crate::model::hybrid::lane::finish_hybrid;
 use crate::model::lane::Vehicle;
 use crate::model::metrics::LaneMetrics;
 use crate::params::SimParams;
-use crate::sweep::SweepJob;
 use std::sync::{Arc, Mutex};
 
 /// A GPU run that stopped: the lanes finished before the error, and the error.
@@ -347,7 +347,7 @@ impl GpuContext {
         b
     }
 
-    fn job_buffers(&self, job: &SweepJob) -> Result<JobBuffers> {
+    fn job_buffers(&self, job: &LaneBatch) -> Result<JobBuffers> {
         let (globals, maps_view) = constants(self, job.lib, &job.vehicle, &job.sim)?;
         let trains: Vec<_> = job
             .candidates
@@ -444,7 +444,7 @@ impl GpuContext {
     /// before it come back with the error.
     pub fn run_lanes(
         &self,
-        job: &SweepJob,
+        job: &LaneBatch,
         lanes: &[usize],
         progress: &(dyn Fn(usize) + Sync),
     ) -> std::result::Result<Vec<LaneMetrics>, Box<GpuFailure>> {

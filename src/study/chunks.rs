@@ -313,7 +313,7 @@ impl Plan<'_> {
             }
             chunks.done.insert(k, rows);
             written += 1;
-            crate::outset::fault(&format!("chunk-{written}"));
+            crate::io::fault(&format!("chunk-{written}"));
         }
         progress.finish();
         let wall_s = t0.elapsed().as_secs_f64();

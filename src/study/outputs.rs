@@ -132,7 +132,7 @@ impl Plan<'_> {
             timings.files_s = t1.elapsed().as_secs_f64() - timings.ranking_s;
             self.write_manifest(&staging, &sim, &names)?;
             timings.manifest_s = t1.elapsed().as_secs_f64() - timings.ranking_s - timings.files_s;
-            crate::outset::fault("staged");
+            crate::io::fault("staged");
             let dir = set.target().to_path_buf();
             set.commit()
                 .during(|| format!("switching the new results into {}", dir.display()))?;

@@ -4,12 +4,13 @@
 //! size guard, an output folder that cannot be used), made in that order.
 
 use super::{Progress, RunSettings, Study};
+use crate::batch::LaneBatch;
 use crate::error::{During, Error, Result};
 use crate::manifest::InputsId;
 use crate::outset::OutSet;
 use crate::shard::Shard;
 use crate::space::Candidate;
-use crate::sweep::{Prepared, SweepJob};
+use crate::sweep::Prepared;
 
 /// What a run will do, ready to [`run`](Plan::run).
 pub struct Plan<'s> {
@@ -127,7 +128,7 @@ fn estimate_bytes(candidates: usize, cycles: usize, sharded: bool) -> u64 {
 
 impl Plan<'_> {
     /// The lanes of the plan: its candidates over its prepared cycles.
-    pub fn job(&self) -> SweepJob<'_> {
+    pub fn job(&self) -> LaneBatch<'_> {
         self.study.inputs.job(&self.candidates, &self.prepared)
     }
 
@@ -153,7 +154,7 @@ impl Plan<'_> {
             progress.note(n);
         }
         self.set = Some(set);
-        let id = crate::manifest::inputs_id(&self.study.inputs, &self.study.sources)?;
+        let id = self.study.inputs.id(&self.study.sources)?;
         // the built-in engine map under a --maps folder without one is said, not silent
         if self.study.has_hybrids() {
             let line = format!("engine map (hybrid designs): {}", id.engine_map);

@@ -1,7 +1,7 @@
 //! Lane-steps per second of either backend on the same lanes (for
 //! `tractor-sweep bench`): the set-up (context, job) stays outside the timing.
 
-use super::SweepJob;
+use crate::batch::LaneBatch;
 use crate::error::Result;
 use crate::gpu::GpuContext;
 use crate::model::metrics::LaneMetrics;
@@ -47,7 +47,7 @@ pub fn lane_steps(metrics: &[LaneMetrics], dt_s: f64) -> u64 {
 }
 
 /// Times `job.run_cpu(lanes)` (rayon, all threads).
-pub fn time_cpu(job: &SweepJob, lanes: &[usize]) -> (Throughput, Vec<LaneMetrics>) {
+pub fn time_cpu(job: &LaneBatch, lanes: &[usize]) -> (Throughput, Vec<LaneMetrics>) {
     let t0 = Instant::now();
     let m = job.run_cpu(lanes, &|_| {});
     let seconds = t0.elapsed().as_secs_f64();
@@ -65,7 +65,7 @@ pub fn time_cpu(job: &SweepJob, lanes: &[usize]) -> (Throughput, Vec<LaneMetrics
 /// Times `ctx.run_lanes(job, lanes)`, upload and read-back included (what a sweep pays).
 pub fn time_gpu(
     ctx: &GpuContext,
-    job: &SweepJob,
+    job: &LaneBatch,
     lanes: &[usize],
 ) -> Result<(Throughput, Vec<LaneMetrics>)> {
     let t0 = Instant::now();

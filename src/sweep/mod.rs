@@ -1,53 +1,23 @@
-//! Runs lanes on a backend. A lane is one (candidate, cycle) pair; lane index
-//! l = candidate_index·n_cycles + cycle_index.
+//! Runs lanes on a backend (a `batch::LaneBatch`): the loaded inputs of a run
+//! (`Inputs` from `Sources`), the cycles prepared for the lanes (`prepare`),
+//! the CPU backend, the backend choice and its estimates (`run`), throughput
+//! (`bench`).
 
 pub mod bench;
+pub mod prepare;
 pub mod run;
 
+use crate::batch::LaneBatch;
+use crate::manifest::InputsId;
 use crate::maps::Library;
 use crate::model::lane::{simulate, PreparedCycle, Vehicle};
 use crate::model::metrics::LaneMetrics;
-use crate::params::SimParams;
 use crate::space::Candidate;
 use rayon::prelude::*;
 
-/// Everything the lanes of one sweep read.
-pub struct SweepJob<'a> {
-    pub candidates: &'a [Candidate],
-    pub cycles: &'a [PreparedCycle],
-    pub lib: &'a Library,
-    pub vehicle: Vehicle,
-    pub sim: SimParams,
-}
-
-impl SweepJob<'_> {
-    pub fn n_lanes(&self) -> usize {
-        self.candidates.len() * self.cycles.len()
-    }
-    /// (candidate index, cycle index) of a lane.
-    pub fn lane(&self, l: usize) -> (usize, usize) {
-        (l / self.cycles.len(), l % self.cycles.len())
-    }
-    /// Time steps a lane would take if it followed its target speed exactly
-    /// (an estimate for progress and throughput figures).
-    pub fn estimated_steps(&self, cycle: usize) -> f64 {
-        let c = &self.cycles[cycle];
-        let t: f64 = c
-            .points
-            .windows(2)
-            .map(|w| c.dx_m * 2.0 / (w[0][0] + w[1][0]).max(1e-3))
-            .sum();
-        t / self.sim.dt_s
-    }
-
-    /// Lane-steps the lanes would take following their target speeds.
-    pub fn estimated_lane_steps(&self, lanes: &[usize]) -> f64 {
-        let per_cycle: Vec<f64> = (0..self.cycles.len())
-            .map(|y| self.estimated_steps(y))
-            .collect();
-        lanes.iter().map(|&l| per_cycle[self.lane(l).1]).sum()
-    }
-
+/// The sweep's side of a batch: its size as the guard and the estimate count
+/// it, and the CPU backend.
+impl LaneBatch<'_> {
     /// What the lanes will do, as the size guard and the time estimate count
     /// it: steps following the target speeds (each speed factor's cycle
     /// scaled), capped at the lane's time limit, weighted by the cost of its
@@ -200,19 +170,64 @@ impl Inputs {
         })
     }
 
+    /// The inputs' identity: hashes of the effective config (as written to
+    /// `config.toml`), the space, each cycle and map.
+    pub fn id(&self, src: &Sources) -> crate::Result<InputsId> {
+        let inputs = self;
+        let config_text = inputs.config.to_toml_string();
+        let space_text = toml::to_string(&inputs.config.space).expect("space serializes");
+        let mut cycles = Vec::new();
+        for (i, d) in inputs.demands.iter().enumerate() {
+            let (csv, sidecar, source) = if src.cycles.is_empty() {
+                let (name, csv, toml) = crate::cycle::reference::REFERENCE_FILES[i];
+                (
+                    csv.as_bytes().to_vec(),
+                    toml.as_bytes().to_vec(),
+                    format!("embedded reference {name}"),
+                )
+            } else {
+                let p = &src.cycles[i];
+                let s = crate::cycle::recording::sidecar_path(p);
+                (
+                    std::fs::read(p).map_err(|e| crate::Error::io(p, e))?,
+                    std::fs::read(&s).map_err(|e| crate::Error::io(&s, e))?,
+                    p.display().to_string(),
+                )
+            };
+            cycles.push(crate::manifest::CycleId {
+                name: d.name.clone(),
+                time_share: d.time_share,
+                width_m: d.width_m,
+                csv_sha256: crate::hash::sha256_hex(&csv),
+                sidecar_sha256: crate::hash::sha256_hex(&sidecar),
+                demand_sha256: crate::manifest::demand_sha256(d),
+                source,
+            });
+        }
+        let (maps, engine_map) = crate::manifest::maps_id(src.maps.as_deref())?;
+        Ok(InputsId {
+            config_sha256: crate::hash::sha256_hex(config_text.as_bytes()),
+            space_sha256: crate::hash::sha256_hex(space_text.as_bytes()),
+            dt_s: inputs.config.sim.dt_s,
+            candidates: inputs.candidates.len(),
+            cycles,
+            maps,
+            engine_map,
+        })
+    }
+
     /// The PTO drive every lane uses and the cycles prepared for the lane loop.
     pub fn prepare(&self) -> Prepared {
-        let (pto_machine, pto_rated_kw, pto) =
-            crate::model::lane::choose_pto(&self.lib, &self.demands);
+        let (pto_machine, pto_rated_kw, pto) = prepare::choose_pto(&self.lib, &self.demands);
         let cycles = self
             .demands
             .iter()
-            .map(|d| PreparedCycle::new(d, &pto, &self.config.sim))
+            .map(|d| prepare::prepared_cycle(d, &pto, &self.config.sim))
             .collect();
         Prepared {
             pto_machine,
             pto_rated_kw,
-            pto_mean_efficiency: crate::model::lane::pto_mean_efficiency(&pto, &self.demands),
+            pto_mean_efficiency: prepare::pto_mean_efficiency(&pto, &self.demands),
             cycles,
         }
     }
@@ -236,17 +251,17 @@ impl Inputs {
                 })
             })
             .collect();
-        let (pto_machine, pto_rated_kw, pto) = crate::model::lane::choose_pto(&self.lib, &scaled);
+        let (pto_machine, pto_rated_kw, pto) = prepare::choose_pto(&self.lib, &scaled);
         Prepared {
             pto_machine,
             pto_rated_kw,
-            pto_mean_efficiency: crate::model::lane::pto_mean_efficiency(&pto, &scaled),
+            pto_mean_efficiency: prepare::pto_mean_efficiency(&pto, &scaled),
             // "tillage@0.8": lane keys (checkpoints) stay unique per factor
             cycles: scaled
                 .iter()
                 .enumerate()
                 .map(|(k, d)| {
-                    let mut c = PreparedCycle::new(d, &pto, &self.config.sim);
+                    let mut c = prepare::prepared_cycle(d, &pto, &self.config.sim);
                     let f = space.speed_factors[k / self.demands.len()];
                     c.name = format!("{}@{f}", c.name);
                     c
@@ -256,8 +271,8 @@ impl Inputs {
     }
 
     /// A job over `candidates` (a subset or all of `self.candidates`).
-    pub fn job<'a>(&'a self, candidates: &'a [Candidate], prepared: &'a Prepared) -> SweepJob<'a> {
-        SweepJob {
+    pub fn job<'a>(&'a self, candidates: &'a [Candidate], prepared: &'a Prepared) -> LaneBatch<'a> {
+        LaneBatch {
             candidates,
             cycles: &prepared.cycles,
             lib: &self.lib,
@@ -334,7 +349,7 @@ pub struct Prepared {
 
 /// Groups lane results (in lane order over all of `job.candidates`) per candidate.
 pub fn collect_results(
-    job: &SweepJob,
+    job: &LaneBatch,
     metrics: Vec<LaneMetrics>,
 ) -> Vec<crate::report::CandidateResult> {
     collect_factor_results(job, metrics, &[1.0])
@@ -343,7 +358,7 @@ pub fn collect_results(
 /// As `collect_results` for a job over `prepare_speed_factors()` cycles: one
 /// result per candidate × factor, each with the base cycles' metrics.
 pub fn collect_factor_results(
-    job: &SweepJob,
+    job: &LaneBatch,
     metrics: Vec<LaneMetrics>,
     factors: &[f64],
 ) -> Vec<crate::report::CandidateResult> {

@@ -4,7 +4,7 @@
 //! none, the CPU. A GPU that fails part way keeps the lanes it finished and the
 //! rest run on the CPU.
 
-use super::SweepJob;
+use crate::batch::LaneBatch;
 use crate::gpu::{AdapterSummary, BackendChoice, GpuContext, GpuParams};
 use crate::model::lane::PreparedCycle;
 use crate::model::metrics::LaneMetrics;
@@ -61,7 +61,7 @@ pub fn tire_step_cost(t: &crate::model::tire::TireCurve) -> f64 {
     }
 }
 
-/// The size of a run ([`SweepJob::run_size`]): lane-steps following the
+/// The size of a run ([`LaneBatch::run_size`]): lane-steps following the
 /// target speeds, the same weighted by each step's cost (what the time
 /// estimate and the size guard count), and the weighted lane-steps if every
 /// lane ran to its time limit.
@@ -220,7 +220,7 @@ impl Backend {
     /// Runs `lanes` of `job`; `progress` gets the number of lanes just finished.
     pub fn run(
         &self,
-        job: &SweepJob,
+        job: &LaneBatch,
         lanes: &[usize],
         progress: &(dyn Fn(usize) + Sync),
     ) -> RunOutcome {
@@ -238,7 +238,7 @@ impl Backend {
 /// Runs lanes on the GPU; lanes it could not finish run on the CPU.
 fn run_gpu(
     ctx: &GpuContext,
-    job: &SweepJob,
+    job: &LaneBatch,
     lanes: &[usize],
     progress: &(dyn Fn(usize) + Sync),
 ) -> RunOutcome {
@@ -309,7 +309,7 @@ pub fn select(
     choice: BackendChoice,
     adapter: Option<&str>,
     params: &GpuParams,
-    job: &SweepJob,
+    job: &LaneBatch,
 ) -> crate::Result<Selection> {
     params.validate()?;
     if choice != BackendChoice::Cpu {
@@ -407,7 +407,7 @@ impl Calibration {
 /// Runs up to [`CALIBRATION_LANES`] of the job's lanes, spread over its
 /// candidates and cycles, for [`CALIBRATION_STEPS`] steps each (the cycles'
 /// time limit cut to that) on the CPU and on `ctx`, and times both.
-pub fn calibrate(ctx: &GpuContext, job: &SweepJob) -> crate::Result<Calibration> {
+pub fn calibrate(ctx: &GpuContext, job: &LaneBatch) -> crate::Result<Calibration> {
     let cycles: Vec<PreparedCycle> = job
         .cycles
         .iter()
@@ -416,7 +416,7 @@ pub fn calibrate(ctx: &GpuContext, job: &SweepJob) -> crate::Result<Calibration>
             ..c.clone()
         })
         .collect();
-    let short = SweepJob {
+    let short = LaneBatch {
         candidates: job.candidates,
         cycles: &cycles,
         lib: job.lib,

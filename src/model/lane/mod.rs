@@ -19,15 +19,15 @@ pub mod step;
 pub use observe::{HybridRecord, Observer, StepRecord, Trace};
 pub use state::{lane_time_s, LaneState, LaneSums};
 
-use crate::cycle::Demand;
-use crate::maps::{Library, MachineType};
-use crate::model::drivetrain::{Drivetrain, PtoDrive};
+use crate::maps::Library;
+use crate::model::drivetrain::Drivetrain;
 use crate::model::metrics::LaneMetrics;
 use crate::model::tire::{tire_mobility_factor, TireCurve};
 use crate::params::{SimParams, SoilCoefficients, Tractor};
 
 /// A cycle made ready for the lane loop: demand per grid point packed as
-/// [v_target m/s, draft N, slope rad, PTO electric power W].
+/// [v_target m/s, draft N, slope rad, PTO electric power W]. Made from a
+/// cycle's demand and the PTO drive by `sweep::prepare::prepared_cycle`.
 #[derive(Debug, Clone)]
 pub struct PreparedCycle {
     pub name: String,
@@ -43,43 +43,6 @@ pub struct PreparedCycle {
 }
 
 impl PreparedCycle {
-    pub fn new(d: &Demand, pto: &PtoDrive, sim: &SimParams) -> Self {
-        let mut points: Vec<[f64; 4]> = (0..d.len())
-            .map(|k| {
-                [
-                    d.v_target_mps[k],
-                    d.draft_n[k],
-                    d.slope_rad[k],
-                    pto.electric_power_w(d.pto_torque_nm[k], d.pto_speed_rpm[k]),
-                ]
-            })
-            .collect();
-        // The lookups need two points; a preprocessed demand has them, a
-        // hand-built one may not: its lane then ends at once, not in a panic.
-        while points.len() < 2 {
-            points.push(
-                points
-                    .last()
-                    .copied()
-                    .unwrap_or([sim.v_min_mps, 0.0, 0.0, 0.0]),
-            );
-        }
-        Self {
-            name: d.name.clone(),
-            dx_m: d.dx_m,
-            distance_m: d.distance_m(),
-            cone_index_pa: d.cone_index_kpa * 1e3,
-            time_limit_s: sim.time_limit_factor * d.recorded_duration_s.max(1.0),
-            towed_mass_kg: d.towed_mass_kg,
-            tire: TireCurve::resolve(
-                sim.tire.model_for(&d.name),
-                &sim.tire.for_cycle(&d.name),
-                sim.slip_limit,
-            ),
-            points,
-        }
-    }
-
     #[inline]
     fn cell(&self, x_m: f64) -> (usize, f64) {
         crate::maps::grid::grid_cell(x_m, self.dx_m, self.points.len())
@@ -103,59 +66,6 @@ impl PreparedCycle {
     pub fn v_target_at(&self, x_m: f64) -> f64 {
         let (k, w) = self.cell(x_m);
         self.points[k][0] + w * (self.points[k + 1][0] - self.points[k][0])
-    }
-}
-
-/// PTO drive used in every lane: both machine types sized for the largest PTO demand
-/// over all cycles, the one with less PTO energy over the cycles wins (docs/model.md §3).
-pub fn choose_pto<'a>(lib: &'a Library, demands: &[Demand]) -> (MachineType, f64, PtoDrive<'a>) {
-    let rated_kw = demands
-        .iter()
-        .flat_map(|d| {
-            d.pto_torque_nm
-                .iter()
-                .zip(&d.pto_speed_rpm)
-                .map(|(t, n)| t * n * std::f64::consts::PI / 30.0 / 1e3)
-        })
-        .fold(0.0, f64::max);
-    let energy = |pto: &PtoDrive| -> f64 {
-        demands
-            .iter()
-            .map(|d| {
-                (0..d.len())
-                    .map(|k| {
-                        pto.electric_power_w(d.pto_torque_nm[k], d.pto_speed_rpm[k]) * d.dx_m
-                            / d.v_target_mps[k].max(1e-3)
-                    })
-                    .sum::<f64>()
-            })
-            .sum()
-    };
-    let psm = PtoDrive::new(lib.machine(MachineType::Psm), rated_kw);
-    let im = PtoDrive::new(lib.machine(MachineType::Im), rated_kw);
-    if energy(&im) < energy(&psm) {
-        (MachineType::Im, rated_kw, im)
-    } else {
-        (MachineType::Psm, rated_kw, psm)
-    }
-}
-
-/// Mean efficiency of a PTO drive over the cycles: PTO shaft energy over its
-/// battery energy, each point weighted by its time at the target speed (as
-/// `choose_pto` weighs the energies).
-pub fn pto_mean_efficiency(pto: &PtoDrive, demands: &[Demand]) -> f64 {
-    let (mut mech, mut el) = (0.0, 0.0);
-    for d in demands {
-        for k in 0..d.len() {
-            let dt = d.dx_m / d.v_target_mps[k].max(1e-3);
-            mech += d.pto_torque_nm[k] * d.pto_speed_rpm[k] * std::f64::consts::PI / 30.0 * dt;
-            el += pto.electric_power_w(d.pto_torque_nm[k], d.pto_speed_rpm[k]) * dt;
-        }
-    }
-    if el > 0.0 {
-        mech / el
-    } else {
-        f64::NAN
     }
 }
 
@@ -255,8 +165,12 @@ pub fn simulate<O: Observer>(
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use crate::cycle::Demand;
+    use crate::maps::MachineType;
     use crate::model::drivetrain::tests::flat_machine;
+    use crate::model::drivetrain::PtoDrive;
     use crate::space::{Candidate, Topology};
+    use crate::sweep::prepare::prepared_cycle;
 
     pub fn flat_library() -> Library {
         Library {
@@ -319,7 +233,7 @@ pub(crate) mod tests {
         let lib = flat_library();
         let veh = Vehicle::new(&Tractor::default(), sim);
         let pto = PtoDrive::new(&lib.psm, 10.0);
-        let cyc = PreparedCycle::new(d, &pto, sim);
+        let cyc = prepared_cycle(d, &pto, sim);
         simulate(&c.drivetrain(&lib, &veh), &cyc, &veh, &lib, sim, &mut ())
     }
 
@@ -329,7 +243,7 @@ pub(crate) mod tests {
         let lib = flat_library();
         let sim = SimParams::default();
         let veh = Vehicle::new(&Tractor::default(), &sim);
-        let cyc = PreparedCycle::new(
+        let cyc = prepared_cycle(
             &test_demand(9.9, 17.0, 200.0, 900.0),
             &PtoDrive::new(&lib.psm, 10.0),
             &sim,
