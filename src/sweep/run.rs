@@ -4,7 +4,7 @@
 //! none, the CPU. A GPU that fails part way keeps the lanes it finished and the
 //! rest run on the CPU.
 
-use super::SweepJob;
+use crate::batch::LaneBatch;
 use crate::gpu::{AdapterSummary, BackendChoice, GpuContext, GpuParams};
 use crate::model::lane::PreparedCycle;
 use crate::model::metrics::LaneMetrics;
@@ -61,7 +61,7 @@ pub fn tire_step_cost(t: &crate::model::tire::TireCurve) -> f64 {
     }
 }
 
-/// The size of a run ([`SweepJob::run_size`]): lane-steps following the
+/// The size of a run ([`LaneBatch::run_size`]): lane-steps following the
 /// target speeds, the same weighted by each step's cost (what the time
 /// estimate and the size guard count), and the weighted lane-steps if every
 /// lane ran to its time limit.
@@ -220,7 +220,7 @@ impl Backend {
     /// Runs `lanes` of `job`; `progress` gets the number of lanes just finished.
     pub fn run(
         &self,
-        job: &SweepJob,
+        job: &LaneBatch,
         lanes: &[usize],
         progress: &(dyn Fn(usize) + Sync),
     ) -> RunOutcome {
@@ -238,7 +238,7 @@ impl Backend {
 /// Runs lanes on the GPU; lanes it could not finish run on the CPU.
 fn run_gpu(
     ctx: &GpuContext,
-    job: &SweepJob,
+    job: &LaneBatch,
     lanes: &[usize],
     progress: &(dyn Fn(usize) + Sync),
 ) -> RunOutcome {
@@ -309,7 +309,7 @@ pub fn select(
     choice: BackendChoice,
     adapter: Option<&str>,
     params: &GpuParams,
-    job: &SweepJob,
+    job: &LaneBatch,
 ) -> crate::Result<Selection> {
     params.validate()?;
     if choice != BackendChoice::Cpu {
@@ -407,7 +407,7 @@ impl Calibration {
 /// Runs up to [`CALIBRATION_LANES`] of the job's lanes, spread over its
 /// candidates and cycles, for [`CALIBRATION_STEPS`] steps each (the cycles'
 /// time limit cut to that) on the CPU and on `ctx`, and times both.
-pub fn calibrate(ctx: &GpuContext, job: &SweepJob) -> crate::Result<Calibration> {
+pub fn calibrate(ctx: &GpuContext, job: &LaneBatch) -> crate::Result<Calibration> {
     let cycles: Vec<PreparedCycle> = job
         .cycles
         .iter()
@@ -416,7 +416,7 @@ pub fn calibrate(ctx: &GpuContext, job: &SweepJob) -> crate::Result<Calibration>
             ..c.clone()
         })
         .collect();
-    let short = SweepJob {
+    let short = LaneBatch {
         candidates: job.candidates,
         cycles: &cycles,
         lib: job.lib,
@@ -445,4 +445,53 @@ pub fn calibrate(ctx: &GpuContext, job: &SweepJob) -> crate::Result<Calibration>
         cpu_lane_steps_per_s: rate(&cpu, cpu_s),
         gpu_lane_steps_per_s: rate(&gpu, gpu_s),
     })
+}
+
+/// Refuses a run above the documented size unless `allow_large`
+/// ([`refuse_large_run`], [`refuse_unbounded_run`]); a large run that goes
+/// ahead gets a line saying so.
+pub fn size_guard(what: &str, size: RunSize, allow_large: bool) -> crate::Result<Option<String>> {
+    refuse_large_run(what, size.work, allow_large)?;
+    refuse_unbounded_run(what, size.bound, allow_large)?;
+    Ok((size.work > LARGE_RUN_LANE_STEPS).then(|| {
+        format!(
+            "{what}: {:.2e} lane-steps, above {LARGE_RUN_LANE_STEPS:.0e}: running as --allow-large asks",
+            size.work
+        )
+    }))
+}
+
+/// "estimate: 4.52e8 lane-steps, about 98 s on cpu (…) at 4.6e6 lane-steps/s
+/// (nominal …)", with the weighted count where steps cost more than a
+/// battery-electric Brixius one, and the time if every lane ran to its limit.
+pub fn estimate_line(size: RunSize, sel: &Selection) -> String {
+    let weighted = if size.work > size.lane_steps * (1.0 + 1e-9) {
+        format!(
+            " ({:.2e} as battery-electric Brixius lane-steps: hybrid steps and iterative tire \
+             models cost more)",
+            size.work
+        )
+    } else {
+        String::new()
+    };
+    // a calibration measured this job's own lanes, their costs included
+    let (steps, bound) = match sel.measured_rate {
+        Some(_) => (
+            size.lane_steps,
+            size.bound * size.lane_steps / size.work.max(1e-300),
+        ),
+        None => (size.work, size.bound),
+    };
+    let rate = expected_rate(sel.adapter(), sel.measured_rate);
+    let up_to = rate.map_or(String::new(), |r| {
+        format!(
+            "; up to {} if every lane ran to its time limit",
+            fmt_duration(bound / r)
+        )
+    });
+    format!(
+        "estimate: {:.2e} lane-steps{weighted}, {}{up_to}",
+        size.lane_steps,
+        estimate_text(steps, &sel.backend, sel.measured_rate)
+    )
 }

@@ -11,6 +11,8 @@
 //!   throttle_mix = Σ wᵢ·mean throttleᵢ (the mix hour's mean throttle: what
 //!   the design has in reserve is 100 % − it; a default objective).
 
+pub mod html;
+
 use crate::error::{Error, Result};
 use crate::model::metrics::LaneMetrics;
 use crate::params::SimParams;
@@ -630,13 +632,13 @@ pub fn write_outputs_with(table: &Table, out_dir: &Path, config_toml: Option<&st
         .map(|&i| &table.rows[i])
         .collect();
     write_csv(table, &out_dir.join("best.csv"), &best)?;
-    let svg = crate::study::pareto_svg(table);
+    let svg = html::pareto_svg(table);
     crate::io::write_atomic(&out_dir.join("pareto.svg"), |w| w.write_all(svg.as_bytes()))?;
-    let eff = crate::study::efficiency_svg(table);
+    let eff = html::efficiency_svg(table);
     crate::io::write_atomic(&out_dir.join("efficiency.svg"), |w| {
         w.write_all(eff.as_bytes())
     })?;
-    let html = crate::study::report_html_with(table, config_toml, &svg, &eff);
+    let html = html::report_html_with(table, config_toml, &svg, &eff);
     crate::io::write_atomic(&out_dir.join("report.html"), |w| {
         w.write_all(html.as_bytes())
     })?;
