@@ -22,11 +22,11 @@ pub enum Error {
         value: String,
         reason: String,
     },
-    #[error("{path}: {source}")]
+    /// The cause is in the message, not the error chain: printed once.
+    #[error("{path}: {cause}")]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// An output folder, shard or checkpoint that cannot be used as asked.
     #[error("{path}: {reason}")]
@@ -89,7 +89,7 @@ impl Error {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Error::Io {
             path: path.into(),
-            source,
+            cause: source,
         }
     }
     pub fn output(path: impl Into<PathBuf>, reason: impl Into<String>) -> Self {

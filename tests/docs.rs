@@ -15,11 +15,11 @@ fn needle() -> String {
 }
 
 /// Single files that are checked.
-const FILES: &[&str] = &["README.md", "cycles/README.md", ".ci/run"];
+const FILES: &[&str] = &["README.md", "cycles/README.md", ".ci/run", "pyproject.toml"];
 
 /// Folders walked recursively.
 const DIRS: &[&str] = &[
-    "docs", "src", "shaders", "tests", "benches", "maps", "examples",
+    "docs", "src", "shaders", "tests", "benches", "maps", "examples", "python",
 ];
 
 fn walk(dir: &Path, out: &mut Vec<PathBuf>) {

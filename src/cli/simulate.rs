@@ -7,7 +7,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 use tractor_sweep::maps::MachineType;
-use tractor_sweep::model::lane::{simulate as simulate_lane, HybridRecord, StepRecord, Trace};
+use tractor_sweep::model::lane::{StepRecord, Trace};
 use tractor_sweep::model::metrics::LaneMetrics;
 use tractor_sweep::space::{Candidate, Topology};
 use tractor_sweep::sweep::Inputs;
@@ -164,36 +164,18 @@ impl SimulateArgs {
 }
 
 pub fn simulate(a: SimulateArgs) -> Result<()> {
-    let inputs = a.inputs.load()?;
-    let cand = a.candidate(&inputs)?;
-    let prepared = inputs.prepare();
-    let Some(yi) = prepared.cycles.iter().position(|c| c.name == a.cycle) else {
-        let names: Vec<_> = prepared.cycles.iter().map(|c| c.name.as_str()).collect();
-        bail!(
-            "--cycle: value '{}': no such cycle (have {})",
-            a.cycle,
-            names.join(", ")
-        );
-    };
-    let cands = [cand];
-    let job = inputs.job(&cands, &prepared);
-    let train = cand.drivetrain(job.lib, &job.vehicle);
-    if !(a.every_s.is_finite() && a.every_s > 0.0) {
-        bail!(
-            "--every-s: value '{}': must be a positive number of seconds",
-            a.every_s
-        );
-    }
-    let mut trace = Trace::new(((a.every_s / job.sim.dt_s).round() as usize).max(1));
-    let m = simulate_lane(
-        &train,
-        &job.cycles[yi],
-        &job.vehicle,
-        job.lib,
-        &job.sim,
-        &mut trace,
-    );
-    write_trace(&a.trace, &trace, train.n_units)?;
+    let study = tractor_sweep::study::Study::load(a.inputs.sources())?;
+    let cand = a.candidate(&study.inputs)?;
+    let yi = study.cycle_index("--cycle", &a.cycle)?;
+    let tractor_sweep::study::evaluate::Traced {
+        metrics: m,
+        trace,
+        n_units,
+        ..
+    } = study.trace(&cand, yi, a.every_s)?;
+    let inputs = &study.inputs;
+    let sim = &inputs.config.sim;
+    write_trace(&a.trace, &trace, n_units)?;
     if let Some(path) = &a.plot {
         let title = format!("{} on {}", cand.describe(), a.cycle);
         let svg = trace_svg(&title, &trace);
@@ -212,9 +194,9 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
         cand.describe()
     );
     if cand.topology.is_hybrid() {
-        print_hybrid_metrics(&a.cycle, &m, d.width_m, &job.sim);
+        print_hybrid_metrics(&a.cycle, &m, d.width_m, sim);
     } else {
-        print_metrics(&a.cycle, &m, d.width_m, &job.sim);
+        print_metrics(&a.cycle, &m, d.width_m, sim);
     }
     println!("trace: {} ({} rows)", a.trace.display(), trace.rows.len());
     Ok(())
@@ -312,38 +294,6 @@ fn print_hybrid_metrics(
     );
 }
 
-/// Trace columns: a name and how to format it from a step record; the unit
-/// columns repeat per drive unit (`_u0`, `_u1`, …).
-type TraceColumn = (&'static str, fn(&StepRecord) -> String);
-
-const TRACE_COLUMNS: [TraceColumn; 10] = [
-    ("time_s", |r| format!("{:.3}", r.time_s)),
-    ("distance_m", |r| format!("{:.3}", r.distance_m)),
-    ("target_speed_kmh", |r| {
-        format!("{:.3}", r.v_target_mps * 3.6)
-    }),
-    ("speed_kmh", |r| format!("{:.3}", r.v_mps * 3.6)),
-    ("throttle", |r| format!("{:.4}", r.throttle)),
-    ("gear", |r| r.gear.to_string()),
-    ("slip_fl", |r| format!("{:.5}", r.slip[0])),
-    ("slip_fr", |r| format!("{:.5}", r.slip[1])),
-    ("slip_rl", |r| format!("{:.5}", r.slip[2])),
-    ("slip_rr", |r| format!("{:.5}", r.slip[3])),
-];
-
-type UnitColumn = (&'static str, fn(&StepRecord, usize) -> String);
-
-const UNIT_COLUMNS: [UnitColumn; 4] = [
-    ("motor_speed_rpm", |r, u| {
-        format!("{:.1}", r.motor_speed_rpm[u])
-    }),
-    ("motor_torque_nm", |r, u| {
-        format!("{:.2}", r.motor_torque_nm[u])
-    }),
-    ("eta_chain", |r, u| format!("{:.4}", r.eta_chain[u])),
-    ("slip_control_factor", |r, u| format!("{:.4}", r.control[u])),
-];
-
 /// The trace's panels over distance (the method paper's Figs. 10–11).
 fn trace_svg(title: &str, trace: &Trace) -> String {
     use tractor_sweep::plot::{panels_svg, Panel, Series};
@@ -387,52 +337,9 @@ fn trace_svg(title: &str, trace: &Trace) -> String {
     panels_svg(title, "distance (m)", &x, &panels)
 }
 
-/// A hybrid lane's trace columns after the battery-electric ones: the traction
-/// motor in its own terms, engine, generator, ring, SOC and mode.
-type HybridColumn = (&'static str, fn(&HybridRecord) -> String);
-
-const HYBRID_COLUMNS: [HybridColumn; 9] = [
-    ("traction_motor_speed_rpm", |h| {
-        format!("{:.1}", h.motor_speed_rpm)
-    }),
-    ("traction_motor_torque_nm", |h| {
-        format!("{:.2}", h.motor_torque_nm)
-    }),
-    ("engine_speed_rpm", |h| format!("{:.1}", h.engine_speed_rpm)),
-    ("engine_torque_nm", |h| format!("{:.2}", h.engine_torque_nm)),
-    ("engine_kw", |h| format!("{:.3}", h.engine_kw)),
-    ("generator_kw", |h| format!("{:.3}", h.generator_kw)),
-    ("ring_kw", |h| format!("{:.3}", h.ring_kw)),
-    ("soc", |h| format!("{:.5}", h.soc)),
-    ("mode", |h| {
-        ["battery", "hybrid", "max"][usize::from(h.mode.min(2))].to_string()
-    }),
-];
-
 fn write_trace(path: &std::path::Path, trace: &Trace, n_units: usize) -> Result<()> {
-    let hybrid = trace.rows.first().is_some_and(|r| r.hybrid.is_some());
     tractor_sweep::io::write_atomic(path, |w| {
-        let mut header: Vec<String> = TRACE_COLUMNS.iter().map(|c| c.0.to_string()).collect();
-        for u in 0..n_units {
-            header.extend(UNIT_COLUMNS.iter().map(|c| format!("{}_u{u}", c.0)));
-        }
-        header.push("battery_power_kw".into());
-        if hybrid {
-            header.extend(HYBRID_COLUMNS.iter().map(|c| c.0.to_string()));
-        }
-        writeln!(w, "{}", header.join(","))?;
-        for r in &trace.rows {
-            let mut row: Vec<String> = TRACE_COLUMNS.iter().map(|c| (c.1)(r)).collect();
-            for u in 0..n_units {
-                row.extend(UNIT_COLUMNS.iter().map(|c| (c.1)(r, u)));
-            }
-            row.push(format!("{:.3}", r.battery_power_kw));
-            if let Some(h) = r.hybrid.filter(|_| hybrid) {
-                row.extend(HYBRID_COLUMNS.iter().map(|c| (c.1)(&h)));
-            }
-            writeln!(w, "{}", row.join(","))?;
-        }
-        Ok(())
+        tractor_sweep::report::trace::write_csv(w, trace, n_units)
     })
     .with_context(|| format!("writing trace {}", path.display()))
 }

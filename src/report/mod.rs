@@ -12,6 +12,7 @@
 //!   the design has in reserve is 100 % − it; a default objective).
 
 pub mod html;
+pub mod trace;
 
 use crate::error::{Error, Result};
 use crate::model::metrics::LaneMetrics;
@@ -357,99 +358,124 @@ impl Table {
     }
 
     /// The given columns of each row as numbers, as sweep.csv gives them
-    /// (NaN where a field is empty or not a number); rows formatted in parallel.
+    /// (NaN where a field is empty or not a number); rows in parallel.
     pub fn values(&self, rows: &[&Row], columns: &[usize]) -> Vec<Vec<f64>> {
         use rayon::prelude::*;
         rows.par_iter()
             .with_min_len(256)
             .map(|r| {
-                let rec = self.record(r);
-                columns
-                    .iter()
-                    .map(|&k| rec[k].parse().unwrap_or(f64::NAN))
-                    .collect()
+                let cells = self.cells(r);
+                columns.iter().map(|&k| cells[k].number()).collect()
             })
             .collect()
     }
 
     /// A row as its CSV fields (the header's order).
     pub fn record(&self, r: &Row) -> Vec<String> {
+        self.cells(r).iter().map(Cell::to_csv).collect()
+    }
+
+    /// A row's typed values (the header's order): what the CSV writer
+    /// formats and a caller in memory (the Python package) takes as is.
+    pub fn cells(&self, r: &Row) -> Vec<Cell> {
         let c = &r.candidate;
         let mut v = vec![
-            c.id.to_string(),
-            c.topology.to_string(),
-            c.machine_front.to_string(),
-            c.machine_rear.to_string(),
-            c.gears.to_string(),
-            num(c.power_front_kw),
-            num(c.power_rear_kw),
-            num(c.power_central_kw),
-            num(c.power_wheel_kw),
-            num(c.gear_step),
-            num(c.installed_power_kw()),
-            r.feasible.to_string(),
-            r.infeasible_reason.clone(),
-            num(r.mix.energy_kwh_per_h),
-            num(r.mix.runtime_h),
-            num(r.mix.eta_drivetrain),
-            num(r.mix.eta_tractive),
-            num(r.mix.eta_power_delivery),
-            num(r.mix.mean_throttle_pct),
-            r.pareto_rank.map(|x| x.to_string()).unwrap_or_default(),
-            r.crowding.map(num).unwrap_or_default(),
+            Cell::Int(c.id as i64),
+            Cell::Text(c.topology.to_string()),
+            Cell::Text(c.machine_front.to_string()),
+            Cell::Text(c.machine_rear.to_string()),
+            Cell::Int(i64::from(c.gears)),
+            Cell::Float(c.power_front_kw),
+            Cell::Float(c.power_rear_kw),
+            Cell::Float(c.power_central_kw),
+            Cell::Float(c.power_wheel_kw),
+            Cell::Float(c.gear_step),
+            Cell::Float(c.installed_power_kw()),
+            Cell::Bool(r.feasible),
+            Cell::Text(r.infeasible_reason.clone()),
+            Cell::Float(r.mix.energy_kwh_per_h),
+            Cell::Float(r.mix.runtime_h),
+            Cell::Float(r.mix.eta_drivetrain),
+            Cell::Float(r.mix.eta_tractive),
+            Cell::Float(r.mix.eta_power_delivery),
+            Cell::Float(r.mix.mean_throttle_pct),
+            r.pareto_rank.map_or(Cell::Empty, |x| Cell::Int(x as i64)),
+            r.crowding.map_or(Cell::Empty, Cell::Float),
         ];
         let hybrids = self.has_hybrids();
         if hybrids {
             v.extend([
-                num(c.power_engine_kw),
-                num(c.power_generator_kw),
-                num(c.battery_kwh),
+                Cell::Float(c.power_engine_kw),
+                Cell::Float(c.power_generator_kw),
+                Cell::Float(c.battery_kwh),
             ]);
         }
         if self.has_speed_factors() {
             v.extend([
-                num(r.speed_factor),
-                num(r.mix.area_ha_per_h),
-                num(r.mix.kwh_per_ha),
+                Cell::Float(r.speed_factor),
+                Cell::Float(r.mix.area_ha_per_h),
+                Cell::Float(r.mix.kwh_per_ha),
             ]);
         }
         for (m, cy) in r.per_cycle.iter().zip(&self.cycles) {
-            v.extend([
-                num(m.energy_kwh),
-                m.kwh_per_ha(cy.width_m).map(num).unwrap_or_default(),
-                num(m.kwh_per_h()),
-                num(m.eta_drivetrain()),
-                num(m.eta_tractive()),
-                num(m.eta_power_delivery()),
-                num(self.battery_kwh / m.kwh_per_h()),
-                num(m.mean_throttle_pct),
-                num(m.full_throttle_s),
-                num(m.stall_s),
-                num(m.regen_kwh),
-                num(m.pto_kwh),
-                num(m.rms_speed_error_kmh),
-                num(m.mean_slip[0]),
-                num(m.mean_slip[1]),
-                num(m.mean_slip[2]),
-                num(m.mean_slip[3]),
-                num(m.slip_control_s),
-                num(m.slip_control_kwh),
-                num(m.traction_kwh),
-                num(m.aux_kwh),
-                num(m.friction_brake_kwh),
-                num(m.wheel_kwh),
-                num(m.productive_kwh),
-                num(m.time_s),
-                num(m.distance_m),
-                m.envelope_clamps.to_string(),
-                m.completed.to_string(),
-            ]);
-            if hybrids {
-                v.extend(m.hybrid.fields().iter().map(|(_, x)| num(*x)));
-            }
+            v.extend(cycle_cells(m, cy, self.battery_kwh, hybrids));
         }
         v
     }
+}
+
+/// One cycle's columns of a row (the header's `<cycle>_…` columns, the
+/// hybrid ones when `hybrids`), `battery_kwh` for the runtime.
+pub fn cycle_cells(m: &LaneMetrics, cy: &CycleInfo, battery_kwh: f64, hybrids: bool) -> Vec<Cell> {
+    let mut v = Vec::with_capacity(CYCLE_COLUMNS.len() + 26);
+    v.extend([
+        Cell::Float(m.energy_kwh),
+        m.kwh_per_ha(cy.width_m).map_or(Cell::Empty, Cell::Float),
+        Cell::Float(m.kwh_per_h()),
+        Cell::Float(m.eta_drivetrain()),
+        Cell::Float(m.eta_tractive()),
+        Cell::Float(m.eta_power_delivery()),
+        Cell::Float(battery_kwh / m.kwh_per_h()),
+        Cell::Float(m.mean_throttle_pct),
+        Cell::Float(m.full_throttle_s),
+        Cell::Float(m.stall_s),
+        Cell::Float(m.regen_kwh),
+        Cell::Float(m.pto_kwh),
+        Cell::Float(m.rms_speed_error_kmh),
+        Cell::Float(m.mean_slip[0]),
+        Cell::Float(m.mean_slip[1]),
+        Cell::Float(m.mean_slip[2]),
+        Cell::Float(m.mean_slip[3]),
+        Cell::Float(m.slip_control_s),
+        Cell::Float(m.slip_control_kwh),
+        Cell::Float(m.traction_kwh),
+        Cell::Float(m.aux_kwh),
+        Cell::Float(m.friction_brake_kwh),
+        Cell::Float(m.wheel_kwh),
+        Cell::Float(m.productive_kwh),
+        Cell::Float(m.time_s),
+        Cell::Float(m.distance_m),
+        Cell::Int(m.envelope_clamps as i64),
+        Cell::Bool(m.completed),
+    ]);
+    if hybrids {
+        v.extend(m.hybrid.fields().iter().map(|(_, x)| Cell::Float(*x)));
+    }
+    v
+}
+
+/// The names of [`cycle_cells`]' columns (without the cycle's prefix).
+pub fn cycle_column_names(hybrids: bool) -> Vec<&'static str> {
+    let mut v: Vec<&'static str> = CYCLE_COLUMNS.iter().map(|(s, _)| *s).collect();
+    if hybrids {
+        v.extend(
+            crate::model::metrics::HybridMetrics::default()
+                .fields()
+                .iter()
+                .map(|(s, _)| *s),
+        );
+    }
+    v
 }
 
 /// The hypervolume of the feasible designs, with what it means.
@@ -480,16 +506,9 @@ pub fn header_for(cycles: &[CycleInfo], hybrids: bool, speeds: bool) -> Vec<Stri
     if speeds {
         h.extend(SPEED_COLUMNS.iter().map(|(c, _)| c.to_string()));
     }
+    let per_cycle = cycle_column_names(hybrids);
     for c in cycles {
-        h.extend(CYCLE_COLUMNS.iter().map(|(s, _)| format!("{}_{s}", c.name)));
-        if hybrids {
-            h.extend(
-                crate::model::metrics::HybridMetrics::default()
-                    .fields()
-                    .iter()
-                    .map(|(s, _)| format!("{}_{s}", c.name)),
-            );
-        }
+        h.extend(per_cycle.iter().map(|s| format!("{}_{s}", c.name)));
     }
     h
 }
@@ -498,6 +517,39 @@ pub fn header_for(cycles: &[CycleInfo], hybrids: bool, speeds: bool) -> Vec<Stri
 /// ∞ is written `inf`, NaN `NaN`.
 fn num(x: f64) -> String {
     format!("{x}")
+}
+
+/// One value of a result table: the CSV writes it as text, a caller in memory
+/// takes it typed (an empty field is `Empty`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Cell {
+    Int(i64),
+    Float(f64),
+    Bool(bool),
+    Text(String),
+    Empty,
+}
+
+impl Cell {
+    /// As the CSV writes it (floats in Rust's shortest round-trip form).
+    pub fn to_csv(&self) -> String {
+        match self {
+            Cell::Int(x) => x.to_string(),
+            Cell::Float(x) => num(*x),
+            Cell::Bool(x) => x.to_string(),
+            Cell::Text(x) => x.clone(),
+            Cell::Empty => String::new(),
+        }
+    }
+    /// The value as a number; NaN for text, booleans and empty fields (as
+    /// the CSV field would parse).
+    pub fn number(&self) -> f64 {
+        match self {
+            Cell::Int(x) => *x as f64,
+            Cell::Float(x) => *x,
+            _ => f64::NAN,
+        }
+    }
 }
 
 /// Candidate and mix columns with their meaning (the README lists them).

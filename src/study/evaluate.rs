@@ -99,3 +99,110 @@ impl Study {
             .ok_or_else(|| Error::run("sweep", "a run in memory builds its table"))
     }
 }
+
+/// One candidate's lane on one cycle with its trace (`simulate`).
+pub struct Traced {
+    pub candidate: Candidate,
+    pub metrics: LaneMetrics,
+    pub trace: crate::model::lane::Trace,
+    /// Drive units of the candidate's drivetrain (the trace's `_uN` columns).
+    pub n_units: usize,
+}
+
+impl Study {
+    /// The index of the study's cycle `name`; refused naming `what` (the
+    /// caller's name of the setting) and the cycles there are.
+    pub fn cycle_index(&self, what: &str, name: &str) -> Result<usize> {
+        let cycles = &self.prepared.cycles;
+        cycles.iter().position(|c| c.name == name).ok_or_else(|| {
+            let names: Vec<_> = cycles.iter().map(|c| c.name.as_str()).collect();
+            Error::run(
+                what,
+                format!("value '{name}': no such cycle (have {})", names.join(", ")),
+            )
+        })
+    }
+
+    /// The candidate with the id of the design-space row it equals (its own
+    /// id otherwise).
+    pub fn with_space_id(&self, c: Candidate) -> Candidate {
+        let key = |mut d: Candidate| {
+            d.id = usize::MAX;
+            d
+        };
+        let k = key(c);
+        self.inputs
+            .candidates
+            .iter()
+            .find(|d| key(**d) == k)
+            .copied()
+            .unwrap_or(c)
+    }
+
+    /// Runs `candidate` on the study's cycle `cycle` on the CPU reference,
+    /// recording a step every `every_s` seconds (rounded to whole steps).
+    pub fn trace(&self, candidate: &Candidate, cycle: usize, every_s: f64) -> Result<Traced> {
+        if !(every_s.is_finite() && every_s > 0.0 && every_s <= 3600.0) {
+            return Err(Error::run(
+                "every_s",
+                format!("value '{every_s}': must be > 0 s (at most 3600)"),
+            ));
+        }
+        candidate.validate()?;
+        let cands = [*candidate];
+        let job = self.inputs.job(&cands, &self.prepared);
+        let train = candidate.drivetrain(job.lib, &job.vehicle);
+        let every = ((every_s / job.sim.dt_s).round() as usize).max(1);
+        let mut trace = crate::model::lane::Trace::new(every);
+        let metrics = crate::model::lane::simulate(
+            &train,
+            &job.cycles[cycle],
+            &job.vehicle,
+            job.lib,
+            &job.sim,
+            &mut trace,
+        );
+        Ok(Traced {
+            candidate: *candidate,
+            metrics,
+            trace,
+            n_units: train.n_units,
+        })
+    }
+}
+
+impl Study {
+    /// `candidates` (in any order, ids their own) evaluated on `choice` as
+    /// the rows of a result table: feasibility, the mix, and Pareto rank and
+    /// crowding among themselves on the config's objectives (rows by id).
+    pub fn evaluate_table(
+        &self,
+        candidates: &[Candidate],
+        choice: BackendChoice,
+        adapter: Option<&str>,
+        progress: &dyn Progress,
+    ) -> Result<Table> {
+        for c in candidates {
+            c.validate()?;
+        }
+        let backend = self.backend(choice, adapter, candidates, progress)?;
+        progress.start(candidates.len() * self.prepared.cycles.len(), 0, 0.0);
+        let evals = self.evaluate(candidates, &backend, progress)?;
+        progress.finish();
+        let results = evals
+            .into_iter()
+            .map(|e| crate::report::CandidateResult {
+                candidate: e.candidate,
+                speed_factor: 1.0,
+                per_cycle: e.per_cycle,
+            })
+            .collect();
+        let config = &self.inputs.config;
+        crate::report::build_table_with(
+            results,
+            &self.inputs.cycle_infos(),
+            &config.sim,
+            &config.objectives.list(),
+        )
+    }
+}
