@@ -111,6 +111,18 @@ pub struct Candidate {
 }
 
 impl Candidate {
+    /// The names of [`Candidate::design_variables`], as the CSV columns.
+    pub const DESIGN_VARIABLE_NAMES: [&'static str; 8] = [
+        "power_front_kw",
+        "power_rear_kw",
+        "power_central_kw",
+        "power_wheel_kw",
+        "gear_step",
+        "power_engine_kw",
+        "power_generator_kw",
+        "battery_kwh",
+    ];
+
     /// The design variables besides the categorical ones (topology, machines,
     /// gears): powers, gear step and the hybrid sizes, in a fixed order.
     pub fn design_variables(&self) -> [f64; 8] {

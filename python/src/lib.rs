@@ -250,21 +250,13 @@ fn table_columns<'py>(py: Python<'py>, t: &Table) -> PyResult<Bound<'py, PyList>
     columns(py, &t.header(), &rows)
 }
 
-/// The design variables of a candidate, as sweep.csv names them.
-const DESIGN: [&str; 12] = [
-    "topology",
-    "machine_front",
-    "machine_rear",
-    "gears",
-    "power_front_kw",
-    "power_rear_kw",
-    "power_central_kw",
-    "power_wheel_kw",
-    "gear_step",
-    "power_engine_kw",
-    "power_generator_kw",
-    "battery_kwh",
-];
+/// The design variables of a candidate, as sweep.csv names them: the
+/// categorical ones, then `Candidate::design_variables`' in their order.
+fn design_names() -> Vec<&'static str> {
+    let mut v = vec!["topology", "machine_front", "machine_rear", "gears"];
+    v.extend(Candidate::DESIGN_VARIABLE_NAMES);
+    v
+}
 
 fn candidate_cells(c: &Candidate) -> Vec<Cell> {
     let v = c.design_variables();
@@ -286,7 +278,7 @@ fn candidate_cells(c: &Candidate) -> Vec<Cell> {
 fn space<'py>(py: Python<'py>, study: &PyStudy) -> PyResult<Bound<'py, PyList>> {
     let study = &study.study;
     let mut header = vec!["candidate_id".to_string()];
-    header.extend(DESIGN.iter().map(|s| s.to_string()));
+    header.extend(design_names().iter().map(|s| s.to_string()));
     let rows: Vec<Vec<Cell>> = study
         .inputs
         .candidates
@@ -348,10 +340,10 @@ fn text(row: usize, d: &Bound<'_, PyDict>, key: &str) -> PyResult<Option<String>
 fn design(row: usize, d: &Bound<'_, PyDict>) -> PyResult<Candidate> {
     for k in d.keys() {
         let k: String = k.extract()?;
-        if k != "candidate_id" && !DESIGN.contains(&k.as_str()) {
+        if k != "candidate_id" && !design_names().contains(&k.as_str()) {
             return Err(fail(format!(
                 "designs: column '{k}': not a design variable (they are {})",
-                DESIGN.join(", ")
+                design_names().join(", ")
             )));
         }
     }
@@ -492,6 +484,7 @@ fn cell_value<'py>(py: Python<'py>, c: &Cell) -> PyResult<Bound<'py, PyAny>> {
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("TractorSweepError", m.py().get_type::<TractorSweepError>())?;
     m.add("VERSION", env!("CARGO_PKG_VERSION"))?;
+    m.add("DESIGN_VARIABLES", design_names())?;
     m.add_class::<PyStudy>()?;
     m.add_function(wrap_pyfunction!(space, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;

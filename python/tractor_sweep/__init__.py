@@ -23,11 +23,7 @@ __all__ = ["Study", "space", "sweep", "evaluate", "simulate", "TractorSweepError
 
 #: The columns of a design (``evaluate``, ``simulate``); missing powers are 0,
 #: a missing ``gear_step`` is 1, ``gears`` 1, ``machine_rear`` the front's.
-DESIGN_VARIABLES = (
-    "topology", "machine_front", "machine_rear", "gears",
-    "power_front_kw", "power_rear_kw", "power_central_kw", "power_wheel_kw",
-    "gear_step", "power_engine_kw", "power_generator_kw", "battery_kwh",
-)
+DESIGN_VARIABLES = tuple(_native.DESIGN_VARIABLES)
 
 
 def _inputs(config, cycles, maps, dt_s, tire_model, slip_control):
