@@ -333,44 +333,14 @@ pub fn compare_conditioned(
 ) -> CheckReport {
     assert_eq!(lanes.len(), cpu.len(), "one CPU result per lane");
     assert_eq!(lanes.len(), gpu.len(), "one GPU result per lane");
-    let mut failures = Vec::new();
-    let mut tolerated = Vec::new();
+    let mut lines = Lines::default();
     let stats = METRICS
         .iter()
-        .map(|(name, get)| {
-            let mut rel: Vec<f64> = Vec::with_capacity(lanes.len());
-            let mut abs: Vec<f64> = Vec::with_capacity(lanes.len());
-            let (mut worst, mut worst_lane) = (-1.0, lanes.first().copied().unwrap_or(0));
-            for ((&l, c), g) in lanes.iter().zip(cpu).zip(gpu) {
-                let (c, g) = (get(c), get(g));
-                let d = if c.is_nan() && g.is_nan() {
-                    0.0
-                } else {
-                    (g - c).abs()
-                };
-                let d = if d.is_nan() { f64::INFINITY } else { d };
-                if d > worst {
-                    worst = d;
-                    worst_lane = l;
-                }
-                rel.push(relative(g, c));
-                abs.push(d);
-            }
-            let max_rel = rel.iter().copied().fold(0.0, f64::max);
-            let max_abs = abs.iter().copied().fold(0.0, f64::max);
-            MetricStats {
-                name,
-                median_rel: median(&mut rel),
-                max_rel,
-                median_abs: median(&mut abs),
-                max_abs,
-                worst_lane,
-            }
-        })
+        .map(|(name, get)| metric_stats(name, *get, lanes, cpu, gpu))
         .collect::<Vec<_>>();
     if let Some(e) = stats.first() {
         if e.median_rel > tol.energy_median_rel {
-            failures.push(format!(
+            lines.failures.push(format!(
                 "energy median relative difference {:.3e} > {:e}",
                 e.median_rel, tol.energy_median_rel
             ));
@@ -381,55 +351,23 @@ pub fn compare_conditioned(
     let mut excused_candidates = BTreeSet::new();
     let mut failing_lanes = BTreeSet::new();
     for ((&l, c), g) in lanes.iter().zip(cpu).zip(gpu) {
-        let checks = [
-            tol.energy
-                .check("energy kWh", l, g.energy_kwh, c.energy_kwh),
-            tol.efficiency
-                .check("η_DE", l, g.eta_drivetrain(), c.eta_drivetrain()),
-            tol.efficiency
-                .check("η_TE", l, g.eta_tractive(), c.eta_tractive()),
-        ];
-        let mismatches: Vec<Mismatch> = checks.into_iter().filter_map(|r| r.err()).collect();
-        if !mismatches.is_empty() {
+        if check_values(l, c, g, tol, rounded, &mut lines) {
             failing_lanes.insert(l);
-            let ill = rounded.get(&l).filter(|r| {
-                !tol.energy.allows(r.energy_kwh, c.energy_kwh)
-                    || !tol
-                        .efficiency
-                        .allows(r.eta_drivetrain(), c.eta_drivetrain())
-                    || !tol.efficiency.allows(r.eta_tractive(), c.eta_tractive())
-            });
-            match ill {
-                Some(r) => tolerated.extend(mismatches.iter().map(|m| {
-                    format!(
-                        "{m}: ill-conditioned, the CPU with f32-rounded demand gives energy {} kWh, η_DE {}",
-                        r.energy_kwh,
-                        r.eta_drivetrain()
-                    )
-                })),
-                None => failures.extend(mismatches.iter().map(|m| m.to_string())),
+        }
+        match check_feasibility(l, c, g, &feas, tol, &mut lines) {
+            Feasible::Agree => agree += 1,
+            Feasible::NearThreshold => {
+                excused_candidates.insert(job.lane(l).0);
+            }
+            Feasible::Differ => {
+                failing_lanes.insert(l);
             }
         }
-        let (fc, fg) = (lane_feasible(c, &feas), lane_feasible(g, &feas));
-        if fc == fg {
-            agree += 1;
-            continue;
-        }
-        let line = format!(
-            "lane {l} feasible CPU {fc} GPU {fg}: full throttle {:.3} / {:.3} s, stalled {:.3} / {:.3} s, completed {} / {}",
-            c.full_throttle_s, g.full_throttle_s, c.stall_s, g.stall_s, c.completed, g.completed
-        );
-        if c.completed == g.completed && near_threshold(c, g, &feas, tol.threshold_margin_s) {
-            tolerated.push(format!(
-                "{line} (within {} s of a threshold)",
-                tol.threshold_margin_s
-            ));
-            excused_candidates.insert(job.lane(l).0);
-        } else {
-            failing_lanes.insert(l);
-            failures.push(line);
-        }
     }
+    let Lines {
+        mut tolerated,
+        mut failures,
+    } = lines;
     let pareto = compare_fronts(job, lanes, cpu, gpu, cycles, tol, &excused_candidates).map(
         |(c, g, same, tol_lines, fail_lines)| {
             tolerated.extend(tol_lines);
@@ -449,7 +387,137 @@ pub fn compare_conditioned(
     }
 }
 
+/// Tolerated and failed differences, in the order found.
+#[derive(Default)]
+struct Lines {
+    tolerated: Vec<String>,
+    failures: Vec<String>,
+}
+
+/// Median and largest difference of one metric over the lanes.
+fn metric_stats(
+    name: &'static str,
+    get: MetricOf,
+    lanes: &[usize],
+    cpu: &[LaneMetrics],
+    gpu: &[LaneMetrics],
+) -> MetricStats {
+    let mut rel: Vec<f64> = Vec::with_capacity(lanes.len());
+    let mut abs: Vec<f64> = Vec::with_capacity(lanes.len());
+    let (mut worst, mut worst_lane) = (-1.0, lanes.first().copied().unwrap_or(0));
+    for ((&l, c), g) in lanes.iter().zip(cpu).zip(gpu) {
+        let (c, g) = (get(c), get(g));
+        let d = if c.is_nan() && g.is_nan() {
+            0.0
+        } else {
+            (g - c).abs()
+        };
+        let d = if d.is_nan() { f64::INFINITY } else { d };
+        if d > worst {
+            worst = d;
+            worst_lane = l;
+        }
+        rel.push(relative(g, c));
+        abs.push(d);
+    }
+    let max_rel = rel.iter().copied().fold(0.0, f64::max);
+    let max_abs = abs.iter().copied().fold(0.0, f64::max);
+    MetricStats {
+        name,
+        median_rel: median(&mut rel),
+        max_rel,
+        median_abs: median(&mut abs),
+        max_abs,
+        worst_lane,
+    }
+}
+
+/// Energy and efficiency of lane `l`; true when any differs beyond the
+/// tolerances (listed as tolerated when `rounded` shows it ill-conditioned).
+fn check_values(
+    l: usize,
+    c: &LaneMetrics,
+    g: &LaneMetrics,
+    tol: &Tolerances,
+    rounded: &BTreeMap<usize, LaneMetrics>,
+    lines: &mut Lines,
+) -> bool {
+    let checks = [
+        tol.energy
+            .check("energy kWh", l, g.energy_kwh, c.energy_kwh),
+        tol.efficiency
+            .check("η_DE", l, g.eta_drivetrain(), c.eta_drivetrain()),
+        tol.efficiency
+            .check("η_TE", l, g.eta_tractive(), c.eta_tractive()),
+    ];
+    let mismatches: Vec<Mismatch> = checks.into_iter().filter_map(|r| r.err()).collect();
+    if mismatches.is_empty() {
+        return false;
+    }
+    let ill = rounded.get(&l).filter(|r| {
+        !tol.energy.allows(r.energy_kwh, c.energy_kwh)
+            || !tol
+                .efficiency
+                .allows(r.eta_drivetrain(), c.eta_drivetrain())
+            || !tol.efficiency.allows(r.eta_tractive(), c.eta_tractive())
+    });
+    match ill {
+        Some(r) => lines.tolerated.extend(mismatches.iter().map(|m| {
+            format!(
+                "{m}: ill-conditioned, the CPU with f32-rounded demand gives energy {} kWh, η_DE {}",
+                r.energy_kwh,
+                r.eta_drivetrain()
+            )
+        })),
+        None => lines
+            .failures
+            .extend(mismatches.iter().map(|m| m.to_string())),
+    }
+    true
+}
+
+enum Feasible {
+    Agree,
+    NearThreshold,
+    Differ,
+}
+
+/// Feasibility of lane `l` on both backends; a difference is tolerated near a threshold.
+fn check_feasibility(
+    l: usize,
+    c: &LaneMetrics,
+    g: &LaneMetrics,
+    feas: &Feasibility,
+    tol: &Tolerances,
+    lines: &mut Lines,
+) -> Feasible {
+    let (fc, fg) = (lane_feasible(c, feas), lane_feasible(g, feas));
+    if fc == fg {
+        return Feasible::Agree;
+    }
+    let line = format!(
+        "lane {l} feasible CPU {fc} GPU {fg}: full throttle {:.3} / {:.3} s, stalled {:.3} / {:.3} s, completed {} / {}",
+        c.full_throttle_s, g.full_throttle_s, c.stall_s, g.stall_s, c.completed, g.completed
+    );
+    if c.completed == g.completed && near_threshold(c, g, feas, tol.threshold_margin_s) {
+        lines.tolerated.push(format!(
+            "{line} (within {} s of a threshold)",
+            tol.threshold_margin_s
+        ));
+        Feasible::NearThreshold
+    } else {
+        lines.failures.push(line);
+        Feasible::Differ
+    }
+}
+
 type FrontComparison = (usize, usize, bool, Vec<String>, Vec<String>);
+
+/// A candidate's metrics on every cycle, (CPU, GPU) each.
+type Covered = (usize, Vec<(LaneMetrics, LaneMetrics)>);
+
+/// (candidate, feasible, [kWh/h, kW]) on one backend.
+type FrontPoint = (usize, bool, [f64; 2]);
 
 /// Fronts of the fully covered candidates on (mix kWh/h, installed kW).
 fn compare_fronts(
@@ -465,92 +533,126 @@ fn compare_fronts(
     if cycles.len() != n_cycles || n_cycles == 0 {
         return None;
     }
+    let full = fully_covered(job, lanes, cpu, gpu);
+    if full.is_empty() {
+        return None;
+    }
+    let feas = Feasibility::from_sim(&job.sim);
+    let pc = front_points(job, &full, cycles, &feas, |p| p.0);
+    let pg = front_points(job, &full, cycles, &feas, |p| p.1);
+    let (fc, fg) = (front(&pc), front(&pg));
+    let mut lines = Lines::default();
+    for &c in fc.difference(&fg) {
+        judge_front_only(c, "CPU", &pg, tol, excused, &mut lines);
+    }
+    for &c in fg.difference(&fc) {
+        judge_front_only(c, "GPU", &pc, tol, excused, &mut lines);
+    }
+    Some((
+        fc.len(),
+        fg.len(),
+        fc == fg,
+        lines.tolerated,
+        lines.failures,
+    ))
+}
+
+/// The candidates all of whose cycles are among the lanes, in candidate order.
+fn fully_covered(
+    job: &LaneBatch,
+    lanes: &[usize],
+    cpu: &[LaneMetrics],
+    gpu: &[LaneMetrics],
+) -> Vec<Covered> {
+    let n_cycles = job.cycles.len();
     let mut per: BTreeMap<usize, Vec<Option<(LaneMetrics, LaneMetrics)>>> = BTreeMap::new();
     for ((&l, c), g) in lanes.iter().zip(cpu).zip(gpu) {
         let (ci, yi) = job.lane(l);
         per.entry(ci).or_insert_with(|| vec![None; n_cycles])[yi] = Some((*c, *g));
     }
-    let full: Vec<(usize, Vec<(LaneMetrics, LaneMetrics)>)> = per
-        .into_iter()
+    per.into_iter()
         .filter_map(|(ci, v)| v.into_iter().collect::<Option<Vec<_>>>().map(|v| (ci, v)))
-        .collect();
-    if full.is_empty() {
-        return None;
+        .collect()
+}
+
+fn front_points(
+    job: &LaneBatch,
+    full: &[Covered],
+    cycles: &[CycleInfo],
+    feas: &Feasibility,
+    pick: fn(&(LaneMetrics, LaneMetrics)) -> LaneMetrics,
+) -> Vec<FrontPoint> {
+    full.iter()
+        .map(|(ci, v)| {
+            let m: Vec<LaneMetrics> = v.iter().map(pick).collect();
+            let (ok, _) = crate::report::feasibility(&m, cycles, feas);
+            let mix = crate::report::mix(&m, cycles, job.sim.battery_kwh);
+            (
+                *ci,
+                ok,
+                [
+                    mix.energy_kwh_per_h,
+                    job.candidates[*ci].installed_power_kw(),
+                ],
+            )
+        })
+        .collect()
+}
+
+/// The feasible points of rank 0.
+fn front(pts: &[FrontPoint]) -> BTreeSet<usize> {
+    let feasible: Vec<&FrontPoint> = pts.iter().filter(|p| p.1).collect();
+    let obj: Vec<Vec<f64>> = feasible.iter().map(|p| p.2.to_vec()).collect();
+    let (rank, _) = crate::pareto::rank_and_crowding(&obj);
+    feasible
+        .iter()
+        .zip(rank)
+        .filter(|(_, r)| *r == 0)
+        .map(|(p, _)| p.0)
+        .collect()
+}
+
+/// c on `on` only: tolerated when no feasible candidate of `other` beats it by a margin.
+fn judge_front_only(
+    c: usize,
+    on: &str,
+    other: &[FrontPoint],
+    tol: &Tolerances,
+    excused: &BTreeSet<usize>,
+    lines: &mut Lines,
+) {
+    let me = other
+        .iter()
+        .find(|p| p.0 == c)
+        .expect("candidate in both sets");
+    let beaten_by = other.iter().find(|p| {
+        p.0 != c && p.1 && p.2[0] < me.2[0] * (1.0 - tol.pareto_tie_rel) && p.2[1] <= me.2[1]
+    });
+    let line = format!(
+        "candidate {c} on the {on} Pareto front only (mix {:.6} kWh/h, {} kW)",
+        me.2[0], me.2[1]
+    );
+    if excused.contains(&c) {
+        lines
+            .tolerated
+            .push(format!("{line}: its feasibility differed near a threshold"));
+    } else if !me.1 {
+        lines
+            .failures
+            .push(format!("{line}: infeasible on the other backend"));
+    } else if let Some(b) = beaten_by {
+        lines.failures.push(format!(
+            "{line}: candidate {} beats it by more than {} % ({:.6} kWh/h)",
+            b.0,
+            100.0 * tol.pareto_tie_rel,
+            b.2[0]
+        ));
+    } else {
+        lines.tolerated.push(format!(
+            "{line}: a near-tie within {} %",
+            100.0 * tol.pareto_tie_rel
+        ));
     }
-    let feas = Feasibility::from_sim(&job.sim);
-    // (candidate, feasible, [kWh/h, kW]) per backend
-    let points =
-        |pick: fn(&(LaneMetrics, LaneMetrics)) -> LaneMetrics| -> Vec<(usize, bool, [f64; 2])> {
-            full.iter()
-                .map(|(ci, v)| {
-                    let m: Vec<LaneMetrics> = v.iter().map(pick).collect();
-                    let (ok, _) = crate::report::feasibility(&m, cycles, &feas);
-                    let mix = crate::report::mix(&m, cycles, job.sim.battery_kwh);
-                    (
-                        *ci,
-                        ok,
-                        [
-                            mix.energy_kwh_per_h,
-                            job.candidates[*ci].installed_power_kw(),
-                        ],
-                    )
-                })
-                .collect()
-        };
-    let pc = points(|p| p.0);
-    let pg = points(|p| p.1);
-    let front = |pts: &[(usize, bool, [f64; 2])]| -> BTreeSet<usize> {
-        let feasible: Vec<&(usize, bool, [f64; 2])> = pts.iter().filter(|p| p.1).collect();
-        let obj: Vec<Vec<f64>> = feasible.iter().map(|p| p.2.to_vec()).collect();
-        let (rank, _) = crate::pareto::rank_and_crowding(&obj);
-        feasible
-            .iter()
-            .zip(rank)
-            .filter(|(_, r)| *r == 0)
-            .map(|(p, _)| p.0)
-            .collect()
-    };
-    let (fc, fg) = (front(&pc), front(&pg));
-    let mut tol_lines = Vec::new();
-    let mut fail_lines = Vec::new();
-    // c on `on` only: tolerated when no feasible candidate of `other` beats it by a margin.
-    let mut judge = |c: usize, on: &str, other: &[(usize, bool, [f64; 2])]| {
-        let me = other
-            .iter()
-            .find(|p| p.0 == c)
-            .expect("candidate in both sets");
-        let beaten_by = other.iter().find(|p| {
-            p.0 != c && p.1 && p.2[0] < me.2[0] * (1.0 - tol.pareto_tie_rel) && p.2[1] <= me.2[1]
-        });
-        let line = format!(
-            "candidate {c} on the {on} Pareto front only (mix {:.6} kWh/h, {} kW)",
-            me.2[0], me.2[1]
-        );
-        if excused.contains(&c) {
-            tol_lines.push(format!("{line}: its feasibility differed near a threshold"));
-        } else if !me.1 {
-            fail_lines.push(format!("{line}: infeasible on the other backend"));
-        } else if let Some(b) = beaten_by {
-            fail_lines.push(format!(
-                "{line}: candidate {} beats it by more than {} % ({:.6} kWh/h)",
-                b.0,
-                100.0 * tol.pareto_tie_rel,
-                b.2[0]
-            ));
-        } else {
-            tol_lines.push(format!(
-                "{line}: a near-tie within {} %",
-                100.0 * tol.pareto_tie_rel
-            ));
-        }
-    };
-    for &c in fc.difference(&fg) {
-        judge(c, "CPU", &pg);
-    }
-    for &c in fg.difference(&fc) {
-        judge(c, "GPU", &pc);
-    }
-    Some((fc.len(), fg.len(), fc == fg, tol_lines, fail_lines))
 }
 
 type Stratum = (Topology, MachineType, MachineType, u32);
