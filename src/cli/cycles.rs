@@ -209,6 +209,12 @@ pub fn print_stats(recordings: &[Recording]) -> anyhow::Result<()> {
             .map(|r| (r.meta.operation.as_str(), r.meta.time_share)),
     )?;
     let mut out = std::io::stdout().lock();
+    write_stats_table(&mut out, &stats)?;
+    write_mix(&mut out, &stats, recordings)
+}
+
+/// One row per cycle.
+fn write_stats_table(out: &mut impl Write, stats: &[CycleStats]) -> anyhow::Result<()> {
     writeln!(
         out,
         "{:<12} {:>9} {:>9} {:>7} {:>7} {:>10} {:>9} {:>8} {:>8} {:>8} {:>9} {:>7} {:>7} {:>6}",
@@ -227,7 +233,7 @@ pub fn print_stats(recordings: &[Recording]) -> anyhow::Result<()> {
         "ci_kpa",
         "share"
     )?;
-    for c in &stats {
+    for c in stats {
         let mark = if c.draft_in_work { ' ' } else { '*' };
         writeln!(
             out,
@@ -248,7 +254,16 @@ pub fn print_stats(recordings: &[Recording]) -> anyhow::Result<()> {
             c.time_share,
         )?;
     }
-    let mix = mix_stats(&stats);
+    Ok(())
+}
+
+/// The time-share-weighted mix, and any relaxed limits.
+fn write_mix(
+    out: &mut impl Write,
+    stats: &[CycleStats],
+    recordings: &[Recording],
+) -> anyhow::Result<()> {
+    let mix = mix_stats(stats);
     writeln!(
         out,
         "\ndraft and pto_kw are in-work means; * = no in-work time, whole-cycle mean (trailer draft)"
@@ -263,7 +278,7 @@ pub fn print_stats(recordings: &[Recording]) -> anyhow::Result<()> {
         mix.engine_mean_kw,
         mix.pto_mean_kw
     )?;
-    for c in &stats {
+    for c in stats {
         writeln!(
             out,
             "  {:<12} share {:>5.1} %",
