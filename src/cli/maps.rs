@@ -80,54 +80,9 @@ fn info_all(dir: Option<&Path>, reference: Option<&Path>) -> anyhow::Result<()> 
 
 pub fn run(cmd: MapsCmd) -> anyhow::Result<()> {
     match cmd {
-        MapsCmd::Generate { out } => {
-            for m in generate::all_maps() {
-                maps::write_map(&m, &out)?;
-                println!(
-                    "wrote {}",
-                    out.join(format!("{}.csv", m.meta.name)).display()
-                );
-            }
-            let engine = maps::engine::project_engine_map();
-            maps::engine::write_engine_map(&engine, &out)?;
-            println!(
-                "wrote {}",
-                out.join(format!("{}.csv", engine.meta.name)).display()
-            );
-            Library::load_dir(&out).context("re-reading the generated maps")?;
-            maps::engine::load_engine_map(&out.join(format!("{}.csv", engine.meta.name)))
-                .context("re-reading the generated engine map")?;
-        }
+        MapsCmd::Generate { out } => generate_all(&out)?,
         MapsCmd::Info { dir, reference } => info_all(dir.as_deref(), reference.as_deref())?,
-        MapsCmd::Engine { dir } => {
-            let m = match &dir {
-                Some(d) => maps::engine::load_engine_map(
-                    &d.join(format!("{}.csv", maps::engine::ENGINE_MAP_NAME)),
-                )?,
-                None => maps::engine::embedded_engine_map()?,
-            };
-            let (e, n, t) = m.peak();
-            let md = &m.meta;
-            println!(
-                "{}: engine, P_rated {:.1} kW at {:.0} rpm, T_max {:.1} N·m, idle {:.0} rpm, grid {}×{} (Δn {} rpm, ΔT {} N·m); \
-                 peak η {:.4} at {:.0} rpm, {:.1} N·m ({:.1} kW): BSFC {:.1} g/kWh (H_u {} MJ/kg)",
-                md.name,
-                md.reference_power_kw,
-                md.rated_speed_rpm,
-                md.max_torque_nm,
-                md.idle_speed_rpm,
-                m.grid.n_speed,
-                m.grid.n_torque,
-                m.grid.speed_step_rpm,
-                m.grid.torque_step_nm,
-                e,
-                n,
-                t,
-                t * n * std::f64::consts::PI / 30.0 / 1e3,
-                maps::engine::bsfc_g_per_kwh(e, md.fuel_lhv_mj_kg),
-                md.fuel_lhv_mj_kg
-            );
-        }
+        MapsCmd::Engine { dir } => engine_info(dir.as_deref())?,
         MapsCmd::Plot {
             candidate: Some(id),
             cycle,
@@ -144,19 +99,78 @@ pub fn run(cmd: MapsCmd) -> anyhow::Result<()> {
         }
         MapsCmd::Plot { map, out, .. } => {
             let map = map.expect("clap requires a map without --candidate");
-            let m = if map.ends_with(".csv") {
-                maps::load_map(std::path::Path::new(&map))?
-            } else {
-                Library::embedded()?.get(&map).cloned().with_context(|| {
-                    format!("no map named '{map}' (try psm_motor, im_gearbox_2, … or a .csv path)")
-                })?
-            };
-            let out = out.unwrap_or_else(|| PathBuf::from(format!("{}.svg", m.meta.name)));
-            let text = plot::svg(&m);
-            tractor_sweep::io::write_atomic(&out, |w| w.write_all(text.as_bytes()))?;
-            println!("wrote {}", out.display());
+            plot_map(&map, out)?;
         }
     }
+    Ok(())
+}
+
+/// `maps generate`: writes every map, then reads them back.
+fn generate_all(out: &Path) -> anyhow::Result<()> {
+    for m in generate::all_maps() {
+        maps::write_map(&m, out)?;
+        println!(
+            "wrote {}",
+            out.join(format!("{}.csv", m.meta.name)).display()
+        );
+    }
+    let engine = maps::engine::project_engine_map();
+    maps::engine::write_engine_map(&engine, out)?;
+    println!(
+        "wrote {}",
+        out.join(format!("{}.csv", engine.meta.name)).display()
+    );
+    Library::load_dir(out).context("re-reading the generated maps")?;
+    maps::engine::load_engine_map(&out.join(format!("{}.csv", engine.meta.name)))
+        .context("re-reading the generated engine map")?;
+    Ok(())
+}
+
+/// `maps engine`: the engine map's figures and its peak BSFC.
+fn engine_info(dir: Option<&Path>) -> anyhow::Result<()> {
+    let m = match dir {
+        Some(d) => maps::engine::load_engine_map(
+            &d.join(format!("{}.csv", maps::engine::ENGINE_MAP_NAME)),
+        )?,
+        None => maps::engine::embedded_engine_map()?,
+    };
+    let (e, n, t) = m.peak();
+    let md = &m.meta;
+    println!(
+        "{}: engine, P_rated {:.1} kW at {:.0} rpm, T_max {:.1} N·m, idle {:.0} rpm, grid {}×{} (Δn {} rpm, ΔT {} N·m); \
+         peak η {:.4} at {:.0} rpm, {:.1} N·m ({:.1} kW): BSFC {:.1} g/kWh (H_u {} MJ/kg)",
+        md.name,
+        md.reference_power_kw,
+        md.rated_speed_rpm,
+        md.max_torque_nm,
+        md.idle_speed_rpm,
+        m.grid.n_speed,
+        m.grid.n_torque,
+        m.grid.speed_step_rpm,
+        m.grid.torque_step_nm,
+        e,
+        n,
+        t,
+        t * n * std::f64::consts::PI / 30.0 / 1e3,
+        maps::engine::bsfc_g_per_kwh(e, md.fuel_lhv_mj_kg),
+        md.fuel_lhv_mj_kg
+    );
+    Ok(())
+}
+
+/// `maps plot MAP`: one map (by name or .csv path) as SVG.
+fn plot_map(map: &str, out: Option<PathBuf>) -> anyhow::Result<()> {
+    let m = if map.ends_with(".csv") {
+        maps::load_map(std::path::Path::new(map))?
+    } else {
+        Library::embedded()?.get(map).cloned().with_context(|| {
+            format!("no map named '{map}' (try psm_motor, im_gearbox_2, … or a .csv path)")
+        })?
+    };
+    let out = out.unwrap_or_else(|| PathBuf::from(format!("{}.svg", m.meta.name)));
+    let text = plot::svg(&m);
+    tractor_sweep::io::write_atomic(&out, |w| w.write_all(text.as_bytes()))?;
+    println!("wrote {}", out.display());
     Ok(())
 }
 
