@@ -329,6 +329,34 @@ pub(crate) mod col {
 
 use super::recording::COLUMNS;
 
+/// Where a message points: the file, its raw cells and the limits.
+struct At<'a> {
+    path: &'a Path,
+    cells: &'a dyn Cells,
+    lim: &'a Limits,
+}
+
+impl At<'_> {
+    fn err(&self, i: usize, k: usize, reason: String) -> Error {
+        Error::input(self.path, i + 1, COLUMNS[k], self.cells.cell(i, k), reason)
+    }
+
+    /// Value `x` of row `i`, column `k` against limit `id`.
+    fn over(&self, i: usize, k: usize, x: f64, id: Lim, what: &str) -> Result<()> {
+        let l = &LIMITS[id as usize];
+        let v = self.lim.get(id);
+        let bad = match l.bound {
+            Max => x > v,
+            Min => x < v,
+        };
+        if bad {
+            Err(self.err(i, k, breach(self.lim, id, what)))
+        } else {
+            Ok(())
+        }
+    }
+}
+
 /// Per-sample limits of row `i` (0-based sample index).
 pub(crate) fn check_sample(
     path: &Path,
@@ -337,32 +365,19 @@ pub(crate) fn check_sample(
     cells: &dyn Cells,
     lim: &Limits,
 ) -> Result<()> {
-    let fail = |k: usize, reason: String| {
-        Err(Error::input(
-            path,
-            i + 1,
-            COLUMNS[k],
-            cells.cell(i, k),
-            reason,
-        ))
-    };
-    let over = |k: usize, x: f64, id: Lim, what: &str| -> Result<()> {
-        let l = &LIMITS[id as usize];
-        let v = lim.get(id);
-        let bad = match l.bound {
-            Max => x > v,
-            Min => x < v,
-        };
-        if bad {
-            fail(k, breach(lim, id, what))
-        } else {
-            Ok(())
-        }
-    };
+    let at = At { path, cells, lim };
+    check_engine_sample(&at, i, s)?;
+    check_motion_sample(&at, i, s)
+}
+
+/// Engine speed, reference torque, torque and the power they give.
+fn check_engine_sample(at: &At, i: usize, s: &Sample) -> Result<()> {
+    let fail = |k: usize, reason: String| Err(at.err(i, k, reason));
     if s.engine_speed_rpm < 0.0 {
         return fail(col::ENGINE_SPEED, "engine speed must be ≥ 0 rpm".into());
     }
-    over(
+    at.over(
+        i,
         col::ENGINE_SPEED,
         s.engine_speed_rpm,
         Lim::EngineSpeedMax,
@@ -374,7 +389,8 @@ pub(crate) fn check_sample(
             "engine reference torque must be > 0 N·m".into(),
         );
     }
-    over(
+    at.over(
+        i,
         col::REF_TORQUE,
         s.engine_ref_torque_nm,
         Lim::RefTorqueMax,
@@ -383,7 +399,8 @@ pub(crate) fn check_sample(
     if s.engine_torque_pct < 0.0 {
         return fail(col::TORQUE_PCT, "engine torque must be ≥ 0 %".into());
     }
-    over(
+    at.over(
+        i,
         col::TORQUE_PCT,
         s.engine_torque_pct,
         Lim::TorquePctMax,
@@ -394,38 +411,44 @@ pub(crate) fn check_sample(
         s.engine_torque_pct,
         s.engine_speed_rpm,
     ) / 1e3;
-    if p_kw > lim.get(Lim::EnginePowerMax) {
+    if p_kw > at.lim.get(Lim::EnginePowerMax) {
         return fail(
             col::TORQUE_PCT,
             breach(
-                lim,
+                at.lim,
                 Lim::EnginePowerMax,
                 &format!("engine power {} kW,", fmt_num((p_kw * 10.0).round() / 10.0)),
             ),
         );
     }
+    Ok(())
+}
+
+/// Speeds, draft, PTO speed and altitude.
+fn check_motion_sample(at: &At, i: usize, s: &Sample) -> Result<()> {
     for (k, v, id) in [
         (col::GROUND_SPEED, s.ground_speed_kmh, Lim::GroundSpeedMax),
         (col::WHEEL_SPEED, s.wheel_speed_kmh, Lim::WheelSpeedMax),
     ] {
         if v < 0.0 {
-            return fail(k, "speed must be ≥ 0 km/h (no reversing)".into());
+            return Err(at.err(i, k, "speed must be ≥ 0 km/h (no reversing)".into()));
         }
-        over(k, v, id, "speed")?;
+        at.over(i, k, v, id, "speed")?;
     }
-    over(col::DRAFT, s.rear_draft_kn, Lim::DraftMin, "draft")?;
-    over(col::DRAFT, s.rear_draft_kn, Lim::DraftMax, "draft")?;
+    at.over(i, col::DRAFT, s.rear_draft_kn, Lim::DraftMin, "draft")?;
+    at.over(i, col::DRAFT, s.rear_draft_kn, Lim::DraftMax, "draft")?;
     if s.pto_speed_rpm < 0.0 {
-        return fail(col::PTO_SPEED, "PTO speed must be ≥ 0 rpm".into());
+        return Err(at.err(i, col::PTO_SPEED, "PTO speed must be ≥ 0 rpm".into()));
     }
-    over(
+    at.over(
+        i,
         col::PTO_SPEED,
         s.pto_speed_rpm,
         Lim::PtoSpeedMax,
         "PTO speed",
     )?;
-    over(col::ALTITUDE, s.altitude_m, Lim::AltitudeMin, "altitude")?;
-    over(col::ALTITUDE, s.altitude_m, Lim::AltitudeMax, "altitude")?;
+    at.over(i, col::ALTITUDE, s.altitude_m, Lim::AltitudeMin, "altitude")?;
+    at.over(i, col::ALTITUDE, s.altitude_m, Lim::AltitudeMax, "altitude")?;
     Ok(())
 }
 
@@ -472,33 +495,48 @@ pub(crate) fn check_series(
     cells: &dyn Cells,
     lim: &Limits,
 ) -> Result<()> {
-    let n = samples.len();
-    let err = |i: usize, k: usize, reason: String| {
-        Error::input(path, i + 1, COLUMNS[k], cells.cell(i, k), reason)
-    };
+    let at = At { path, cells, lim };
     let t: Vec<f64> = samples.iter().map(|s| s.time_s).collect();
     let d: Vec<f64> = samples.iter().map(|s| s.distance_m).collect();
-    for i in 1..n {
+    check_order(&at, &t, &d)?;
+    check_steps(&at, &t, &d)?;
+    check_extent(&at, &t, &d)?;
+    let v: Vec<f64> = samples.iter().map(|s| s.ground_speed_kmh / 3.6).collect();
+    check_acceleration(&at, &t, &v)?;
+    check_speed_against_distance(path, &t, &d, &v, cells, lim)?;
+    let alt: Vec<f64> = samples.iter().map(|s| s.altitude_m).collect();
+    check_altitude_spikes(&at, &alt)
+}
+
+/// Time increasing strictly, distance never decreasing.
+fn check_order(at: &At, t: &[f64], d: &[f64]) -> Result<()> {
+    for i in 1..t.len() {
         if t[i] <= t[i - 1] {
-            let k = culprit(&t, i);
+            let k = culprit(t, i);
             let reason = if k == i {
                 format!("time must increase strictly (previous row: {})", t[i - 1])
             } else {
                 format!("time must increase strictly (next row: {})", t[i])
             };
-            return Err(err(k, col::TIME, reason));
+            return Err(at.err(k, col::TIME, reason));
         }
         if d[i] < d[i - 1] {
-            let k = culprit(&d, i);
+            let k = culprit(d, i);
             let reason = if k == i {
                 format!("distance must not decrease (previous row: {})", d[i - 1])
             } else {
                 format!("distance must not decrease (next row: {})", d[i])
             };
-            return Err(err(k, col::DISTANCE, reason));
+            return Err(at.err(k, col::DISTANCE, reason));
         }
     }
-    for i in 1..n {
+    Ok(())
+}
+
+/// Each time step and the speed its distance step implies.
+fn check_steps(at: &At, t: &[f64], d: &[f64]) -> Result<()> {
+    let lim = at.lim;
+    for i in 1..t.len() {
         let dt = t[i] - t[i - 1];
         let after = format!("{} s after row {i},", short(dt));
         if dt < lim.get(Lim::TimeStepMin) || dt > lim.get(Lim::TimeStepMax) {
@@ -507,7 +545,7 @@ pub(crate) fn check_series(
             } else {
                 Lim::TimeStepMax
             };
-            return Err(err(i, col::TIME, breach(lim, id, &after)));
+            return Err(at.err(i, col::TIME, breach(lim, id, &after)));
         }
         let v_kmh = (d[i] - d[i - 1]) / dt * 3.6;
         if v_kmh > lim.get(Lim::StepSpeedMax) {
@@ -517,9 +555,15 @@ pub(crate) fn check_series(
                 short(dt),
                 fmt_num((v_kmh * 10.0).round() / 10.0)
             );
-            return Err(err(i, col::DISTANCE, breach(lim, Lim::StepSpeedMax, &what)));
+            return Err(at.err(i, col::DISTANCE, breach(lim, Lim::StepSpeedMax, &what)));
         }
     }
+    Ok(())
+}
+
+/// The recording's duration and length.
+fn check_extent(at: &At, t: &[f64], d: &[f64]) -> Result<()> {
+    let (path, lim, n) = (at.path, at.lim, t.len());
     let duration = t[n - 1] - t[0];
     if duration < lim.get(Lim::DurationMin) {
         return Err(Error::input(
@@ -553,23 +597,29 @@ pub(crate) fn check_series(
             breach(lim, id, &format!("the cycle covers {} m,", short(length))),
         ));
     }
-    let v: Vec<f64> = samples.iter().map(|s| s.ground_speed_kmh / 3.6).collect();
-    let accel = super::preprocess::accelerations(&t, &v);
-    let a_max = lim.get(Lim::AccelerationMax);
+    Ok(())
+}
+
+fn check_acceleration(at: &At, t: &[f64], v: &[f64]) -> Result<()> {
+    let n = t.len();
+    let accel = super::preprocess::accelerations(t, v);
+    let a_max = at.lim.get(Lim::AccelerationMax);
     if let Some(i) = (0..n).find(|&i| accel[i].abs() > a_max) {
         let what = format!("ground speed changing at {:.1} m/s²,", accel[i]);
         // a one-sample glitch raises the acceleration at its neighbours too
-        let k = most_off(&v, i.saturating_sub(1)..(i + 2).min(n));
-        return Err(err(
+        let k = most_off(v, i.saturating_sub(1)..(i + 2).min(n));
+        return Err(at.err(
             k,
             col::GROUND_SPEED,
-            breach(lim, Lim::AccelerationMax, &what),
+            breach(at.lim, Lim::AccelerationMax, &what),
         ));
     }
-    check_speed_against_distance(path, &t, &d, &v, cells, lim)?;
-    let alt: Vec<f64> = samples.iter().map(|s| s.altitude_m).collect();
-    let spike = lim.get(Lim::AltitudeSpikeMax);
-    for i in 1..n.saturating_sub(1) {
+    Ok(())
+}
+
+fn check_altitude_spikes(at: &At, alt: &[f64]) -> Result<()> {
+    let spike = at.lim.get(Lim::AltitudeSpikeMax);
+    for i in 1..alt.len().saturating_sub(1) {
         let (up, down) = (alt[i] - alt[i - 1], alt[i] - alt[i + 1]);
         if up * down > 0.0 && up.abs().min(down.abs()) > spike {
             let what = format!(
@@ -577,10 +627,10 @@ pub(crate) fn check_series(
                 -down,
                 i + 2
             );
-            return Err(err(
+            return Err(at.err(
                 i,
                 col::ALTITUDE,
-                breach(lim, Lim::AltitudeSpikeMax, &what),
+                breach(at.lim, Lim::AltitudeSpikeMax, &what),
             ));
         }
     }
@@ -710,12 +760,11 @@ pub(crate) fn check_loads(
     loads: &SampleLoads,
     pp: &PreprocessParams,
 ) -> Result<()> {
-    let s = &rec.samples;
-    let n = s.len();
-    let lim = &rec.limits;
-    let at = |i: usize, column: &str, value: f64, reason: String| {
-        Error::input(&rec.csv_file, i + 1, column, value, reason)
-    };
+    check_finite_loads(rec, loads)?;
+    check_power_balance(rec, loads, pp)
+}
+
+fn check_finite_loads(rec: &Recording, loads: &SampleLoads) -> Result<()> {
     for (name, sig) in [
         ("slip", &loads.slip),
         ("gradient", &loads.slope_rad),
@@ -725,14 +774,24 @@ pub(crate) fn check_loads(
         ("PTO torque", &loads.pto_torque_nm),
     ] {
         if let Some(i) = sig.iter().position(|x| !x.is_finite()) {
-            return Err(at(
-                i,
+            return Err(Error::input(
+                &rec.csv_file,
+                i + 1,
                 name,
                 sig[i],
                 format!("the preprocessing gives a non-finite {name} at this sample"),
             ));
         }
     }
+    Ok(())
+}
+
+/// The power the recorded loads need against what the recorded engine gives,
+/// over windows of [`POWER_WINDOW_S`].
+fn check_power_balance(rec: &Recording, loads: &SampleLoads, pp: &PreprocessParams) -> Result<()> {
+    let s = &rec.samples;
+    let n = s.len();
+    let lim = &rec.limits;
     let t: Vec<f64> = s.iter().map(|x| x.time_s).collect();
     let drawbar: Vec<f64> = (0..n)
         .map(|i| loads.draft_n[i] * s[i].ground_speed_kmh / 3.6)
@@ -781,8 +840,9 @@ pub(crate) fn check_loads(
                     "the slip of wheel against ground speed"
                 },
             );
-            return Err(at(
-                i,
+            return Err(Error::input(
+                &rec.csv_file,
+                i + 1,
                 column,
                 (need_kw * 10.0).round() / 10.0,
                 breach(lim, Lim::PowerBalanceMax, &what),
