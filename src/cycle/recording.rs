@@ -286,6 +286,39 @@ pub fn parse_samples(path: &Path, text: &str, limits: &Limits) -> Result<Vec<Sam
         .from_reader(text.as_bytes());
     let header_err = |e: csv::Error| Error::input(path, 0, "header", "", e.to_string());
     let headers = rdr.headers().map_err(header_err)?.clone();
+    let idx = column_indices(path, &headers)?;
+    let mut samples: Vec<Sample> = Vec::new();
+    let mut starts: Vec<u64> = Vec::new();
+    let mut record = csv::StringRecord::new();
+    loop {
+        let row = samples.len() + 1;
+        match rdr.read_record(&mut record) {
+            Ok(true) => {}
+            Ok(false) => break,
+            Err(e) => return Err(Error::input(path, row, "record", "", e.to_string())),
+        }
+        starts.push(record.position().map_or(0, |p| p.byte()));
+        samples.push(parse_row(path, row, &record, &idx)?);
+    }
+    let table = Table { text, idx, starts };
+    for (i, s) in samples.iter().enumerate() {
+        check_sample(path, i, s, &table, limits)?;
+    }
+    if samples.len() < 2 {
+        return Err(Error::input(
+            path,
+            samples.len(),
+            "time_s",
+            samples.len(),
+            "a cycle needs at least 2 samples",
+        ));
+    }
+    check_series(path, &samples, &table, limits)?;
+    Ok(samples)
+}
+
+/// The field of each of [`COLUMNS`]; each must be there exactly once.
+fn column_indices(path: &Path, headers: &csv::StringRecord) -> Result<[usize; 11]> {
     let header_line = headers.iter().collect::<Vec<_>>().join(",");
     let mut idx = [0usize; 11];
     for (k, name) in COLUMNS.iter().enumerate() {
@@ -313,67 +346,50 @@ pub fn parse_samples(path: &Path, text: &str, limits: &Limits) -> Result<Vec<Sam
             ));
         }
     }
-    let mut samples: Vec<Sample> = Vec::new();
-    let mut starts: Vec<u64> = Vec::new();
-    let mut record = csv::StringRecord::new();
-    loop {
-        let row = samples.len() + 1;
-        match rdr.read_record(&mut record) {
-            Ok(true) => {}
-            Ok(false) => break,
-            Err(e) => return Err(Error::input(path, row, "record", "", e.to_string())),
+    Ok(idx)
+}
+
+/// One CSV record (data row `row`, 1-based) as a sample.
+fn parse_row(
+    path: &Path,
+    row: usize,
+    record: &csv::StringRecord,
+    idx: &[usize; 11],
+) -> Result<Sample> {
+    let mut v = [0.0f64; 11];
+    for k in 0..11 {
+        let raw = record.get(idx[k]).unwrap_or("");
+        let x: f64 = raw
+            .parse()
+            .map_err(|_| Error::input(path, row, COLUMNS[k], raw, "not a number"))?;
+        if !x.is_finite() {
+            return Err(Error::input(path, row, COLUMNS[k], raw, "not finite"));
         }
-        starts.push(record.position().map_or(0, |p| p.byte()));
-        let mut v = [0.0f64; 11];
-        for k in 0..11 {
-            let raw = record.get(idx[k]).unwrap_or("");
-            let x: f64 = raw
-                .parse()
-                .map_err(|_| Error::input(path, row, COLUMNS[k], raw, "not a number"))?;
-            if !x.is_finite() {
-                return Err(Error::input(path, row, COLUMNS[k], raw, "not finite"));
-            }
-            v[k] = x;
-        }
-        if v[9] != 0.0 && v[9] != 1.0 {
-            let raw = record.get(idx[9]).unwrap_or("");
-            return Err(Error::input(
-                path,
-                row,
-                COLUMNS[9],
-                raw,
-                "hitch in-work must be 0 or 1",
-            ));
-        }
-        samples.push(Sample {
-            time_s: v[0],
-            engine_speed_rpm: v[1],
-            engine_ref_torque_nm: v[2],
-            engine_torque_pct: v[3],
-            ground_speed_kmh: v[4],
-            wheel_speed_kmh: v[5],
-            distance_m: v[6],
-            rear_draft_kn: v[7],
-            pto_speed_rpm: v[8],
-            hitch_in_work: v[9] == 1.0,
-            altitude_m: v[10],
-        });
+        v[k] = x;
     }
-    let table = Table { text, idx, starts };
-    for (i, s) in samples.iter().enumerate() {
-        check_sample(path, i, s, &table, limits)?;
-    }
-    if samples.len() < 2 {
+    if v[9] != 0.0 && v[9] != 1.0 {
+        let raw = record.get(idx[9]).unwrap_or("");
         return Err(Error::input(
             path,
-            samples.len(),
-            "time_s",
-            samples.len(),
-            "a cycle needs at least 2 samples",
+            row,
+            COLUMNS[9],
+            raw,
+            "hitch in-work must be 0 or 1",
         ));
     }
-    check_series(path, &samples, &table, limits)?;
-    Ok(samples)
+    Ok(Sample {
+        time_s: v[0],
+        engine_speed_rpm: v[1],
+        engine_ref_torque_nm: v[2],
+        engine_torque_pct: v[3],
+        ground_speed_kmh: v[4],
+        wheel_speed_kmh: v[5],
+        distance_m: v[6],
+        rear_draft_kn: v[7],
+        pto_speed_rpm: v[8],
+        hitch_in_work: v[9] == 1.0,
+        altitude_m: v[10],
+    })
 }
 
 /// The CSV text of samples with fixed precision per column, so that the same
