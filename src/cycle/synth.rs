@@ -101,96 +101,115 @@ impl Operation {
     /// what they were before are in cycles/README.md, "Calibration";
     /// `cargo run --release --example calibrate` solves them).
     pub fn spec(self) -> OpSpec {
-        let field = |passes, turn_m, in_work_share, draft_kn, draft_var, pto, pto_peak| {
-            OpKind::Field(FieldSpec {
-                passes,
-                turn_m,
-                in_work_share,
-                draft_kn,
-                draft_var,
-                pto,
-                pto_peak,
-            })
-        };
         match self {
-            Operation::Tillage => OpSpec {
-                key: "tillage",
-                description: "tillage with a disc harrow",
-                distance_m: 638.0,
-                mean_speed_kmh: 9.9,
-                width_m: Some(3.0),
-                cone_index_kpa: 900.0,
-                time_share: 0.45,
-                kind: field(3, 10.0, 0.90, 19.43, TILLAGE_DRAFT, None, None),
-            },
-            Operation::Fertilizing => OpSpec {
-                key: "fertilizing",
-                description: "fertilizing with a mounted spreader",
-                distance_m: 319.0,
-                mean_speed_kmh: 9.5,
-                width_m: Some(15.0),
-                cone_index_kpa: 700.0,
-                time_share: 0.12,
-                kind: field(2, 8.0, 0.90, 0.3, LIGHT_DRAFT, Some((2.5, 540.0)), None),
-            },
-            Operation::SeedDrill => OpSpec {
-                key: "seed_drill",
-                description: "seed drill combination (power harrow and drill)",
-                distance_m: 97.0,
-                mean_speed_kmh: 6.8,
-                width_m: Some(3.0),
-                cone_index_kpa: 450.0,
-                time_share: 0.10,
-                kind: field(
-                    2,
-                    10.0,
-                    0.70,
-                    13.20,
-                    DRILL_DRAFT,
-                    Some((24.63, 1000.0)),
-                    Some(PtoPeak {
-                        peak_kw: 80.0,
-                        start_m: 0.5,
-                        length_m: 2.0,
-                    }),
-                ),
-            },
-            Operation::Mowing => OpSpec {
-                key: "mowing",
-                description: "mowing with front and rear mowers",
-                distance_m: 272.0,
-                mean_speed_kmh: 10.1,
-                width_m: Some(8.3),
-                cone_index_kpa: 1200.0,
-                time_share: 0.15,
-                kind: field(
-                    3,
-                    12.0,
-                    0.75,
-                    1.23,
-                    LIGHT_DRAFT,
-                    Some((15.51, 1000.0)),
-                    None,
-                ),
-            },
-            Operation::Transport => OpSpec {
-                key: "transport",
-                description: "transport with a 10.6 t trailer on a hilly farm road",
-                distance_m: 711.0,
-                mean_speed_kmh: 28.7,
-                width_m: None,
-                cone_index_kpa: 1800.0,
-                time_share: 0.18,
-                kind: OpKind::Road {
-                    trailer_mass_kg: 10_600.0,
-                    stop_s: 2.0,
-                    mean_grade: 0.0155,
-                    hill_grades: (0.0015, 0.0005),
-                },
-            },
+            Operation::Tillage => TILLAGE,
+            Operation::Fertilizing => FERTILIZING,
+            Operation::SeedDrill => SEED_DRILL,
+            Operation::Mowing => MOWING,
+            Operation::Transport => TRANSPORT,
         }
     }
 }
+
+const fn field(
+    passes: usize,
+    turn_m: f64,
+    in_work_share: f64,
+    draft_kn: f64,
+    draft_var: DraftVariation,
+    pto: Option<(f64, f64)>,
+    pto_peak: Option<PtoPeak>,
+) -> OpKind {
+    OpKind::Field(FieldSpec {
+        passes,
+        turn_m,
+        in_work_share,
+        draft_kn,
+        draft_var,
+        pto,
+        pto_peak,
+    })
+}
+
+const TILLAGE: OpSpec = OpSpec {
+    key: "tillage",
+    description: "tillage with a disc harrow",
+    distance_m: 638.0,
+    mean_speed_kmh: 9.9,
+    width_m: Some(3.0),
+    cone_index_kpa: 900.0,
+    time_share: 0.45,
+    kind: field(3, 10.0, 0.90, 19.43, TILLAGE_DRAFT, None, None),
+};
+
+const FERTILIZING: OpSpec = OpSpec {
+    key: "fertilizing",
+    description: "fertilizing with a mounted spreader",
+    distance_m: 319.0,
+    mean_speed_kmh: 9.5,
+    width_m: Some(15.0),
+    cone_index_kpa: 700.0,
+    time_share: 0.12,
+    kind: field(2, 8.0, 0.90, 0.3, LIGHT_DRAFT, Some((2.5, 540.0)), None),
+};
+
+const SEED_DRILL: OpSpec = OpSpec {
+    key: "seed_drill",
+    description: "seed drill combination (power harrow and drill)",
+    distance_m: 97.0,
+    mean_speed_kmh: 6.8,
+    width_m: Some(3.0),
+    cone_index_kpa: 450.0,
+    time_share: 0.10,
+    kind: field(
+        2,
+        10.0,
+        0.70,
+        13.20,
+        DRILL_DRAFT,
+        Some((24.63, 1000.0)),
+        Some(PtoPeak {
+            peak_kw: 80.0,
+            start_m: 0.5,
+            length_m: 2.0,
+        }),
+    ),
+};
+
+const MOWING: OpSpec = OpSpec {
+    key: "mowing",
+    description: "mowing with front and rear mowers",
+    distance_m: 272.0,
+    mean_speed_kmh: 10.1,
+    width_m: Some(8.3),
+    cone_index_kpa: 1200.0,
+    time_share: 0.15,
+    kind: field(
+        3,
+        12.0,
+        0.75,
+        1.23,
+        LIGHT_DRAFT,
+        Some((15.51, 1000.0)),
+        None,
+    ),
+};
+
+const TRANSPORT: OpSpec = OpSpec {
+    key: "transport",
+    description: "transport with a 10.6 t trailer on a hilly farm road",
+    distance_m: 711.0,
+    mean_speed_kmh: 28.7,
+    width_m: None,
+    cone_index_kpa: 1800.0,
+    time_share: 0.18,
+    kind: OpKind::Road {
+        trailer_mass_kg: 10_600.0,
+        stop_s: 2.0,
+        mean_grade: 0.0155,
+        hill_grades: (0.0015, 0.0005),
+    },
+};
 
 /// Targets of one reference operation.
 #[derive(Debug, Clone, PartialEq)]
@@ -563,6 +582,28 @@ struct Run {
     duration_s: f64,
 }
 
+/// The follower's state within [`Plan::run`].
+struct Motion {
+    t: f64,
+    x: f64,
+    v: f64,
+    a: f64,
+    step: usize,
+    next_stop: usize,
+    dwell_until: f64,
+    /// Braking: start time, start speed, duration of the cosine profile.
+    braking: Option<(f64, f64, f64)>,
+}
+
+/// Time in work and the time integrals of the draft and PTO shapes and the PTO peak.
+#[derive(Default)]
+struct WorkSums {
+    in_work_s: f64,
+    d_sum: f64,
+    p_sum: f64,
+    peak_sum: f64,
+}
+
 fn ramp(u: f64) -> f64 {
     u.clamp(0.0, 1.0)
 }
@@ -622,103 +663,64 @@ impl Plan {
 
     fn run(&self) -> Run {
         let mut samples = Vec::new();
-        let (mut t, mut x, mut v, mut a) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-        let mut step = 0usize;
-        let mut next_stop = 0usize;
-        let mut dwell_until = self.dwell_at_start_s;
-        // Braking: start time, start speed, duration of the cosine profile.
-        let mut braking: Option<(f64, f64, f64)> = None;
-        let (mut in_work_s, mut d_sum, mut p_sum, mut peak_sum) = (0.0, 0.0, 0.0, 0.0);
-        let w = self.follow_omega;
+        let mut m = Motion {
+            t: 0.0,
+            x: 0.0,
+            v: 0.0,
+            a: 0.0,
+            step: 0,
+            next_stop: 0,
+            dwell_until: self.dwell_at_start_s,
+            braking: None,
+        };
+        let mut sums = WorkSums::default();
         loop {
             // the implement is lifted for the final stop
-            let final_stop = braking.is_some() && next_stop + 1 == self.stops.len();
-            let in_work = matches!(self.leg(x), Leg::Pass { .. }) && !final_stop;
-            if step.is_multiple_of(SUBSTEPS) {
+            let final_stop = m.braking.is_some() && m.next_stop + 1 == self.stops.len();
+            let in_work = matches!(self.leg(m.x), Leg::Pass { .. }) && !final_stop;
+            if m.step.is_multiple_of(SUBSTEPS) {
                 samples.push(RawSample {
-                    t,
-                    x,
-                    v,
-                    a,
+                    t: m.t,
+                    x: m.x,
+                    v: m.v,
+                    a: m.a,
                     in_work,
                 });
             }
             // a plan the tractor cannot drive (stuck on a climb) ends here
-            if next_stop == self.stops.len() || t > RUN_LIMIT_S {
+            if m.next_stop == self.stops.len() || m.t > RUN_LIMIT_S {
                 break;
             }
             if in_work {
-                let (d, p, n) = self.work(x);
-                in_work_s += DT;
-                d_sum += d * DT;
-                // the scaled shape fills in where the peak is below it
-                let peak = if n > 0.0 { self.pto_peak_w(x) } else { 0.0 };
-                if peak > p * self.pto_scale_w {
-                    peak_sum += peak * DT;
-                } else {
-                    p_sum += p * DT;
-                }
+                self.add_work(m.x, &mut sums);
             }
-            let (v_new, a_new) = if t < dwell_until {
-                (0.0, 0.0)
-            } else if let Some((t0, v0, tb)) = braking {
-                let u = (t + DT - t0) / tb;
-                if u >= 1.0 {
-                    braking = None;
-                    dwell_until = t + DT + self.stops[next_stop].1;
-                    next_stop += 1;
-                    (0.0, 0.0)
-                } else {
-                    (
-                        0.5 * v0 * (1.0 + (PI * u).cos()),
-                        -0.5 * v0 * PI / tb * (PI * u).sin(),
-                    )
-                }
-            } else if x + PI * v * v / (4.0 * self.brake_decel) >= self.stops[next_stop].0 {
-                // cosine stop: v(τ) = v0·(1 + cos πτ/T)/2 covers v0·T/2 with peak decel a_b
-                let tb = (PI * v / (2.0 * self.brake_decel)).max(DT);
-                braking = Some((t, v, tb));
-                let u = DT / tb;
-                (
-                    0.5 * v * (1.0 + (PI * u).cos()),
-                    -0.5 * v * PI / tb * (PI * u).sin(),
-                )
-            } else {
-                let a_f = a + DT * (w * w * (self.v_des(x) - v) - 2.0 * w * a);
-                // the cap holds where the sample is written: at the step's end
-                // (speed and loads there; at low speed and on the PTO peak the
-                // power changes much within a step)
-                let mut a_new = a_f;
-                for _ in 0..4 {
-                    let v_end = (v + 0.5 * (a + a_new) * DT).max(0.0);
-                    let (slope, draft, pto, _) = self.loads_at(x + 0.5 * (v + v_end) * DT);
-                    if self.rig.load(v_end, a_new, slope, draft, pto).engine_w <= ENGINE_CAP_W {
-                        break;
-                    }
-                    a_new = self.rig.accel_cap(v_end, slope, draft, pto, a_new);
-                }
-                ((v + 0.5 * (a + a_new) * DT).max(0.0), a_new)
-            };
-            x += 0.5 * (v + v_new) * DT;
-            v = v_new;
-            a = a_new;
-            step += 1;
-            t = step as f64 * DT;
+            let (v_new, a_new) = self.next_speed(&mut m);
+            m.x += 0.5 * (m.v + v_new) * DT;
+            m.v = v_new;
+            m.a = a_new;
+            m.step += 1;
+            m.t = m.step as f64 * DT;
         }
         // end on a sample boundary, standing
-        while !step.is_multiple_of(SUBSTEPS) {
-            step += 1;
+        while !m.step.is_multiple_of(SUBSTEPS) {
+            m.step += 1;
         }
-        let t_end = step as f64 * DT;
+        let t_end = m.step as f64 * DT;
         if samples.last().is_some_and(|s| s.t < t_end) {
             samples.push(RawSample {
                 t: t_end,
-                x,
+                x: m.x,
                 v: 0.0,
                 a: 0.0,
                 in_work: false,
             });
         }
+        let WorkSums {
+            in_work_s,
+            d_sum,
+            p_sum,
+            peak_sum,
+        } = sums;
         Run {
             samples,
             in_work_s,
@@ -727,6 +729,73 @@ impl Plan {
             pto_peak_mean_w: peak_sum / in_work_s.max(DT),
             duration_s: t_end,
         }
+    }
+
+    /// One in-work step at x into the time-weighted sums.
+    fn add_work(&self, x: f64, sums: &mut WorkSums) {
+        let (d, p, n) = self.work(x);
+        sums.in_work_s += DT;
+        sums.d_sum += d * DT;
+        // the scaled shape fills in where the peak is below it
+        let peak = if n > 0.0 { self.pto_peak_w(x) } else { 0.0 };
+        if peak > p * self.pto_scale_w {
+            sums.peak_sum += peak * DT;
+        } else {
+            sums.p_sum += p * DT;
+        }
+    }
+
+    /// Speed and acceleration at the end of the step: dwelling, braking for
+    /// the next stop, or following the desired speed under the power cap.
+    fn next_speed(&self, m: &mut Motion) -> (f64, f64) {
+        let (t, x, v) = (m.t, m.x, m.v);
+        if t < m.dwell_until {
+            (0.0, 0.0)
+        } else if let Some((t0, v0, tb)) = m.braking {
+            let u = (t + DT - t0) / tb;
+            if u >= 1.0 {
+                m.braking = None;
+                m.dwell_until = t + DT + self.stops[m.next_stop].1;
+                m.next_stop += 1;
+                (0.0, 0.0)
+            } else {
+                (
+                    0.5 * v0 * (1.0 + (PI * u).cos()),
+                    -0.5 * v0 * PI / tb * (PI * u).sin(),
+                )
+            }
+        } else if x + PI * v * v / (4.0 * self.brake_decel) >= self.stops[m.next_stop].0 {
+            // cosine stop: v(τ) = v0·(1 + cos πτ/T)/2 covers v0·T/2 with peak decel a_b
+            let tb = (PI * v / (2.0 * self.brake_decel)).max(DT);
+            m.braking = Some((t, v, tb));
+            let u = DT / tb;
+            (
+                0.5 * v * (1.0 + (PI * u).cos()),
+                -0.5 * v * PI / tb * (PI * u).sin(),
+            )
+        } else {
+            self.follow(x, v, m.a)
+        }
+    }
+
+    /// The critically damped follower, its acceleration capped so that the
+    /// engine stays at or below [`ENGINE_CAP_W`].
+    fn follow(&self, x: f64, v: f64, a: f64) -> (f64, f64) {
+        let w = self.follow_omega;
+        let a_f = a + DT * (w * w * (self.v_des(x) - v) - 2.0 * w * a);
+        // the cap holds where the sample is written: at the step's end
+        // (speed and loads there; at low speed and on the PTO peak the
+        // power changes much within a step)
+        let mut a_new = a_f;
+        for _ in 0..4 {
+            let v_end = (v + 0.5 * (a + a_new) * DT).max(0.0);
+            let (slope, draft, pto, _) = self.loads_at(x + 0.5 * (v + v_end) * DT);
+            if self.rig.load(v_end, a_new, slope, draft, pto).engine_w <= ENGINE_CAP_W {
+                break;
+            }
+            a_new = self.rig.accel_cap(v_end, slope, draft, pto, a_new);
+        }
+        ((v + 0.5 * (a + a_new) * DT).max(0.0), a_new)
     }
 
     fn engine_speed_rpm(&self, v: f64, in_work: bool, engine_w: f64) -> f64 {
