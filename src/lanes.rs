@@ -129,88 +129,102 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<LaneRow>> {
     }
     let mut out = Vec::new();
     for (i, line) in lines.enumerate() {
-        let row = i + 1;
         if line.is_empty() {
             continue; // the final line break
         }
-        let f: Vec<&str> = line.split(',').collect();
-        let cols = columns();
-        let n = 2 + cols.len();
-        if f.len() != n || f[n - 1] != "end" {
+        out.push(parse_row(path, i + 1, line)?);
+    }
+    Ok(out)
+}
+
+/// One data line (`row`, 1-based after the header).
+fn parse_row(path: &Path, row: usize, line: &str) -> Result<LaneRow> {
+    let f: Vec<&str> = line.split(',').collect();
+    let cols = columns();
+    let n = 2 + cols.len();
+    if f.len() != n || f[n - 1] != "end" {
+        return Err(Error::input(
+            path,
+            row,
+            "(row)",
+            format!("{} fields", f.len()),
+            format!("expected {n} fields ending with 'end': the row is cut short or malformed"),
+        ));
+    }
+    let col = |k: usize| -> &str {
+        if k < 2 {
+            ["candidate_id", "cycle"][k]
+        } else {
+            cols[k - 2]
+        }
+    };
+    let num = |k: usize| -> Result<f64> {
+        f[k].parse::<f64>()
+            .map_err(|_| Error::input(path, row, col(k), f[k], "not a number"))
+    };
+    let candidate_id = f[0]
+        .parse::<usize>()
+        .map_err(|_| Error::input(path, row, "candidate_id", f[0], "not a candidate id"))?;
+    let mut v = [0.0; 20];
+    for (k, slot) in v.iter_mut().enumerate() {
+        *slot = num(k + 2)?;
+    }
+    let envelope_clamps = f[22]
+        .parse::<u64>()
+        .map_err(|_| Error::input(path, row, "envelope_clamps", f[22], "not a count"))?;
+    let mut hv = [0.0; HYBRID_FIELDS];
+    for (k, slot) in hv.iter_mut().enumerate() {
+        *slot = num(24 + k)?;
+    }
+    let completed = match f[23] {
+        "true" => true,
+        "false" => false,
+        other => {
             return Err(Error::input(
                 path,
                 row,
-                "(row)",
-                format!("{} fields", f.len()),
-                format!("expected {n} fields ending with 'end': the row is cut short or malformed"),
-            ));
+                "completed",
+                other,
+                "expected true or false",
+            ))
         }
-        let col = |k: usize| -> &str {
-            if k < 2 {
-                ["candidate_id", "cycle"][k]
-            } else {
-                cols[k - 2]
-            }
-        };
-        let num = |k: usize| -> Result<f64> {
-            f[k].parse::<f64>()
-                .map_err(|_| Error::input(path, row, col(k), f[k], "not a number"))
-        };
-        let candidate_id = f[0]
-            .parse::<usize>()
-            .map_err(|_| Error::input(path, row, "candidate_id", f[0], "not a candidate id"))?;
-        let mut v = [0.0; 20];
-        for (k, slot) in v.iter_mut().enumerate() {
-            *slot = num(k + 2)?;
-        }
-        let envelope_clamps = f[22]
-            .parse::<u64>()
-            .map_err(|_| Error::input(path, row, "envelope_clamps", f[22], "not a count"))?;
-        let mut hv = [0.0; HYBRID_FIELDS];
-        for (k, slot) in hv.iter_mut().enumerate() {
-            *slot = num(24 + k)?;
-        }
-        let completed = match f[23] {
-            "true" => true,
-            "false" => false,
-            other => {
-                return Err(Error::input(
-                    path,
-                    row,
-                    "completed",
-                    other,
-                    "expected true or false",
-                ))
-            }
-        };
-        out.push(LaneRow {
-            candidate_id,
-            cycle: f[1].to_string(),
-            metrics: LaneMetrics {
-                energy_kwh: v[0],
-                traction_kwh: v[1],
-                regen_kwh: v[2],
-                pto_kwh: v[3],
-                aux_kwh: v[4],
-                friction_brake_kwh: v[5],
-                wheel_kwh: v[6],
-                productive_kwh: v[7],
-                slip_control_kwh: v[8],
-                time_s: v[9],
-                distance_m: v[10],
-                mean_throttle_pct: v[11],
-                full_throttle_s: v[12],
-                stall_s: v[13],
-                slip_control_s: v[14],
-                rms_speed_error_kmh: v[15],
-                mean_slip: [v[16], v[17], v[18], v[19]],
-                envelope_clamps,
-                completed,
-                hybrid: HybridMetrics::from_values(&hv),
-            },
-        });
+    };
+    Ok(LaneRow {
+        candidate_id,
+        cycle: f[1].to_string(),
+        metrics: metrics_from(&v, envelope_clamps, completed, &hv),
+    })
+}
+
+/// The metrics of a row from its numbers, in [`columns`] order.
+fn metrics_from(
+    v: &[f64; 20],
+    envelope_clamps: u64,
+    completed: bool,
+    hv: &[f64; HYBRID_FIELDS],
+) -> LaneMetrics {
+    LaneMetrics {
+        energy_kwh: v[0],
+        traction_kwh: v[1],
+        regen_kwh: v[2],
+        pto_kwh: v[3],
+        aux_kwh: v[4],
+        friction_brake_kwh: v[5],
+        wheel_kwh: v[6],
+        productive_kwh: v[7],
+        slip_control_kwh: v[8],
+        time_s: v[9],
+        distance_m: v[10],
+        mean_throttle_pct: v[11],
+        full_throttle_s: v[12],
+        stall_s: v[13],
+        slip_control_s: v[14],
+        rms_speed_error_kmh: v[15],
+        mean_slip: [v[16], v[17], v[18], v[19]],
+        envelope_clamps,
+        completed,
+        hybrid: HybridMetrics::from_values(hv),
     }
-    Ok(out)
 }
 
 #[cfg(test)]
