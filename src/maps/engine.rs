@@ -13,7 +13,7 @@
 //!
 //! Lookups use the bilinear formula of `grid.rs` (the same cell and weights).
 
-use super::format::{parse_table, regular_axis, GRID_TOL};
+use super::format::{parse_table, place_points, regular_axis, GRID_TOL};
 use super::grid::{grid_cell, Grid, Lookup};
 use crate::error::{utf8_text, Error, Result};
 use serde::{Deserialize, Serialize};
@@ -369,15 +369,7 @@ pub fn load_engine_map_from_str(
     csv_path: &Path,
 ) -> Result<EngineMap> {
     let (fl_path, meta_path) = super::format::companion_paths(csv_path);
-    let meta = toml::from_str::<EngineMeta>(meta).map_err(|e| {
-        let t = crate::tomlerr::TomlError::new(meta, &e);
-        let snippet = e
-            .span()
-            .and_then(|s| meta.get(s.start..s.end))
-            .unwrap_or_default()
-            .to_string();
-        Error::input(&meta_path, t.line, "toml", snippet, t.message)
-    })?;
+    let meta = parse_engine_meta(meta, &meta_path)?;
     let points = parse_table(csv, csv_path, &["speed_rpm", "torque_nm", "efficiency"])?;
     let (speed_step, n_speed) = regular_axis(&points, 0, "speed_rpm", csv_path)?;
     let (torque_step, n_torque) = regular_axis(&points, 1, "torque_nm", csv_path)?;
@@ -390,22 +382,25 @@ pub fn load_engine_map_from_str(
     let torque_max_nm = parse_engine_fullload(fullload, &fl_path, &grid)?;
     check_engine_meta(&meta, &grid, &meta_path)?;
 
-    let mut cells: Vec<Option<(f64, usize)>> = vec![None; n_speed * n_torque];
-    for (row, v) in &points {
-        let i = (v[0] / speed_step).round() as usize;
-        let j = (v[1] / torque_step).round() as usize;
-        let c = &mut cells[j * n_speed + i];
-        if c.is_some() {
-            return Err(Error::input(
-                csv_path,
-                *row,
-                "speed_rpm,torque_nm",
-                format!("{},{}", v[0], v[1]),
-                "duplicate grid point",
-            ));
-        }
-        *c = Some((v[2], *row));
-    }
+    let cells = place_points(&points, &grid, csv_path)?;
+    let eta = fill_engine_eta(&cells, &grid, &torque_max_nm, csv_path)?;
+    Ok(EngineMap {
+        meta,
+        grid,
+        eta,
+        torque_max_nm,
+    })
+}
+
+/// The brake efficiency grid, column by column (as the electric loader, with
+/// the engine's bound).
+fn fill_engine_eta(
+    cells: &[Option<(f64, usize)>],
+    grid: &Grid,
+    torque_max_nm: &[f64],
+    csv_path: &Path,
+) -> Result<Vec<f64>> {
+    let (n_speed, n_torque, torque_step) = (grid.n_speed, grid.n_torque, grid.torque_step_nm);
     let mut eta = vec![0.0; n_speed * n_torque];
     for i in 0..n_speed {
         let tmax = torque_max_nm[i] + GRID_TOL * torque_step;
@@ -451,11 +446,18 @@ pub fn load_engine_map_from_str(
             }
         }
     }
-    Ok(EngineMap {
-        meta,
-        grid,
-        eta,
-        torque_max_nm,
+    Ok(eta)
+}
+
+fn parse_engine_meta(text: &str, path: &Path) -> Result<EngineMeta> {
+    toml::from_str::<EngineMeta>(text).map_err(|e| {
+        let t = crate::tomlerr::TomlError::new(text, &e);
+        let snippet = e
+            .span()
+            .and_then(|s| text.get(s.start..s.end))
+            .unwrap_or_default()
+            .to_string();
+        Error::input(path, t.line, "toml", snippet, t.message)
     })
 }
 

@@ -76,9 +76,27 @@ pub fn load_map_from_str(csv: &str, fullload: &str, meta: &str, csv_path: &Path)
     let torque_max_nm = parse_fullload(fullload, &fl_path, &grid)?;
     check_meta(&meta, &grid, &meta_path)?;
 
-    // Place the points; remember each one's row for messages.
-    let mut cells: Vec<Option<(f64, usize)>> = vec![None; n_speed * n_torque];
-    for (row, v) in &points {
+    let cells = place_points(&points, &grid, csv_path)?;
+    let eta = fill_eta(&cells, &grid, &torque_max_nm, csv_path)?;
+    Ok(EffMap {
+        meta,
+        grid,
+        eta,
+        torque_max_nm,
+    })
+}
+
+/// The points on the grid (efficiency and row, for messages); a point given
+/// twice is refused.
+pub(crate) fn place_points(
+    points: &[(usize, Vec<f64>)],
+    grid: &Grid,
+    csv_path: &Path,
+) -> Result<Vec<Option<(f64, usize)>>> {
+    let (speed_step, torque_step) = (grid.speed_step_rpm, grid.torque_step_nm);
+    let n_speed = grid.n_speed;
+    let mut cells: Vec<Option<(f64, usize)>> = vec![None; n_speed * grid.n_torque];
+    for (row, v) in points {
         let i = (v[0] / speed_step).round() as usize;
         let j = (v[1] / torque_step).round() as usize;
         let c = &mut cells[j * n_speed + i];
@@ -93,7 +111,18 @@ pub fn load_map_from_str(csv: &str, fullload: &str, meta: &str, csv_path: &Path)
         }
         *c = Some((v[2], *row));
     }
+    Ok(cells)
+}
 
+/// The efficiency grid, column by column: each given value checked, a hole
+/// inside the envelope refused, the values above it filled in.
+fn fill_eta(
+    cells: &[Option<(f64, usize)>],
+    grid: &Grid,
+    torque_max_nm: &[f64],
+    csv_path: &Path,
+) -> Result<Vec<f64>> {
+    let (n_speed, n_torque, torque_step) = (grid.n_speed, grid.n_torque, grid.torque_step_nm);
     let mut eta = vec![0.0; n_speed * n_torque];
     for i in 0..n_speed {
         let tmax = torque_max_nm[i] + GRID_TOL * torque_step;
@@ -145,12 +174,7 @@ pub fn load_map_from_str(csv: &str, fullload: &str, meta: &str, csv_path: &Path)
             }
         }
     }
-    Ok(EffMap {
-        meta,
-        grid,
-        eta,
-        torque_max_nm,
-    })
+    Ok(eta)
 }
 
 fn parse_meta(text: &str, path: &Path) -> Result<MapMeta> {
@@ -342,42 +366,8 @@ pub(crate) fn regular_axis(
             "the grid must start at 0",
         ));
     }
-    let mut distinct: Vec<f64> = Vec::new();
-    for &x in &vals {
-        if distinct.last().is_none_or(|&l| x - l > eps) {
-            distinct.push(x);
-        }
-    }
-    if distinct.len() < 2 {
-        return Err(Error::input(
-            path,
-            0,
-            name,
-            top,
-            "the grid needs at least two points on this axis",
-        ));
-    }
-    if distinct.len() > MAX_AXIS_POINTS {
-        return Err(Error::input(
-            path,
-            0,
-            name,
-            distinct.len(),
-            format!("more than {MAX_AXIS_POINTS} distinct values on this axis"),
-        ));
-    }
-    let mut steps: Vec<f64> = distinct.windows(2).map(|w| w[1] - w[0]).collect();
-    steps.push(top / (distinct.len() - 1) as f64);
-    steps.sort_by(|a, b| b.total_cmp(a));
-    steps.dedup_by(|a, b| (*a - *b).abs() <= GRID_TOL * *b);
-    // Fewest errors, then fewest values off the grid (a missing line is likelier
-    // than moved values); on a tie the larger step (the list is descending).
-    let key = |f: &Fit| (f.errors(), f.off.len());
-    let (step, best) = steps
-        .iter()
-        .map(|&s| (s, fit(&distinct, s)))
-        .reduce(|a, b| if key(&b.1) < key(&a.1) { b } else { a })
-        .unwrap();
+    let distinct = distinct_values(&vals, eps, name, path)?;
+    let (step, best) = best_fit(&distinct, top);
     if let Some(&x) = best.off.first() {
         let nearest = (x / step).round() * step;
         return Err(Error::input(
@@ -402,6 +392,53 @@ pub(crate) fn regular_axis(
         ));
     }
     Ok((top / best.top_index as f64, best.top_index as usize + 1))
+}
+
+/// The axis values without repeats (within `eps`), between 2 and
+/// [`MAX_AXIS_POINTS`] of them.
+fn distinct_values(vals: &[f64], eps: f64, name: &str, path: &Path) -> Result<Vec<f64>> {
+    let top = *vals.last().unwrap();
+    let mut distinct: Vec<f64> = Vec::new();
+    for &x in vals {
+        if distinct.last().is_none_or(|&l| x - l > eps) {
+            distinct.push(x);
+        }
+    }
+    if distinct.len() < 2 {
+        return Err(Error::input(
+            path,
+            0,
+            name,
+            top,
+            "the grid needs at least two points on this axis",
+        ));
+    }
+    if distinct.len() > MAX_AXIS_POINTS {
+        return Err(Error::input(
+            path,
+            0,
+            name,
+            distinct.len(),
+            format!("more than {MAX_AXIS_POINTS} distinct values on this axis"),
+        ));
+    }
+    Ok(distinct)
+}
+
+/// Of the steps between neighbours (and the mean step), the one that fits best.
+fn best_fit(distinct: &[f64], top: f64) -> (f64, Fit) {
+    let mut steps: Vec<f64> = distinct.windows(2).map(|w| w[1] - w[0]).collect();
+    steps.push(top / (distinct.len() - 1) as f64);
+    steps.sort_by(|a, b| b.total_cmp(a));
+    steps.dedup_by(|a, b| (*a - *b).abs() <= GRID_TOL * *b);
+    // Fewest errors, then fewest values off the grid (a missing line is likelier
+    // than moved values); on a tie the larger step (the list is descending).
+    let key = |f: &Fit| (f.errors(), f.off.len());
+    steps
+        .iter()
+        .map(|&s| (s, fit(distinct, s)))
+        .reduce(|a, b| if key(&b.1) < key(&a.1) { b } else { a })
+        .unwrap()
 }
 
 fn parse_fullload(text: &str, path: &Path, grid: &Grid) -> Result<Vec<f64>> {
