@@ -56,6 +56,99 @@ pub fn map_names(t: MachineType) -> [String; 4] {
     ]
 }
 
+/// Map `m` (from `p`) is the `component` (with `gears`) of a `t` machine.
+fn check_role(t: MachineType, m: &EffMap, p: &Path, component: &str, gears: u32) -> Result<()> {
+    let (_, toml) = format::companion_paths(p);
+    if m.meta.machine != t {
+        return Err(Error::input(
+            toml,
+            0,
+            "machine",
+            m.meta.machine,
+            format!("expected {t}"),
+        ));
+    }
+    if m.meta.component != component {
+        return Err(Error::input(
+            toml,
+            0,
+            "component",
+            &m.meta.component,
+            format!("expected {component}"),
+        ));
+    }
+    if component == "gearbox" && m.meta.gears != gears {
+        return Err(Error::input(
+            toml,
+            0,
+            "gears",
+            m.meta.gears,
+            format!("expected {gears}"),
+        ));
+    }
+    Ok(())
+}
+
+/// Map `m` (from `p`) has the grid, reference power and envelope of `first`.
+fn check_same_set(m: &EffMap, p: &Path, first: &EffMap, first_path: &Path) -> Result<()> {
+    let (_, toml) = format::companion_paths(p);
+    let (a, b) = (&m.grid, &first.grid);
+    let same = |x: f64, y: f64| (x - y).abs() <= 1e-9 * x.abs().max(y.abs());
+    let against = format!(
+        "differs from {} (the maps of one machine share one grid)",
+        first_path.display()
+    );
+    if a.n_speed != b.n_speed || !same(a.speed_step_rpm, b.speed_step_rpm) {
+        return Err(Error::input(
+            p,
+            0,
+            "speed_rpm",
+            format!("{} points, step {}", a.n_speed, a.speed_step_rpm),
+            format!(
+                "speed grid {against}: {} points, step {}",
+                b.n_speed, b.speed_step_rpm
+            ),
+        ));
+    }
+    if a.n_torque != b.n_torque || !same(a.torque_step_nm, b.torque_step_nm) {
+        return Err(Error::input(
+            p,
+            0,
+            "torque_nm",
+            format!("{} points, step {}", a.n_torque, a.torque_step_nm),
+            format!(
+                "torque grid {against}: {} points, step {}",
+                b.n_torque, b.torque_step_nm
+            ),
+        ));
+    }
+    if !same(m.meta.reference_power_kw, first.meta.reference_power_kw) {
+        return Err(Error::input(
+            toml,
+            0,
+            "reference_power_kw",
+            m.meta.reference_power_kw,
+            format!(
+                "reference power {against}: {}",
+                first.meta.reference_power_kw
+            ),
+        ));
+    }
+    let (fl, _) = format::companion_paths(p);
+    for (i, (x, y)) in m.torque_max_nm.iter().zip(&first.torque_max_nm).enumerate() {
+        if (x - y).abs() > 1e-6 * y.abs().max(1.0) {
+            return Err(Error::input(
+                fl,
+                i + 1,
+                "torque_max_nm",
+                x,
+                format!("envelope {against}: {y}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 impl MachineMaps {
     /// Checks the four maps form one machine set: the right machine, component and
     /// gear count each, one grid, one reference power and one envelope.
@@ -69,88 +162,8 @@ impl MachineMaps {
         ];
         let first = &maps[0];
         for ((m, p), (component, gears)) in maps.iter().zip(&paths).zip(roles) {
-            let (_, toml) = format::companion_paths(p);
-            if m.meta.machine != t {
-                return Err(Error::input(
-                    toml,
-                    0,
-                    "machine",
-                    m.meta.machine,
-                    format!("expected {t}"),
-                ));
-            }
-            if m.meta.component != component {
-                return Err(Error::input(
-                    toml,
-                    0,
-                    "component",
-                    &m.meta.component,
-                    format!("expected {component}"),
-                ));
-            }
-            if component == "gearbox" && m.meta.gears != gears {
-                return Err(Error::input(
-                    toml,
-                    0,
-                    "gears",
-                    m.meta.gears,
-                    format!("expected {gears}"),
-                ));
-            }
-            let (a, b) = (&m.grid, &first.grid);
-            let same = |x: f64, y: f64| (x - y).abs() <= 1e-9 * x.abs().max(y.abs());
-            let against = format!(
-                "differs from {} (the maps of one machine share one grid)",
-                paths[0].display()
-            );
-            if a.n_speed != b.n_speed || !same(a.speed_step_rpm, b.speed_step_rpm) {
-                return Err(Error::input(
-                    p,
-                    0,
-                    "speed_rpm",
-                    format!("{} points, step {}", a.n_speed, a.speed_step_rpm),
-                    format!(
-                        "speed grid {against}: {} points, step {}",
-                        b.n_speed, b.speed_step_rpm
-                    ),
-                ));
-            }
-            if a.n_torque != b.n_torque || !same(a.torque_step_nm, b.torque_step_nm) {
-                return Err(Error::input(
-                    p,
-                    0,
-                    "torque_nm",
-                    format!("{} points, step {}", a.n_torque, a.torque_step_nm),
-                    format!(
-                        "torque grid {against}: {} points, step {}",
-                        b.n_torque, b.torque_step_nm
-                    ),
-                ));
-            }
-            if !same(m.meta.reference_power_kw, first.meta.reference_power_kw) {
-                return Err(Error::input(
-                    toml,
-                    0,
-                    "reference_power_kw",
-                    m.meta.reference_power_kw,
-                    format!(
-                        "reference power {against}: {}",
-                        first.meta.reference_power_kw
-                    ),
-                ));
-            }
-            let (fl, _) = format::companion_paths(p);
-            for (i, (x, y)) in m.torque_max_nm.iter().zip(&first.torque_max_nm).enumerate() {
-                if (x - y).abs() > 1e-6 * y.abs().max(1.0) {
-                    return Err(Error::input(
-                        fl,
-                        i + 1,
-                        "torque_max_nm",
-                        x,
-                        format!("envelope {against}: {y}"),
-                    ));
-                }
-            }
+            check_role(t, m, p, component, gears)?;
+            check_same_set(m, p, first, &paths[0])?;
         }
         let [motor, inverter, g1, g2] = maps;
         Ok(MachineMaps::from_parts(motor, inverter, [g1, g2]))
