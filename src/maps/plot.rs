@@ -2,7 +2,7 @@
 //! iso-efficiency contours (marching squares), the full-load envelope, axes and a
 //! colour legend. Written by hand; no plotting dependency.
 
-use super::grid::EffMap;
+use super::grid::{EffMap, Grid};
 use std::fmt::Write as _;
 
 const W: f64 = 900.0;
@@ -134,14 +134,31 @@ pub fn contour_segments(m: &EffMap, l: f64) -> Vec<[(f64, f64); 2]> {
     out
 }
 
+/// Plot coordinates of a map's (speed, torque).
+#[derive(Clone, Copy)]
+struct Frame {
+    sx: f64,
+    sy: f64,
+}
+
+impl Frame {
+    fn px(self, n: f64) -> f64 {
+        X0 + n * self.sx
+    }
+
+    fn py(self, t: f64) -> f64 {
+        Y0 + PH - t * self.sy
+    }
+}
+
 /// The SVG text of a map plot.
 pub fn svg(m: &EffMap) -> String {
     let g = &m.grid;
     let (lo, hi) = colour_range(m);
-    let sx = PW / g.max_speed_rpm();
-    let sy = PH / g.max_torque_nm();
-    let px = |n: f64| X0 + n * sx;
-    let py = |t: f64| Y0 + PH - t * sy;
+    let f = Frame {
+        sx: PW / g.max_speed_rpm(),
+        sy: PH / g.max_torque_nm(),
+    };
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -158,6 +175,18 @@ pub fn svg(m: &EffMap) -> String {
         m.meta.component,
         m.meta.reference_power_kw
     );
+    heat_image(&mut s, m, f, lo, hi);
+    contours(&mut s, m, f, lo, hi);
+    envelope(&mut s, m, f);
+    axes(&mut s, g, f);
+    legend(&mut s, lo, hi);
+    s.push_str("</svg>\n");
+    s
+}
+
+fn heat_image(s: &mut String, m: &EffMap, f: Frame, lo: f64, hi: f64) {
+    let g = &m.grid;
+    let (sx, sy) = (f.sx, f.sy);
     // Heat image, cell colours by their centre value. Each row is drawn as runs
     // of equal colour, every run reaching one pixel into its right and upper
     // neighbours: abutting rectangles leave anti-aliasing seams, overlapping
@@ -171,8 +200,8 @@ pub fn svg(m: &EffMap) -> String {
             let _ = writeln!(
                 s,
                 "<rect x=\"{:.2}\" y=\"{:.2}\" width=\"{:.2}\" height=\"{:.2}\" fill=\"#{r:02x}{gg:02x}{b:02x}\"/>",
-                px(g.speed_rpm(start)),
-                py(g.torque_nm(j + 1)) - 1.0,
+                f.px(g.speed_rpm(start)),
+                f.py(g.torque_nm(j + 1)) - 1.0,
                 (end - start) as f64 * dx + 1.0,
                 dy + 1.0
             );
@@ -186,17 +215,21 @@ pub fn svg(m: &EffMap) -> String {
             match (run, c) {
                 (Some((_, rc)), Some(c)) if rc == c => {}
                 (Some((start, rc)), _) => {
-                    flush(&mut s, start, i, rc);
+                    flush(s, start, i, rc);
                     run = c.map(|c| (i, c));
                 }
                 (None, _) => run = c.map(|c| (i, c)),
             }
         }
         if let Some((start, rc)) = run {
-            flush(&mut s, start, g.n_speed - 1, rc);
+            flush(s, start, g.n_speed - 1, rc);
         }
     }
     let _ = writeln!(s, "</g>");
+}
+
+fn contours(s: &mut String, m: &EffMap, f: Frame, lo: f64, hi: f64) {
+    let g = &m.grid;
     // contours with one label each
     for (k, l) in levels(lo, hi).into_iter().enumerate() {
         let segs = contour_segments(m, l);
@@ -208,10 +241,10 @@ pub fn svg(m: &EffMap) -> String {
             let _ = write!(
                 d,
                 "M{:.1} {:.1}L{:.1} {:.1}",
-                px(a.0 * g.speed_step_rpm),
-                py(a.1 * g.torque_step_nm),
-                px(b.0 * g.speed_step_rpm),
-                py(b.1 * g.torque_step_nm)
+                f.px(a.0 * g.speed_step_rpm),
+                f.py(a.1 * g.torque_step_nm),
+                f.px(b.0 * g.speed_step_rpm),
+                f.py(b.1 * g.torque_step_nm)
             );
         }
         let _ = writeln!(
@@ -231,7 +264,7 @@ pub fn svg(m: &EffMap) -> String {
         // stagger the labels of neighbouring levels so they do not stack
         let frac = [0.5, 0.25, 0.75][k % 3];
         if let Some([a, _]) = inside.get((inside.len() as f64 * frac) as usize) {
-            let (x, y) = (px(a.0 * g.speed_step_rpm), py(a.1 * g.torque_step_nm));
+            let (x, y) = (f.px(a.0 * g.speed_step_rpm), f.py(a.1 * g.torque_step_nm));
             let _ = writeln!(
                 s,
                 "<text x=\"{x:.1}\" y=\"{y:.1}\" font-size=\"11\" text-anchor=\"middle\" \
@@ -240,15 +273,25 @@ pub fn svg(m: &EffMap) -> String {
             );
         }
     }
+}
+
+fn envelope(s: &mut String, m: &EffMap, f: Frame) {
+    let g = &m.grid;
     // mask above the envelope, then the envelope itself
     let env: Vec<String> = (0..g.n_speed)
-        .map(|i| format!("{:.1},{:.1}", px(g.speed_rpm(i)), py(m.torque_max_nm[i])))
+        .map(|i| {
+            format!(
+                "{:.1},{:.1}",
+                f.px(g.speed_rpm(i)),
+                f.py(m.torque_max_nm[i])
+            )
+        })
         .collect();
     let _ = writeln!(
         s,
         "<polygon points=\"{} {:.1},{:.1} {:.1},{:.1}\" fill=\"white\"/>",
         env.join(" "),
-        px(g.max_speed_rpm()),
+        f.px(g.max_speed_rpm()),
         Y0 - 1.0,
         X0,
         Y0 - 1.0
@@ -258,6 +301,9 @@ pub fn svg(m: &EffMap) -> String {
         "<polyline points=\"{}\" stroke=\"black\" stroke-width=\"2.2\" fill=\"none\"/>",
         env.join(" ")
     );
+}
+
+fn axes(s: &mut String, g: &Grid, f: Frame) {
     // axes
     let _ = writeln!(
         s,
@@ -266,7 +312,7 @@ pub fn svg(m: &EffMap) -> String {
     // Round ticks, each computed from its index (no accumulated rounding).
     let (ticks_n, dn) = nice_ticks(0.0, g.max_speed_rpm(), 8);
     for n in ticks_n {
-        let x = px(n);
+        let x = f.px(n);
         let _ = writeln!(
             s,
             "<line x1=\"{x:.1}\" y1=\"{}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"black\"/><text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{n:.dn$}</text>",
@@ -277,7 +323,7 @@ pub fn svg(m: &EffMap) -> String {
     }
     let (ticks_t, dt) = nice_ticks(0.0, g.max_torque_nm(), 7);
     for t in ticks_t {
-        let y = py(t);
+        let y = f.py(t);
         let _ = writeln!(
             s,
             "<line x1=\"{}\" y1=\"{y:.1}\" x2=\"{X0}\" y2=\"{y:.1}\" stroke=\"black\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{t:.dt$}</text>",
@@ -298,6 +344,9 @@ pub fn svg(m: &EffMap) -> String {
         Y0 + PH / 2.0,
         Y0 + PH / 2.0
     );
+}
+
+fn legend(s: &mut String, lo: f64, hi: f64) {
     // legend
     let (lx, lw) = (X0 + PW + 40.0, 24.0);
     let slices = 60;
@@ -336,8 +385,6 @@ pub fn svg(m: &EffMap) -> String {
         lx + lw / 2.0,
         Y0 - 10.0
     );
-    s.push_str("</svg>\n");
-    s
 }
 
 fn fmt_pct(v: f64) -> String {
