@@ -212,23 +212,6 @@ pub fn optimize(
     let d = land.dims;
     let mut rng = SplitMix64::new(params.seed);
     let mut cache: HashMap<usize, f64> = HashMap::new();
-    let mut cost_of =
-        |xs: &[Vec<f64>], cache: &mut HashMap<usize, f64>| -> Result<Vec<(usize, f64)>> {
-            let ids: Vec<usize> = xs.iter().map(|x| land.candidate_at(x)).collect();
-            let mut new: Vec<usize> = ids
-                .iter()
-                .copied()
-                .filter(|i| !cache.contains_key(i))
-                .collect();
-            new.sort_unstable();
-            new.dedup();
-            if !new.is_empty() {
-                for (i, c) in new.iter().zip(evaluate(&new)?) {
-                    cache.insert(*i, c);
-                }
-            }
-            Ok(ids.iter().map(|&i| (i, cache[&i])).collect())
-        };
     let mut x: Vec<Vec<f64>> = (0..params.particles)
         .map(|_| (0..d).map(|_| rng.next_f64()).collect())
         .collect();
@@ -239,11 +222,9 @@ pub fn optimize(
                 .collect()
         })
         .collect();
-    let first = cost_of(&x, &mut cache)?;
+    let first = cost_of(&land, &x, &mut cache, &mut evaluate)?;
     let mut p_best = x.clone();
     let mut p_cost: Vec<(usize, f64)> = first.clone();
-    // best: lowest cost, then lowest candidate index (deterministic on ties)
-    let better = |a: (usize, f64), b: (usize, f64)| a.1 < b.1 || (a.1 == b.1 && a.0 < b.0);
     let mut g = 0;
     for k in 1..params.particles {
         if better(p_cost[k], p_cost[g]) {
@@ -255,24 +236,9 @@ pub fn optimize(
     let mut run = 0;
     for it in 0..params.iterations {
         run = it + 1;
-        let w = if params.iterations > 1 {
-            params.inertia_start
-                + (params.inertia_end - params.inertia_start) * it as f64
-                    / (params.iterations - 1) as f64
-        } else {
-            params.inertia_start
-        };
-        for p in 0..params.particles {
-            for j in 0..d {
-                let (r1, r2) = (rng.next_f64(), rng.next_f64());
-                let vel = w * v[p][j]
-                    + params.c_self * r1 * (p_best[p][j] - x[p][j])
-                    + params.c_social * r2 * (g_x[j] - x[p][j]);
-                v[p][j] = vel.clamp(-params.v_max, params.v_max);
-                x[p][j] = (x[p][j] + v[p][j]).clamp(0.0, 1.0);
-            }
-        }
-        let costs = cost_of(&x, &mut cache)?;
+        let w = inertia(params, it);
+        fly(&mut x, &mut v, &p_best, &g_x, w, params, &mut rng);
+        let costs = cost_of(&land, &x, &mut cache, &mut evaluate)?;
         for p in 0..params.particles {
             if better(costs[p], p_cost[p]) {
                 p_cost[p] = costs[p];
@@ -299,6 +265,68 @@ pub fn optimize(
         iterations_run: run,
         history,
     })
+}
+
+/// Best: lowest cost, then lowest candidate index (deterministic on ties).
+fn better(a: (usize, f64), b: (usize, f64)) -> bool {
+    a.1 < b.1 || (a.1 == b.1 && a.0 < b.0)
+}
+
+/// The (candidate, cost) at each position; only candidates not in `cache`
+/// are evaluated, each once, in index order.
+fn cost_of(
+    land: &Landscape,
+    xs: &[Vec<f64>],
+    cache: &mut HashMap<usize, f64>,
+    evaluate: &mut impl FnMut(&[usize]) -> Result<Vec<f64>>,
+) -> Result<Vec<(usize, f64)>> {
+    let ids: Vec<usize> = xs.iter().map(|x| land.candidate_at(x)).collect();
+    let mut new: Vec<usize> = ids
+        .iter()
+        .copied()
+        .filter(|i| !cache.contains_key(i))
+        .collect();
+    new.sort_unstable();
+    new.dedup();
+    if !new.is_empty() {
+        for (i, c) in new.iter().zip(evaluate(&new)?) {
+            cache.insert(*i, c);
+        }
+    }
+    Ok(ids.iter().map(|&i| (i, cache[&i])).collect())
+}
+
+/// Inertia weight of iteration `it`, linear from start to end.
+fn inertia(params: &PsoParams, it: usize) -> f64 {
+    if params.iterations > 1 {
+        params.inertia_start
+            + (params.inertia_end - params.inertia_start) * it as f64
+                / (params.iterations - 1) as f64
+    } else {
+        params.inertia_start
+    }
+}
+
+/// One velocity and position update of every particle.
+fn fly(
+    x: &mut [Vec<f64>],
+    v: &mut [Vec<f64>],
+    p_best: &[Vec<f64>],
+    g_x: &[f64],
+    w: f64,
+    params: &PsoParams,
+    rng: &mut SplitMix64,
+) {
+    for p in 0..params.particles {
+        for j in 0..g_x.len() {
+            let (r1, r2) = (rng.next_f64(), rng.next_f64());
+            let vel = w * v[p][j]
+                + params.c_self * r1 * (p_best[p][j] - x[p][j])
+                + params.c_social * r2 * (g_x[j] - x[p][j]);
+            v[p][j] = vel.clamp(-params.v_max, params.v_max);
+            x[p][j] = (x[p][j] + v[p][j]).clamp(0.0, 1.0);
+        }
+    }
 }
 
 #[cfg(test)]
