@@ -333,14 +333,28 @@ pub fn pareto_svg(table: &Table) -> String {
     out
 }
 
+// Layout of the efficiency bars, px: width, left and right margins, top
+// margin, panel height, gap between the panels, bottom margin.
+const BAR_W: f64 = 900.0;
+const BAR_ML: f64 = 70.0;
+const BAR_MR: f64 = 220.0;
+const BAR_MT: f64 = 40.0;
+const BAR_PH: f64 = 170.0;
+const BAR_GAP: f64 = 45.0;
+const BAR_MB: f64 = 40.0;
+
+const BAR_COLOURS: [&str; 8] = [
+    "#3182bd", "#e6550d", "#31a354", "#756bb1", "#636363", "#9ecae1", "#fdae6b", "#a1d99b",
+];
+
 /// Grouped bars: two panels (η_DE, η_TE), groups the cycles and the mix, one
 /// bar per best design (`data-design`, `data-group`, `data-metric` on each).
 pub fn efficiency_svg(t: &Table) -> String {
     let designs = best_rows(t);
     let mut groups: Vec<String> = t.cycles.iter().map(|c| c.name.clone()).collect();
     groups.push("mix".into());
-    let (w, ml, mr, mt, ph, gap, mb) = (900.0, 70.0, 220.0, 40.0, 170.0, 45.0, 40.0);
-    let h = mt + 2.0 * ph + gap + mb;
+    let (w, mr) = (BAR_W, BAR_MR);
+    let h = BAR_MT + 2.0 * BAR_PH + BAR_GAP + BAR_MB;
     let mut out = svg_start(
         w,
         h,
@@ -349,9 +363,7 @@ pub fn efficiency_svg(t: &Table) -> String {
     if designs.is_empty() {
         return crate::plot::svg_placeholder(out, w, h, "no feasible design");
     }
-    let colours = [
-        "#3182bd", "#e6550d", "#31a354", "#756bb1", "#636363", "#9ecae1", "#fdae6b", "#a1d99b",
-    ];
+    let colours = BAR_COLOURS;
     let metrics: [(&str, &str); 2] = [
         (
             "eta_drivetrain",
@@ -359,78 +371,11 @@ pub fn efficiency_svg(t: &Table) -> String {
         ),
         ("eta_tractive", "η_TE tractive (productive / wheel)"),
     ];
-    let value = |r: &Row, g: usize, m: usize| -> f64 {
-        if g < r.per_cycle.len() {
-            let l = &r.per_cycle[g];
-            if m == 0 {
-                l.eta_drivetrain()
-            } else {
-                l.eta_tractive()
-            }
-        } else if m == 0 {
-            r.mix.eta_drivetrain
-        } else {
-            r.mix.eta_tractive
-        }
-    };
-    let gw = (w - ml - mr) / groups.len() as f64;
-    let bw = (gw * 0.8) / designs.len() as f64;
     for (m, (key, label)) in metrics.iter().enumerate() {
-        let top = mt + m as f64 * (ph + gap);
-        let bottom = top + ph;
-        let py = |v: f64| bottom - v.clamp(0.0, 1.0) * ph;
-        let _ = writeln!(
-            out,
-            "<g stroke=\"#444\"><line x1=\"{ml}\" y1=\"{bottom}\" x2=\"{}\" y2=\"{bottom}\"/><line x1=\"{ml}\" y1=\"{top}\" x2=\"{ml}\" y2=\"{bottom}\"/></g>",
-            w - mr
-        );
-        for k in 0..=5 {
-            let v = f64::from(k) * 0.2;
-            let _ = writeln!(
-                out,
-                "<line x1=\"{}\" y1=\"{y:.1}\" x2=\"{ml}\" y2=\"{y:.1}\" stroke=\"#444\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{v:.1}</text>",
-                ml - 5.0,
-                ml - 7.0,
-                py(v) + 4.0,
-                y = py(v)
-            );
-        }
-        let _ = writeln!(
-            out,
-            "<text transform=\"translate(16 {}) rotate(-90)\" text-anchor=\"middle\">{} (–)</text>",
-            (top + bottom) / 2.0,
-            escape(label)
-        );
-        for (g, name) in groups.iter().enumerate() {
-            let x0 = ml + g as f64 * gw + 0.1 * gw;
-            for (d, r) in designs.iter().enumerate() {
-                let v = value(r, g, m);
-                let y = py(if v.is_finite() { v } else { 0.0 });
-                let _ = writeln!(
-                    out,
-                    "<rect data-design=\"{}\" data-group=\"{}\" data-metric=\"{key}\" x=\"{:.1}\" y=\"{y:.1}\" width=\"{:.1}\" height=\"{:.1}\" fill=\"{}\"><title>{}: {v:.4}</title></rect>",
-                    escape(&design_name(r)),
-                    escape(name),
-                    x0 + d as f64 * bw,
-                    bw * 0.9,
-                    bottom - y,
-                    colours[d % colours.len()],
-                    escape(&design_name(r))
-                );
-            }
-            if m == 1 {
-                let _ = writeln!(
-                    out,
-                    "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
-                    ml + (g as f64 + 0.5) * gw,
-                    bottom + 17.0,
-                    escape(name)
-                );
-            }
-        }
+        efficiency_panel(&mut out, m, key, label, &groups, &designs);
     }
     for (d, r) in designs.iter().enumerate() {
-        let y = mt + 12.0 + 16.0 * d as f64;
+        let y = BAR_MT + 12.0 + 16.0 * d as f64;
         let _ = writeln!(
             out,
             "<rect x=\"{}\" y=\"{}\" width=\"10\" height=\"10\" fill=\"{}\"/><text x=\"{}\" y=\"{y}\">{}</text>",
@@ -443,6 +388,90 @@ pub fn efficiency_svg(t: &Table) -> String {
     }
     out.push_str("</svg>\n");
     out
+}
+
+/// Metric `m` (0: η_DE, 1: η_TE) of a design on group `g` (a cycle, or past
+/// the cycles the mix).
+fn efficiency_value(r: &Row, g: usize, m: usize) -> f64 {
+    if g < r.per_cycle.len() {
+        let l = &r.per_cycle[g];
+        if m == 0 {
+            l.eta_drivetrain()
+        } else {
+            l.eta_tractive()
+        }
+    } else if m == 0 {
+        r.mix.eta_drivetrain
+    } else {
+        r.mix.eta_tractive
+    }
+}
+
+/// Panel `m`: its axes and a bar per design in each group (group names under
+/// the second panel).
+fn efficiency_panel(
+    out: &mut String,
+    m: usize,
+    key: &str,
+    label: &str,
+    groups: &[String],
+    designs: &[&Row],
+) {
+    let (w, ml, mr, ph, colours) = (BAR_W, BAR_ML, BAR_MR, BAR_PH, BAR_COLOURS);
+    let gw = (w - ml - mr) / groups.len() as f64;
+    let bw = (gw * 0.8) / designs.len() as f64;
+    let top = BAR_MT + m as f64 * (ph + BAR_GAP);
+    let bottom = top + ph;
+    let py = |v: f64| bottom - v.clamp(0.0, 1.0) * ph;
+    let _ = writeln!(
+        out,
+        "<g stroke=\"#444\"><line x1=\"{ml}\" y1=\"{bottom}\" x2=\"{}\" y2=\"{bottom}\"/><line x1=\"{ml}\" y1=\"{top}\" x2=\"{ml}\" y2=\"{bottom}\"/></g>",
+        w - mr
+    );
+    for k in 0..=5 {
+        let v = f64::from(k) * 0.2;
+        let _ = writeln!(
+            out,
+            "<line x1=\"{}\" y1=\"{y:.1}\" x2=\"{ml}\" y2=\"{y:.1}\" stroke=\"#444\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{v:.1}</text>",
+            ml - 5.0,
+            ml - 7.0,
+            py(v) + 4.0,
+            y = py(v)
+        );
+    }
+    let _ = writeln!(
+        out,
+        "<text transform=\"translate(16 {}) rotate(-90)\" text-anchor=\"middle\">{} (–)</text>",
+        (top + bottom) / 2.0,
+        escape(label)
+    );
+    for (g, name) in groups.iter().enumerate() {
+        let x0 = ml + g as f64 * gw + 0.1 * gw;
+        for (d, r) in designs.iter().enumerate() {
+            let v = efficiency_value(r, g, m);
+            let y = py(if v.is_finite() { v } else { 0.0 });
+            let _ = writeln!(
+                out,
+                "<rect data-design=\"{}\" data-group=\"{}\" data-metric=\"{key}\" x=\"{:.1}\" y=\"{y:.1}\" width=\"{:.1}\" height=\"{:.1}\" fill=\"{}\"><title>{}: {v:.4}</title></rect>",
+                escape(&design_name(r)),
+                escape(name),
+                x0 + d as f64 * bw,
+                bw * 0.9,
+                bottom - y,
+                colours[d % colours.len()],
+                escape(&design_name(r))
+            );
+        }
+        if m == 1 {
+            let _ = writeln!(
+                out,
+                "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
+                ml + (g as f64 + 0.5) * gw,
+                bottom + 17.0,
+                escape(name)
+            );
+        }
+    }
 }
 
 /// The rows as an HTML table of a few telling columns.
