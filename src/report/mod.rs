@@ -803,17 +803,7 @@ pub fn summary(table: &Table, battery_kwh: f64) -> String {
         "{n} candidates: {feasible} feasible, {} infeasible",
         n - feasible
     );
-    // Count each "<cycle>: <quantity>" once per candidate, without the values.
-    let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
-    for r in table.rows.iter().filter(|r| !r.feasible) {
-        let kinds: BTreeSet<String> = r.infeasible_reason.split("; ").map(reason_kind).collect();
-        for k in kinds {
-            *reasons.entry(k).or_insert(0) += 1;
-        }
-    }
-    let mut reasons: Vec<(String, usize)> = reasons.into_iter().collect();
-    reasons.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
-    for (k, c) in reasons.iter().take(5) {
+    for (k, c) in common_reasons(table).iter().take(5) {
         let _ = writeln!(s, "  {c:>7} × {k}");
     }
     let _ = writeln!(s, "{}", hypervolume_line(table));
@@ -836,64 +826,89 @@ pub fn summary(table: &Table, battery_kwh: f64) -> String {
     ];
     let mut lines: Vec<Vec<String>> = vec![header.iter().map(|h| h.to_string()).collect()];
     for (&(topo, gears), best) in &table.best {
-        let Some(i) = *best else {
-            lines.push(vec![
+        lines.push(match *best {
+            Some(i) => best_line(topo, gears, &table.rows[i], battery_kwh),
+            None => vec![
                 topo.to_string(),
                 gears.to_string(),
                 "no feasible design".into(),
-            ]);
-            continue;
-        };
-        let r = &table.rows[i];
-        let c = &r.candidate;
-        let (machines, power) = match topo {
-            Topology::AxleIndividual => (
-                format!("{}/{}", c.machine_front, c.machine_rear),
-                format!("{}+{}", c.power_front_kw, c.power_rear_kw),
-            ),
-            Topology::CentralMotor => (c.machine_front.to_string(), c.power_central_kw.to_string()),
-            Topology::FourWheelIndividual => (
-                c.machine_front.to_string(),
-                format!("4x{}", c.power_wheel_kw),
-            ),
-            _ => (
-                c.machine_front.to_string(),
-                format!(
-                    "m{}/e{}/g{}/b{}kWh",
-                    c.power_central_kw, c.power_engine_kw, c.power_generator_kw, c.battery_kwh
-                ),
-            ),
-        };
-        lines.push(vec![
-            topo.to_string(),
-            gears.to_string(),
-            c.id.to_string(),
-            machines,
-            power,
-            format!("{:.1}", c.gear_step),
-            format!("{:.3}", r.mix.energy_kwh_per_h),
-            format!("{:.4}", r.mix.eta_drivetrain),
-            format!("{:.4}", r.mix.eta_tractive),
-            format!("{:.4}", r.mix.eta_power_delivery),
-            format!("{:.2}", battery_kwh / r.mix.energy_kwh_per_h),
-        ]);
+            ],
+        });
     }
-    let widths: Vec<usize> = (0..header.len())
+    write_aligned(&mut s, &lines, header.len());
+    s
+}
+
+/// Each "<cycle>: <quantity>" of the infeasible rows (once per candidate,
+/// without the values), the most common first.
+fn common_reasons(table: &Table) -> Vec<(String, usize)> {
+    let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
+    for r in table.rows.iter().filter(|r| !r.feasible) {
+        let kinds: BTreeSet<String> = r.infeasible_reason.split("; ").map(reason_kind).collect();
+        for k in kinds {
+            *reasons.entry(k).or_insert(0) += 1;
+        }
+    }
+    let mut reasons: Vec<(String, usize)> = reasons.into_iter().collect();
+    reasons.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+    reasons
+}
+
+/// The summary's line of the best design `r` of (topo, gears).
+fn best_line(topo: Topology, gears: u32, r: &Row, battery_kwh: f64) -> Vec<String> {
+    let c = &r.candidate;
+    let (machines, power) = match topo {
+        Topology::AxleIndividual => (
+            format!("{}/{}", c.machine_front, c.machine_rear),
+            format!("{}+{}", c.power_front_kw, c.power_rear_kw),
+        ),
+        Topology::CentralMotor => (c.machine_front.to_string(), c.power_central_kw.to_string()),
+        Topology::FourWheelIndividual => (
+            c.machine_front.to_string(),
+            format!("4x{}", c.power_wheel_kw),
+        ),
+        _ => (
+            c.machine_front.to_string(),
+            format!(
+                "m{}/e{}/g{}/b{}kWh",
+                c.power_central_kw, c.power_engine_kw, c.power_generator_kw, c.battery_kwh
+            ),
+        ),
+    };
+    vec![
+        topo.to_string(),
+        gears.to_string(),
+        c.id.to_string(),
+        machines,
+        power,
+        format!("{:.1}", c.gear_step),
+        format!("{:.3}", r.mix.energy_kwh_per_h),
+        format!("{:.4}", r.mix.eta_drivetrain),
+        format!("{:.4}", r.mix.eta_tractive),
+        format!("{:.4}", r.mix.eta_power_delivery),
+        format!("{:.2}", battery_kwh / r.mix.energy_kwh_per_h),
+    ]
+}
+
+/// The lines in columns of `n` cells (text left, numbers right); a shorter
+/// line's last cell runs on unpadded.
+fn write_aligned(s: &mut String, lines: &[Vec<String>], n: usize) {
+    let widths: Vec<usize> = (0..n)
         .map(|k| {
             lines
                 .iter()
-                .filter(|l| l.len() == header.len())
+                .filter(|l| l.len() == n)
                 .map(|l| l[k].chars().count())
                 .max()
                 .unwrap_or(0)
         })
         .collect();
-    for l in &lines {
+    for l in lines {
         let cells: Vec<String> = l
             .iter()
             .enumerate()
             .map(|(k, cell)| {
-                if l.len() < header.len() && k == l.len() - 1 {
+                if l.len() < n && k == l.len() - 1 {
                     cell.clone()
                 } else if k < 2 || k == 3 {
                     format!("{cell:<w$}", w = widths[k])
@@ -904,7 +919,6 @@ pub fn summary(table: &Table, battery_kwh: f64) -> String {
             .collect();
         let _ = writeln!(s, "  {}", cells.join("  ").trim_end());
     }
-    s
 }
 
 /// "transport: full throttle 35.2 s > 10 s" → "transport: full throttle".
