@@ -63,55 +63,10 @@ impl Shard {
         get: &dyn Fn(&str) -> Option<String>,
         count: Option<usize>,
     ) -> Result<(Shard, String), ShardError> {
-        let num = |name: &str| -> Result<Option<usize>, ShardError> {
-            match get(name) {
-                None => Ok(None),
-                Some(v) if v.trim().is_empty() => Ok(None),
-                Some(v) => v.trim().parse::<usize>().map(Some).map_err(|_| {
-                    ShardError(format!(
-                        "{name}: value '{v}': expected a non-negative integer"
-                    ))
-                }),
-            }
-        };
-        let env_count = num("TRACTOR_SWEEP_SHARD_COUNT")?;
-        let agree = |n: usize, source: &str| -> Result<(), ShardError> {
-            match count.or(env_count) {
-                Some(c) if c != n => Err(ShardError(format!(
-                    "the shard count {c} (--shard-count or TRACTOR_SWEEP_SHARD_COUNT) \
-                     differs from {source} = {n}"
-                ))),
-                _ => Ok(()),
-            }
-        };
+        let num = |name: &str| env_num(get, name);
+        let given = count.or(num("TRACTOR_SWEEP_SHARD_COUNT")?);
         if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
-            let n = num("SLURM_ARRAY_TASK_COUNT")?.ok_or_else(|| {
-                ShardError("SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not".into())
-            })?;
-            agree(n, "SLURM_ARRAY_TASK_COUNT")?;
-            let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
-            let step = num("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1).max(1);
-            if id < min || (id - min) % step != 0 {
-                return Err(ShardError(format!(
-                    "SLURM_ARRAY_TASK_ID = {id} is not MIN + k·STEP (MIN {min}, STEP {step}): \
-                     use a plain range such as --array=0-{}",
-                    n.saturating_sub(1)
-                )));
-            }
-            let k = (id - min) / step;
-            let shard = Shard::new(k + 1, n).map_err(|e| {
-                ShardError(format!(
-                    "SLURM_ARRAY_TASK_ID = {id} (MIN {min}, STEP {step}) gives index {k}, \
-                     outside the {n} tasks of SLURM_ARRAY_TASK_COUNT: the array must be one \
-                     plain range ({e})"
-                ))
-            })?;
-            return Ok((
-                shard,
-                format!(
-                    "shard {shard} from Slurm: SLURM_ARRAY_TASK_ID={id}, MIN {min}, STEP {step}, COUNT {n}"
-                ),
-            ));
+            return Shard::from_slurm(get, id, given);
         }
         let indexed = [
             ("JOB_COMPLETION_INDEX", "Kubernetes Indexed Job", None),
@@ -123,40 +78,93 @@ impl Shard {
         ];
         for (var, what, size_var) in indexed {
             let Some(i) = num(var)? else { continue };
-            let size = match size_var {
-                Some(v) => num(v)?,
-                None => None,
-            };
-            let n = match (count.or(env_count), size) {
-                (Some(c), Some(s)) if c != s => {
-                    return Err(ShardError(format!(
-                        "the shard count {c} differs from {} = {s}",
-                        size_var.unwrap_or_default()
-                    )))
-                }
-                (Some(c), _) => c,
-                (None, Some(s)) => s,
-                (None, None) => {
-                    return Err(ShardError(format!(
-                        "{var} is set ({what}) but not the shard count: give --shard-count N \
-                         or set TRACTOR_SWEEP_SHARD_COUNT (the job's completions / array size)"
-                    )))
-                }
-            };
-            let shard = Shard::new(i + 1, n).map_err(|_| {
-                ShardError(format!(
-                    "{var} = {i} is outside the shard count {n} (indices run 0..{n})"
-                ))
-            })?;
-            return Ok((
-                shard,
-                format!("shard {shard} from {what}: {var}={i}, count {n}"),
-            ));
+            return Shard::from_index(get, (var, what, size_var), i, given);
         }
         Err(ShardError(
             "--shard-from-env: none of SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX, \
              AWS_BATCH_JOB_ARRAY_INDEX is set"
                 .into(),
+        ))
+    }
+
+    /// Slurm's array task `id`; `given` is the count from `--shard-count` or
+    /// `TRACTOR_SWEEP_SHARD_COUNT`, which must agree.
+    fn from_slurm(
+        get: &dyn Fn(&str) -> Option<String>,
+        id: usize,
+        given: Option<usize>,
+    ) -> Result<(Shard, String), ShardError> {
+        let num = |name: &str| env_num(get, name);
+        let n = num("SLURM_ARRAY_TASK_COUNT")?.ok_or_else(|| {
+            ShardError("SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not".into())
+        })?;
+        if let Some(c) = given.filter(|&c| c != n) {
+            return Err(ShardError(format!(
+                "the shard count {c} (--shard-count or TRACTOR_SWEEP_SHARD_COUNT) \
+                 differs from SLURM_ARRAY_TASK_COUNT = {n}"
+            )));
+        }
+        let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
+        let step = num("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1).max(1);
+        if id < min || (id - min) % step != 0 {
+            return Err(ShardError(format!(
+                "SLURM_ARRAY_TASK_ID = {id} is not MIN + k·STEP (MIN {min}, STEP {step}): \
+                 use a plain range such as --array=0-{}",
+                n.saturating_sub(1)
+            )));
+        }
+        let k = (id - min) / step;
+        let shard = Shard::new(k + 1, n).map_err(|e| {
+            ShardError(format!(
+                "SLURM_ARRAY_TASK_ID = {id} (MIN {min}, STEP {step}) gives index {k}, \
+                 outside the {n} tasks of SLURM_ARRAY_TASK_COUNT: the array must be one \
+                 plain range ({e})"
+            ))
+        })?;
+        Ok((
+            shard,
+            format!(
+                "shard {shard} from Slurm: SLURM_ARRAY_TASK_ID={id}, MIN {min}, STEP {step}, COUNT {n}"
+            ),
+        ))
+    }
+
+    /// A 0-based index `i` from `var` (of `what`), the count from `given` or
+    /// `size_var`.
+    fn from_index(
+        get: &dyn Fn(&str) -> Option<String>,
+        (var, what, size_var): (&str, &str, Option<&str>),
+        i: usize,
+        given: Option<usize>,
+    ) -> Result<(Shard, String), ShardError> {
+        let size = match size_var {
+            Some(v) => env_num(get, v)?,
+            None => None,
+        };
+        let n = match (given, size) {
+            (Some(c), Some(s)) if c != s => {
+                return Err(ShardError(format!(
+                    "the shard count {c} differs from {} = {s}",
+                    size_var.unwrap_or_default()
+                )))
+            }
+            (Some(c), _) => c,
+            (None, Some(s)) => s,
+            (None, None) => {
+                return Err(ShardError(format!(
+                    "{var} is set ({what}) but not the shard count: give --shard-count N \
+                     or set TRACTOR_SWEEP_SHARD_COUNT (the job's completions / array size)"
+                )))
+            }
+        };
+        let shard = Shard::new(i + 1, n).map_err(|_| {
+            ShardError(format!(
+                "{var} = {i} is outside the shard count {n} (indices run 0..{n})"
+            ))
+        })?;
+        Ok((
+            shard,
+            format!("shard {shard} from {what}: {var}={i}, count {n}"),
         ))
     }
 
@@ -219,6 +227,19 @@ pub fn ranges(ids: &[usize]) -> String {
         i = j + 1;
     }
     parts.join(",")
+}
+
+/// A scheduler variable as a count or index; unset or blank is `None`.
+fn env_num(get: &dyn Fn(&str) -> Option<String>, name: &str) -> Result<Option<usize>, ShardError> {
+    match get(name) {
+        None => Ok(None),
+        Some(v) if v.trim().is_empty() => Ok(None),
+        Some(v) => v.trim().parse::<usize>().map(Some).map_err(|_| {
+            ShardError(format!(
+                "{name}: value '{v}': expected a non-negative integer"
+            ))
+        }),
+    }
 }
 
 #[cfg(test)]
