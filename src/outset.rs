@@ -60,51 +60,8 @@ impl OutSet {
     /// holding files but no output set of this program (its manifest) is
     /// refused unless `force`: its README.md or config.toml would be replaced.
     pub fn open(target: &Path, estimate_bytes: u64, force: bool) -> Result<OutSet> {
-        let name = target
-            .file_name()
-            .filter(|n| *n != "." && *n != "..")
-            .ok_or_else(|| {
-                Error::output(
-                    target,
-                    "give the output folder by name (e.g. out or ../runs/a): the folder is \
-                     replaced as a whole, so '.', '..' and '/' cannot be used",
-                )
-            })?
-            .to_os_string();
-        let parent = match target.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        std::fs::create_dir_all(&parent).map_err(|e| {
-            Error::output(
-                &parent,
-                format!("cannot create the folder holding --out: {e}"),
-            )
-        })?;
-        if let Ok(meta) = std::fs::symlink_metadata(target) {
-            if meta.file_type().is_symlink() {
-                return Err(Error::output(
-                    target,
-                    "is a symbolic link; give the folder it points to (the folder is replaced \
-                     by a rename, which would replace the link)",
-                ));
-            }
-            if !meta.is_dir() {
-                return Err(Error::output(target, "exists and is not a folder"));
-            }
-            if let (Ok(t), Ok(cwd)) = (
-                target.canonicalize(),
-                std::env::current_dir().and_then(|c| c.canonicalize()),
-            ) {
-                if cwd.starts_with(&t) {
-                    return Err(Error::output(
-                        target,
-                        "is the working directory or above it; the output folder is replaced as \
-                         a whole, give a folder of its own",
-                    ));
-                }
-            }
-        }
+        let (name, parent) = name_and_parent(target)?;
+        check_target(target)?;
         let lock = sibling(&parent, &name, "lock");
         take_lock(&lock, target)?;
         let mut set = OutSet {
@@ -115,11 +72,19 @@ impl OutSet {
             notices: Vec::new(),
         };
         set.recover()?;
-        if set.target.is_dir() {
-            let foreign = foreign_dirs(&set.target)?;
+        set.check_contents(force)?;
+        check_room(&set.parent, &set.target, estimate_bytes)?;
+        Ok(set)
+    }
+
+    /// An existing target holds no foreign folders (nor, unless `force`,
+    /// foreign files) and is writable.
+    fn check_contents(&self, force: bool) -> Result<()> {
+        if self.target.is_dir() {
+            let foreign = foreign_dirs(&self.target)?;
             if !foreign.is_empty() {
                 return Err(Error::output(
-                    &set.target,
+                    &self.target,
                     format!(
                         "holds folders that are not sweep outputs ({}); the output folder is \
                          replaced as a whole: give a new or empty folder",
@@ -128,21 +93,20 @@ impl OutSet {
                 ));
             }
         }
-        if set.target.is_dir() && !force {
-            refuse_foreign_files(&set.target)?;
+        if self.target.is_dir() && !force {
+            refuse_foreign_files(&self.target)?;
         }
         // The lock proved the parent writable; probe the folder itself
         // (nothing is created in it until the run writes its checkpoint).
-        if set.target.is_dir() {
-            let probe = set
+        if self.target.is_dir() {
+            let probe = self
                 .target
                 .join(format!(".probe.{}.tmp", std::process::id()));
             std::fs::write(&probe, b"probe")
                 .and_then(|_| std::fs::remove_file(&probe))
-                .map_err(|e| Error::output(&set.target, format!("is not writable: {e}")))?;
+                .map_err(|e| Error::output(&self.target, format!("is not writable: {e}")))?;
         }
-        check_room(&set.parent, &set.target, estimate_bytes)?;
-        Ok(set)
+        Ok(())
     }
 
     pub fn target(&self) -> &Path {
@@ -266,6 +230,62 @@ impl Drop for OutSet {
     fn drop(&mut self) {
         let _ = std::fs::remove_file(&self.lock);
     }
+}
+
+/// The target's name and the folder holding it (created if missing).
+fn name_and_parent(target: &Path) -> Result<(OsString, PathBuf)> {
+    let name = target
+        .file_name()
+        .filter(|n| *n != "." && *n != "..")
+        .ok_or_else(|| {
+            Error::output(
+                target,
+                "give the output folder by name (e.g. out or ../runs/a): the folder is \
+                 replaced as a whole, so '.', '..' and '/' cannot be used",
+            )
+        })?
+        .to_os_string();
+    let parent = match target.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).map_err(|e| {
+        Error::output(
+            &parent,
+            format!("cannot create the folder holding --out: {e}"),
+        )
+    })?;
+    Ok((name, parent))
+}
+
+/// An existing target is a folder, not a link, and not the working directory
+/// or above it.
+fn check_target(target: &Path) -> Result<()> {
+    if let Ok(meta) = std::fs::symlink_metadata(target) {
+        if meta.file_type().is_symlink() {
+            return Err(Error::output(
+                target,
+                "is a symbolic link; give the folder it points to (the folder is replaced \
+                 by a rename, which would replace the link)",
+            ));
+        }
+        if !meta.is_dir() {
+            return Err(Error::output(target, "exists and is not a folder"));
+        }
+        if let (Ok(t), Ok(cwd)) = (
+            target.canonicalize(),
+            std::env::current_dir().and_then(|c| c.canonicalize()),
+        ) {
+            if cwd.starts_with(&t) {
+                return Err(Error::output(
+                    target,
+                    "is the working directory or above it; the output folder is replaced as \
+                     a whole, give a folder of its own",
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 fn sibling(parent: &Path, name: &OsString, what: &str) -> PathBuf {
