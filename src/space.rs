@@ -129,8 +129,7 @@ impl Candidate {
     /// The drivetrain as data: the only place a topology becomes units and groups.
     pub fn drivetrain(&self, lib: &Library, veh: &Vehicle) -> Drivetrain {
         let t = &veh.tractor;
-        let fixed = t.eta_diff * t.eta_final_drive;
-        let [r_front, r_rear] = veh.radius_m;
+        let [_, r_rear] = veh.radius_m;
         let spare = DriveUnit::axle_motor(
             self.machine_rear,
             lib.machine(self.machine_rear),
@@ -145,64 +144,13 @@ impl Candidate {
         let mut units = [spare; MAX_UNITS];
         let mut groups = [WheelGroup::default(); MAX_GROUPS];
         let (n_units, n_groups) = match self.topology {
-            Topology::AxleIndividual => {
-                groups[0] = WheelGroup::FRONT_AXLE;
-                groups[1] = WheelGroup::REAR_AXLE;
-                units[0] = DriveUnit::axle_motor(
-                    self.machine_front,
-                    lib.machine(self.machine_front),
-                    self.power_front_kw,
-                    1,
-                    1.0,
-                    r_front,
-                    fixed,
-                    0,
-                    t,
-                );
-                units[1] = DriveUnit::axle_motor(
-                    self.machine_rear,
-                    lib.machine(self.machine_rear),
-                    self.power_rear_kw,
-                    self.gears,
-                    self.gear_step,
-                    r_rear,
-                    fixed,
-                    1,
-                    t,
-                );
-                (2, 2)
-            }
+            Topology::AxleIndividual => self.axle_units(lib, veh, &mut units, &mut groups),
             Topology::CentralMotor => {
                 groups[0] = WheelGroup::ALL;
-                units[0] = DriveUnit::axle_motor(
-                    self.machine_rear,
-                    lib.machine(self.machine_rear),
-                    self.power_central_kw,
-                    self.gears,
-                    self.gear_step,
-                    r_rear,
-                    fixed * t.eta_transfer,
-                    0,
-                    t,
-                );
+                units[0] = self.central_unit(lib, veh);
                 (1, 1)
             }
-            Topology::FourWheelIndividual => {
-                for w in 0..MAX_WHEELS {
-                    groups[w] = WheelGroup::wheel(w);
-                    units[w] = DriveUnit::wheel_motor(
-                        self.machine_rear,
-                        lib.machine(self.machine_rear),
-                        self.power_wheel_kw,
-                        t.wheel_unit_ratio,
-                        t.eta_wheel_unit,
-                        veh.radius_m[WHEEL_AXLE[w]],
-                        w,
-                        t,
-                    );
-                }
-                (MAX_WHEELS, MAX_WHEELS)
-            }
+            Topology::FourWheelIndividual => self.wheel_units(lib, veh, &mut units, &mut groups),
             Topology::SeriesAmt
             | Topology::SeriesCvt
             | Topology::PowerSplit1pg
@@ -228,6 +176,86 @@ impl Candidate {
         }
     }
 
+    /// Axle-individual: a motor per axle, the rear one with the gears.
+    fn axle_units(
+        &self,
+        lib: &Library,
+        veh: &Vehicle,
+        units: &mut [DriveUnit; MAX_UNITS],
+        groups: &mut [WheelGroup; MAX_GROUPS],
+    ) -> (usize, usize) {
+        let t = &veh.tractor;
+        let fixed = t.eta_diff * t.eta_final_drive;
+        let [r_front, r_rear] = veh.radius_m;
+        groups[0] = WheelGroup::FRONT_AXLE;
+        groups[1] = WheelGroup::REAR_AXLE;
+        units[0] = DriveUnit::axle_motor(
+            self.machine_front,
+            lib.machine(self.machine_front),
+            self.power_front_kw,
+            1,
+            1.0,
+            r_front,
+            fixed,
+            0,
+            t,
+        );
+        units[1] = DriveUnit::axle_motor(
+            self.machine_rear,
+            lib.machine(self.machine_rear),
+            self.power_rear_kw,
+            self.gears,
+            self.gear_step,
+            r_rear,
+            fixed,
+            1,
+            t,
+        );
+        (2, 2)
+    }
+
+    /// Central motor: one unit driving both axles through the transfer case.
+    fn central_unit(&self, lib: &Library, veh: &Vehicle) -> DriveUnit {
+        let t = &veh.tractor;
+        let fixed = t.eta_diff * t.eta_final_drive;
+        DriveUnit::axle_motor(
+            self.machine_rear,
+            lib.machine(self.machine_rear),
+            self.power_central_kw,
+            self.gears,
+            self.gear_step,
+            veh.radius_m[1],
+            fixed * t.eta_transfer,
+            0,
+            t,
+        )
+    }
+
+    /// Four-wheel-individual: one wheel unit per wheel.
+    fn wheel_units(
+        &self,
+        lib: &Library,
+        veh: &Vehicle,
+        units: &mut [DriveUnit; MAX_UNITS],
+        groups: &mut [WheelGroup; MAX_GROUPS],
+    ) -> (usize, usize) {
+        let t = &veh.tractor;
+        for w in 0..MAX_WHEELS {
+            groups[w] = WheelGroup::wheel(w);
+            units[w] = DriveUnit::wheel_motor(
+                self.machine_rear,
+                lib.machine(self.machine_rear),
+                self.power_wheel_kw,
+                t.wheel_unit_ratio,
+                t.eta_wheel_unit,
+                veh.radius_m[WHEEL_AXLE[w]],
+                w,
+                t,
+            );
+        }
+        (MAX_WHEELS, MAX_WHEELS)
+    }
+
     /// A hybrid's traction motor (both axles through the transfer case) and
     /// its components (docs/model.md §9). Ratios: the motor reaches n_max at
     /// v_max in the AMT's top gear, at the CVT's smallest ratio, and through
@@ -235,9 +263,7 @@ impl Candidate {
     /// engine's rated speed at `ring_at_rated_kmh`.
     fn hybrid_train(&self, lib: &Library, veh: &Vehicle) -> (DriveUnit, HybridTrain) {
         use crate::model::hybrid::{
-            battery::ShepherdPack,
             engine::EngineSize,
-            generator::Generator,
             planetary::PlanetarySet,
             supervisor::Supervisor,
             transmission::{Amt, Cvt},
@@ -254,16 +280,74 @@ impl Candidate {
             * t.i_final_drive;
         let engine_map = &lib.engine;
         let engine = EngineSize::new(engine_map, self.power_engine_kw);
-        let rated = engine_map.meta.rated_speed_rpm;
-        let gen_maps = lib.machine(hp.generator.machine);
         let amt = Amt::new(&hp.amt);
         let cvt = Cvt::new(&hp.cvt);
         let set = PlanetarySet {
             k: hp.planetary.ring_sun_ratio,
             eta0: hp.planetary.basic_efficiency,
         };
+        let (ratio, path_eta, out_ratio, generator) =
+            self.hybrid_path(kind, lib, veh, i_top, &amt, &cvt);
+        let unit = DriveUnit {
+            machine: self.machine_rear,
+            k: self.power_central_kw / maps.motor.meta.reference_power_kw,
+            gearbox: crate::model::drivetrain::GearboxMap::Constant,
+            gears: if kind == HybridKind::SeriesAmt { 2 } else { 1 },
+            ratio,
+            eta_fixed: eta_axle * path_eta,
+            group: 0,
+            radius_m: r,
+        };
+        let pack = self.scaled_pack(hp);
+        let e_max = crate::model::hybrid::engine::max_power_w(engine_map, &engine);
+        let h = HybridTrain {
+            kind,
+            engine,
+            tau_s: hp.engine.time_constant_s,
+            fuel_lhv_mj_kg: hp.engine.fuel_lhv_mj_kg,
+            fuel_density_kg_l: hp.engine.fuel_density_kg_l,
+            generator,
+            generator_machine: hp.generator.machine,
+            pack,
+            soc_initial: hp.battery.soc_initial,
+            supervisor: Supervisor::new(&hp.supervisor, self.power_generator_kw, e_max),
+            amt,
+            cvt,
+            out_ratio,
+            set,
+            eta_axle,
+            motor_speed_scale: if hp.motor_base_speed_rpm > 0.0 {
+                hp.motor_base_speed_rpm / maps.motor.meta.base_speed_rpm
+            } else {
+                1.0
+            },
+        };
+        (unit, h)
+    }
+
+    /// A hybrid's motor ratios (low, high), the efficiency of its path to the
+    /// axle, its output ratio and its generator.
+    fn hybrid_path(
+        &self,
+        kind: HybridKind,
+        lib: &Library,
+        veh: &Vehicle,
+        i_top: f64,
+        amt: &crate::model::hybrid::transmission::Amt,
+        cvt: &crate::model::hybrid::transmission::Cvt,
+    ) -> (
+        [f64; 2],
+        f64,
+        f64,
+        crate::model::hybrid::generator::Generator,
+    ) {
+        use crate::model::hybrid::generator::Generator;
+        let hp = &veh.hybrid;
+        let r = veh.radius_m[1];
+        let rated = lib.engine.meta.rated_speed_rpm;
+        let gen_maps = lib.machine(hp.generator.machine);
         let wheel_rpm_at = |kmh: f64| kmh / 3.6 / r * 30.0 / std::f64::consts::PI;
-        let (ratio, path_eta, out_ratio, generator) = match kind {
+        match kind {
             HybridKind::SeriesAmt => {
                 let base = i_top / amt.ratios[1];
                 (
@@ -297,20 +381,13 @@ impl Candidate {
                     Generator::new(gen_maps, self.power_generator_kw, 1.0, rated),
                 )
             }
-        };
-        let unit = DriveUnit {
-            machine: self.machine_rear,
-            k: self.power_central_kw / maps.motor.meta.reference_power_kw,
-            gearbox: crate::model::drivetrain::GearboxMap::Constant,
-            gears: if kind == HybridKind::SeriesAmt { 2 } else { 1 },
-            ratio,
-            eta_fixed: eta_axle * path_eta,
-            group: 0,
-            radius_m: r,
-        };
-        // The pack scaled from the configured one to this candidate's energy:
-        // same cells and voltage, capacity, resistance and power limits scaled
-        // (a larger cell of the same chemistry and C-rate).
+        }
+    }
+
+    /// The pack scaled from the configured one to this candidate's energy:
+    /// same cells and voltage, capacity, resistance and power limits scaled
+    /// (a larger cell of the same chemistry and C-rate).
+    fn scaled_pack(&self, hp: &HybridParams) -> crate::model::hybrid::battery::ShepherdPack {
         let mut bp = hp.battery.clone();
         let scale = self.battery_kwh / bp.pack_energy_kwh;
         bp.cell_capacity_ah *= scale;
@@ -318,31 +395,7 @@ impl Candidate {
         bp.discharge_power_kw *= scale;
         bp.charge_power_kw *= scale;
         bp.pack_energy_kwh = self.battery_kwh;
-        let pack = ShepherdPack::new(&bp);
-        let e_max = crate::model::hybrid::engine::max_power_w(engine_map, &engine);
-        let h = HybridTrain {
-            kind,
-            engine,
-            tau_s: hp.engine.time_constant_s,
-            fuel_lhv_mj_kg: hp.engine.fuel_lhv_mj_kg,
-            fuel_density_kg_l: hp.engine.fuel_density_kg_l,
-            generator,
-            generator_machine: hp.generator.machine,
-            pack,
-            soc_initial: hp.battery.soc_initial,
-            supervisor: Supervisor::new(&hp.supervisor, self.power_generator_kw, e_max),
-            amt,
-            cvt,
-            out_ratio,
-            set,
-            eta_axle,
-            motor_speed_scale: if hp.motor_base_speed_rpm > 0.0 {
-                hp.motor_base_speed_rpm / maps.motor.meta.base_speed_rpm
-            } else {
-                1.0
-            },
-        };
-        (unit, h)
+        crate::model::hybrid::battery::ShepherdPack::new(&bp)
     }
 
     /// "axle_individual psm/psm, 2 gears (step 1.5), 60 + 85 kW".
