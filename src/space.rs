@@ -770,134 +770,162 @@ pub fn enumerate(space: &SpaceConfig) -> Vec<Candidate> {
 /// `[hybrid.amt]`, gear step 1 here), the others 1.
 pub fn enumerate_with(space: &SpaceConfig, hybrid: &HybridParams) -> Vec<Candidate> {
     let hl = HybridLevels::new(space, hybrid);
-    let rear = space.ai_rear_kw.values();
-    let front = space.ai_front_kw.values();
-    let central = space.central_kw.values();
-    let steps = space.gear_step.values();
-    let steps_for = |gears: u32| -> Vec<f64> {
-        if gears >= 2 {
-            steps.clone()
-        } else {
-            vec![1.0]
-        }
-    };
     let mut out = Vec::new();
-    let mut push = |c: Candidate| {
-        out.push(Candidate { id: out.len(), ..c });
-    };
     for &topology in &space.topologies {
         match topology {
-            Topology::AxleIndividual => {
-                for &mf in &space.machine_types {
-                    let rear_types: Vec<MachineType> = if space.mixed_axle_machines {
-                        space.machine_types.clone()
-                    } else {
-                        vec![mf]
-                    };
-                    for &mr in &rear_types {
-                        for &gears in &space.gears {
-                            for &pr in &rear {
-                                for &pf in &front {
-                                    for &gear_step in &steps_for(gears) {
-                                        push(Candidate {
-                                            id: 0,
-                                            topology,
-                                            machine_front: mf,
-                                            machine_rear: mr,
-                                            gears,
-                                            power_front_kw: pf,
-                                            power_rear_kw: pr,
-                                            power_central_kw: 0.0,
-                                            power_wheel_kw: 0.0,
-                                            gear_step,
-                                            ..HYBRID_NONE
-                                        });
-                                    }
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-            Topology::CentralMotor => {
-                for &m in &space.machine_types {
-                    for &gears in &space.gears {
-                        for &pc in &central {
-                            for &gear_step in &steps_for(gears) {
-                                push(Candidate {
-                                    id: 0,
-                                    topology,
-                                    machine_front: m,
-                                    machine_rear: m,
-                                    gears,
-                                    power_front_kw: 0.0,
-                                    power_rear_kw: 0.0,
-                                    power_central_kw: pc,
-                                    power_wheel_kw: 0.0,
-                                    gear_step,
-                                    ..HYBRID_NONE
-                                });
-                            }
-                        }
-                    }
-                }
-            }
-            Topology::FourWheelIndividual => {
-                // Single-speed reducers: the gear levels do not apply.
-                for &m in &space.machine_types {
-                    for pw in space.wheel_kw.values() {
-                        push(Candidate {
-                            id: 0,
-                            topology,
-                            machine_front: m,
-                            machine_rear: m,
-                            gears: 1,
-                            power_front_kw: 0.0,
-                            power_rear_kw: 0.0,
-                            power_central_kw: 0.0,
-                            power_wheel_kw: pw,
-                            gear_step: 1.0,
-                            ..HYBRID_NONE
-                        });
-                    }
-                }
-            }
+            Topology::AxleIndividual => enumerate_axle_individual(space, &mut out),
+            Topology::CentralMotor => enumerate_central_motor(space, &mut out),
+            Topology::FourWheelIndividual => enumerate_four_wheel(space, &mut out),
             Topology::SeriesAmt
             | Topology::SeriesCvt
             | Topology::PowerSplit1pg
-            | Topology::PowerSplit2pg => {
-                let m = hybrid.motor_machine;
-                for &pm in &hl.motor_kw {
-                    for &pe in &hl.engine_kw {
-                        for &pg in &hl.generator_kw {
-                            for &eb in &hl.battery_kwh {
-                                push(Candidate {
+            | Topology::PowerSplit2pg => enumerate_hybrid(topology, &hl, hybrid, &mut out),
+        }
+    }
+    out
+}
+
+/// Appends `c` with the next id.
+fn push_candidate(out: &mut Vec<Candidate>, c: Candidate) {
+    out.push(Candidate { id: out.len(), ..c });
+}
+
+/// The gear steps of a design with `gears` (1 for one gear).
+fn steps_for(space: &SpaceConfig, gears: u32) -> Vec<f64> {
+    if gears >= 2 {
+        space.gear_step.values()
+    } else {
+        vec![1.0]
+    }
+}
+
+fn enumerate_axle_individual(space: &SpaceConfig, out: &mut Vec<Candidate>) {
+    let rear = space.ai_rear_kw.values();
+    let front = space.ai_front_kw.values();
+    for &mf in &space.machine_types {
+        let rear_types: Vec<MachineType> = if space.mixed_axle_machines {
+            space.machine_types.clone()
+        } else {
+            vec![mf]
+        };
+        for &mr in &rear_types {
+            for &gears in &space.gears {
+                for &pr in &rear {
+                    for &pf in &front {
+                        for &gear_step in &steps_for(space, gears) {
+                            push_candidate(
+                                out,
+                                Candidate {
                                     id: 0,
-                                    topology,
-                                    machine_front: m,
-                                    machine_rear: m,
-                                    gears: if topology == Topology::SeriesAmt {
-                                        2
-                                    } else {
-                                        1
-                                    },
-                                    power_front_kw: 0.0,
-                                    power_rear_kw: 0.0,
-                                    power_central_kw: pm,
+                                    topology: Topology::AxleIndividual,
+                                    machine_front: mf,
+                                    machine_rear: mr,
+                                    gears,
+                                    power_front_kw: pf,
+                                    power_rear_kw: pr,
+                                    power_central_kw: 0.0,
                                     power_wheel_kw: 0.0,
-                                    gear_step: 1.0,
-                                    power_engine_kw: pe,
-                                    power_generator_kw: pg,
-                                    battery_kwh: eb,
-                                });
-                            }
+                                    gear_step,
+                                    ..HYBRID_NONE
+                                },
+                            );
                         }
                     }
                 }
             }
         }
     }
-    out
+}
+
+fn enumerate_central_motor(space: &SpaceConfig, out: &mut Vec<Candidate>) {
+    let central = space.central_kw.values();
+    for &m in &space.machine_types {
+        for &gears in &space.gears {
+            for &pc in &central {
+                for &gear_step in &steps_for(space, gears) {
+                    push_candidate(
+                        out,
+                        Candidate {
+                            id: 0,
+                            topology: Topology::CentralMotor,
+                            machine_front: m,
+                            machine_rear: m,
+                            gears,
+                            power_front_kw: 0.0,
+                            power_rear_kw: 0.0,
+                            power_central_kw: pc,
+                            power_wheel_kw: 0.0,
+                            gear_step,
+                            ..HYBRID_NONE
+                        },
+                    );
+                }
+            }
+        }
+    }
+}
+
+fn enumerate_four_wheel(space: &SpaceConfig, out: &mut Vec<Candidate>) {
+    // Single-speed reducers: the gear levels do not apply.
+    for &m in &space.machine_types {
+        for pw in space.wheel_kw.values() {
+            push_candidate(
+                out,
+                Candidate {
+                    id: 0,
+                    topology: Topology::FourWheelIndividual,
+                    machine_front: m,
+                    machine_rear: m,
+                    gears: 1,
+                    power_front_kw: 0.0,
+                    power_rear_kw: 0.0,
+                    power_central_kw: 0.0,
+                    power_wheel_kw: pw,
+                    gear_step: 1.0,
+                    ..HYBRID_NONE
+                },
+            );
+        }
+    }
+}
+
+fn enumerate_hybrid(
+    topology: Topology,
+    hl: &HybridLevels,
+    hybrid: &HybridParams,
+    out: &mut Vec<Candidate>,
+) {
+    let m = hybrid.motor_machine;
+    for &pm in &hl.motor_kw {
+        for &pe in &hl.engine_kw {
+            for &pg in &hl.generator_kw {
+                for &eb in &hl.battery_kwh {
+                    push_candidate(
+                        out,
+                        Candidate {
+                            id: 0,
+                            topology,
+                            machine_front: m,
+                            machine_rear: m,
+                            gears: if topology == Topology::SeriesAmt {
+                                2
+                            } else {
+                                1
+                            },
+                            power_front_kw: 0.0,
+                            power_rear_kw: 0.0,
+                            power_central_kw: pm,
+                            power_wheel_kw: 0.0,
+                            gear_step: 1.0,
+                            power_engine_kw: pe,
+                            power_generator_kw: pg,
+                            battery_kwh: eb,
+                        },
+                    );
+                }
+            }
+        }
+    }
 }
 
 /// The hybrid fields of a battery-electric candidate.
