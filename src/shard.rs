@@ -106,7 +106,7 @@ impl Shard {
         }
         let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
         let step = num("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1).max(1);
-        if id < min || (id - min) % step != 0 {
+        if id < min || !(id - min).is_multiple_of(step) {
             return Err(ShardError(format!(
                 "SLURM_ARRAY_TASK_ID = {id} is not MIN + k·STEP (MIN {min}, STEP {step}): \
                  use a plain range such as --array=0-{}",

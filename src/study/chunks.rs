@@ -7,6 +7,7 @@
 //! chunks after it, and the outcome says so.
 
 use super::{Plan, Progress};
+use crate::batch::LaneBatch;
 use crate::checkpoint::{chunk_key, Checkpoint, CheckpointId};
 use crate::error::{Error, Result};
 use crate::gpu::BackendChoice;
@@ -256,7 +257,6 @@ impl Plan<'_> {
         progress: &dyn Progress,
     ) -> Result<Simulated> {
         let job = self.job();
-        let n_cycles = job.cycles.len();
         let lanes = job.n_lanes();
         let description = chunks.backend.describe();
         let resumed: usize = chunks.done.values().map(Vec::len).sum();
@@ -275,39 +275,8 @@ impl Plan<'_> {
             if chunks.done.contains_key(&k) {
                 continue;
             }
-            let c1 = ((k + 1) * chunks.per_chunk).min(self.candidates.len());
-            let chunk_lanes: Vec<usize> =
-                (k * chunks.per_chunk * n_cycles..c1 * n_cycles).collect();
-            let outcome = chunks
-                .backend
-                .run(&job, &chunk_lanes, &|n| progress.advance(n));
-            if let Some(e) = outcome.gpu_error {
-                progress.note(&format!(
-                    "error: the GPU failed ({e}); {} lanes were finished on the CPU, the rest run there",
-                    outcome.finished_on_cpu
-                ));
-                let f = fallback.get_or_insert(GpuFallback {
-                    error: e,
-                    finished_on_cpu: 0,
-                });
-                f.finished_on_cpu += outcome.finished_on_cpu;
-                chunks.backend = Backend::Cpu;
-            } else if let Some(f) = &mut fallback {
-                f.finished_on_cpu += chunk_lanes.len();
-            }
-            steps += crate::sweep::bench::lane_steps(&outcome.metrics, job.sim.dt_s) as f64;
-            let rows: Vec<LaneRow> = chunk_lanes
-                .iter()
-                .zip(outcome.metrics)
-                .map(|(&l, metrics)| {
-                    let (ci, yi) = job.lane(l);
-                    LaneRow {
-                        candidate_id: self.candidates[ci].id,
-                        cycle: self.prepared.cycles[yi].name.clone(),
-                        metrics,
-                    }
-                })
-                .collect();
+            let (rows, chunk_steps) = self.run_chunk(&job, chunks, k, &mut fallback, progress);
+            steps += chunk_steps;
             if let Some((checkpoint, key)) = &chunks.checkpoint {
                 checkpoint.write_chunk(k, &rows, key)?;
             }
@@ -331,5 +300,50 @@ impl Plan<'_> {
             fallback,
             wall_s,
         })
+    }
+    /// Runs the lanes of chunk `k`: its rows and lane-steps. On a GPU failure
+    /// the backend becomes the CPU and `fallback` records it.
+    fn run_chunk(
+        &self,
+        job: &LaneBatch,
+        chunks: &mut Chunks,
+        k: usize,
+        fallback: &mut Option<GpuFallback>,
+        progress: &dyn Progress,
+    ) -> (Vec<LaneRow>, f64) {
+        let n_cycles = job.cycles.len();
+        let c1 = ((k + 1) * chunks.per_chunk).min(self.candidates.len());
+        let chunk_lanes: Vec<usize> = (k * chunks.per_chunk * n_cycles..c1 * n_cycles).collect();
+        let outcome = chunks
+            .backend
+            .run(job, &chunk_lanes, &|n| progress.advance(n));
+        if let Some(e) = outcome.gpu_error {
+            progress.note(&format!(
+                "error: the GPU failed ({e}); {} lanes were finished on the CPU, the rest run there",
+                outcome.finished_on_cpu
+            ));
+            let f = fallback.get_or_insert(GpuFallback {
+                error: e,
+                finished_on_cpu: 0,
+            });
+            f.finished_on_cpu += outcome.finished_on_cpu;
+            chunks.backend = Backend::Cpu;
+        } else if let Some(f) = fallback {
+            f.finished_on_cpu += chunk_lanes.len();
+        }
+        let steps = crate::sweep::bench::lane_steps(&outcome.metrics, job.sim.dt_s) as f64;
+        let rows: Vec<LaneRow> = chunk_lanes
+            .iter()
+            .zip(outcome.metrics)
+            .map(|(&l, metrics)| {
+                let (ci, yi) = job.lane(l);
+                LaneRow {
+                    candidate_id: self.candidates[ci].id,
+                    cycle: self.prepared.cycles[yi].name.clone(),
+                    metrics,
+                }
+            })
+            .collect();
+        (rows, steps)
     }
 }
