@@ -500,6 +500,52 @@ fn hybrid_record(
     rec
 }
 
+/// The hybrid's operating point at the step's start (see [`hybrid_stage`]).
+struct HybridStage {
+    ratio: f64,
+    n_m: f64,
+    lim: [UnitLimit; MAX_UNITS],
+    engine_on: bool,
+    split: Option<SplitPoint>,
+    f_eng: f64,
+}
+
+/// Transmission, motor limit, engine; a split's ring force at the wheels.
+fn hybrid_stage(
+    st: &LaneState,
+    hs: &mut HybridState,
+    train: &Drivetrain,
+    h: &HybridTrain,
+    k: &LaneConstants,
+    lib: &Library,
+) -> HybridStage {
+    let unit = &train.units[0];
+    let maps = lib.machine(unit.machine);
+    let r = unit.radius_m;
+    let inv_r = k.inv_radius[0];
+    let wheel_rpm = st.group_speed_mps[0] * inv_r * RPM;
+    let ratio = motor_ratio(h, train, maps, hs, st.v_mps, wheel_rpm);
+    let n_m = motor_speed_rpm(st.group_speed_mps[0], r, ratio);
+    let sp = at_speed(maps, n_m);
+    let ring_rpm = wheel_rpm * h.out_ratio;
+    let engine_on = engine_stage(h, k, lib, hs, ring_rpm);
+    let (n_e, t_e) = (hs.engine_speed_rpm, hs.engine_torque_nm);
+    let split = (h.kind.is_split() && engine_on).then(|| single_split(&h.set, n_e, t_e, ring_rpm));
+    let f_eng = split.map_or(0.0, |s| {
+        wheel_torque(s.ring_output_nm, h.out_ratio, h.eta_axle) * inv_r
+    });
+    let mut lim = [UnitLimit::default(); MAX_UNITS];
+    lim[0] = UnitLimit::at(unit, n_m, sp, ratio, hs.gear);
+    HybridStage {
+        ratio,
+        n_m,
+        lim,
+        engine_on,
+        split,
+        f_eng,
+    }
+}
+
 /// One step of a hybrid lane (module doc).
 #[allow(clippy::too_many_arguments)]
 pub fn hybrid_step<O: Observer>(
@@ -513,28 +559,18 @@ pub fn hybrid_step<O: Observer>(
     lib: &Library,
     obs: &mut O,
 ) {
-    let unit = &train.units[0];
-    let maps = lib.machine(unit.machine);
-    let r = unit.radius_m;
+    let r = train.units[0].radius_m;
     let inv_r = k.inv_radius[0];
     let d = demand(k, cycle, st);
     let wl = wheel_loads(k, &d, st, cycle.cone_index_pa);
-
-    // Transmission, motor limit, engine; a split's ring force at the wheels.
-    let wheel_rpm = st.group_speed_mps[0] * inv_r * RPM;
-    let ratio = motor_ratio(h, train, maps, hs, st.v_mps, wheel_rpm);
-    let n_m = motor_speed_rpm(st.group_speed_mps[0], r, ratio);
-    let sp = at_speed(maps, n_m);
-    let ring_rpm = wheel_rpm * h.out_ratio;
-    let engine_on = engine_stage(h, k, lib, hs, ring_rpm);
-    let (n_e, t_e) = (hs.engine_speed_rpm, hs.engine_torque_nm);
-    let split = (h.kind.is_split() && engine_on).then(|| single_split(&h.set, n_e, t_e, ring_rpm));
-    let f_eng = split.map_or(0.0, |s| {
-        wheel_torque(s.ring_output_nm, h.out_ratio, h.eta_axle) * inv_r
-    });
-
-    let mut lim = [UnitLimit::default(); MAX_UNITS];
-    lim[0] = UnitLimit::at(unit, n_m, sp, ratio, hs.gear);
+    let HybridStage {
+        ratio,
+        n_m,
+        lim,
+        engine_on,
+        split,
+        f_eng,
+    } = hybrid_stage(st, hs, train, h, k, lib);
     let dr = hybrid_drive(train, k, lib, &d, &wl, &lim, f_eng, st);
     let v = st.v_mps;
     let x = st.x_m;
