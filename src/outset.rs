@@ -23,20 +23,21 @@ use crate::error::{Error, Result};
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 
-/// The names a sweep, shard or merge writes (anything else in the target is
-/// the user's and is carried over).
-pub const OUTPUT_NAMES: [&str; 10] = [
-    "sweep.csv",
-    "pareto.csv",
-    "best.csv",
-    "pareto.svg",
-    "efficiency.svg",
-    "report.html",
-    "README.md",
+/// The names a sweep, shard or merge writes besides the result files
+/// (`report::RESULT_FILES`); anything else in the target is the user's and
+/// is carried over.
+const OTHER_OUTPUT_NAMES: [&str; 3] = [
     "lanes.csv",
     crate::manifest::FILE_NAME,
     crate::manifest::CONFIG_FILE_NAME,
 ];
+
+/// Every name an output set may hold.
+pub fn output_names() -> impl Iterator<Item = &'static str> {
+    crate::report::RESULT_FILES
+        .into_iter()
+        .chain(OTHER_OUTPUT_NAMES)
+}
 /// The work folder inside the target (checkpoint).
 pub const WORK_DIR: &str = ".tractor-sweep";
 
@@ -296,7 +297,7 @@ fn sibling(parent: &Path, name: &OsString, what: &str) -> PathBuf {
 }
 
 fn is_ours(name: &std::ffi::OsStr) -> bool {
-    name == WORK_DIR || OUTPUT_NAMES.iter().any(|n| name == *n)
+    name == WORK_DIR || output_names().any(|n| name == n)
 }
 
 fn is_tmp(name: &std::ffi::OsStr) -> bool {
@@ -352,9 +353,7 @@ fn refuse_foreign_files(dir: &Path) -> Result<()> {
         return Ok(());
     }
     names.sort();
-    let replaced: Vec<&str> = OUTPUT_NAMES
-        .iter()
-        .copied()
+    let replaced: Vec<&str> = output_names()
         .filter(|n| names.iter().any(|m| m == n))
         .collect();
     let shown = names.len().min(5);

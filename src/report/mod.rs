@@ -660,7 +660,20 @@ pub fn write_outputs(table: &Table, out_dir: &Path) -> Result<()> {
     write_outputs_with(table, out_dir, None)
 }
 
-/// `write_outputs` with the effective config shown in report.html.
+/// The result files of a run or a merge, as [`write_outputs_with`] writes
+/// them (the output set, the manifest's file list and the tests read this).
+pub const RESULT_FILES: [&str; 7] = [
+    "sweep.csv",
+    "pareto.csv",
+    "best.csv",
+    "pareto.svg",
+    "efficiency.svg",
+    "report.html",
+    "README.md",
+];
+
+/// `write_outputs` with the effective config shown in report.html; writes
+/// [`RESULT_FILES`].
 pub fn write_outputs_with(table: &Table, out_dir: &Path, config_toml: Option<&str>) -> Result<()> {
     let mut names = BTreeSet::new();
     for c in &table.cycles {
@@ -675,29 +688,28 @@ pub fn write_outputs_with(table: &Table, out_dir: &Path, config_toml: Option<&st
         }
     }
     let all: Vec<&Row> = table.rows.iter().collect();
-    write_csv(table, &out_dir.join("sweep.csv"), &all)?;
-    write_csv(table, &out_dir.join("pareto.csv"), &table.front())?;
+    let [sweep, pareto, best_csv, pareto_svg, efficiency_svg, report, readme_md] = RESULT_FILES;
+    write_csv(table, &out_dir.join(sweep), &all)?;
+    write_csv(table, &out_dir.join(pareto), &table.front())?;
     let best: Vec<&Row> = table
         .best
         .values()
         .flatten()
         .map(|&i| &table.rows[i])
         .collect();
-    write_csv(table, &out_dir.join("best.csv"), &best)?;
+    write_csv(table, &out_dir.join(best_csv), &best)?;
+    let write = |name: &str, text: &str| {
+        crate::io::write_atomic(&out_dir.join(name), |w| w.write_all(text.as_bytes()))
+    };
     let svg = html::pareto_svg(table);
-    crate::io::write_atomic(&out_dir.join("pareto.svg"), |w| w.write_all(svg.as_bytes()))?;
+    write(pareto_svg, &svg)?;
     let eff = html::efficiency_svg(table);
-    crate::io::write_atomic(&out_dir.join("efficiency.svg"), |w| {
-        w.write_all(eff.as_bytes())
-    })?;
-    let html = html::report_html_with(table, config_toml, &svg, &eff);
-    crate::io::write_atomic(&out_dir.join("report.html"), |w| {
-        w.write_all(html.as_bytes())
-    })?;
-    let readme = readme(table);
-    crate::io::write_atomic(&out_dir.join("README.md"), |w| {
-        w.write_all(readme.as_bytes())
-    })
+    write(efficiency_svg, &eff)?;
+    write(
+        report,
+        &html::report_html_with(table, config_toml, &svg, &eff),
+    )?;
+    write(readme_md, &readme(table))
 }
 
 /// Rows a batch of [`write_csv`] formats in parallel before writing them.

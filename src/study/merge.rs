@@ -378,16 +378,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, force: bool, progress: &dyn Progress)
     crate::report::write_outputs_with(&table, &staging, Some(&config.to_toml_string()))
         .during(|| format!("writing results to {}", out.display()))?;
     let manifest = merged_manifest(&shards, started);
-    let files = [
-        "sweep.csv",
-        "pareto.csv",
-        "best.csv",
-        "pareto.svg",
-        "efficiency.svg",
-        "report.html",
-        "README.md",
-    ];
-    write_provenance(&staging, &config, manifest, &files)?;
+    write_provenance(&staging, &config, manifest, &crate::report::RESULT_FILES)?;
     set.commit()
         .during(|| format!("switching the merged results into {}", out.display()))?;
     Ok(Merged {

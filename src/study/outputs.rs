@@ -180,15 +180,7 @@ impl Plan<'_> {
                 .map(|o| o.dir.display().to_string());
             format!("writing results to {}", dir.unwrap_or_default())
         })?;
-        Ok(vec![
-            "sweep.csv",
-            "pareto.csv",
-            "best.csv",
-            "pareto.svg",
-            "efficiency.svg",
-            "report.html",
-            "README.md",
-        ])
+        Ok(crate::report::RESULT_FILES.to_vec())
     }
 
     /// config.toml and manifest.toml (kind, program, inputs, run, shard, files).

@@ -87,16 +87,10 @@ pub fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 
 /// The result files a single run and a merge write identically (the
 /// manifest differs in times, kind and shards).
-pub const RESULT_FILES: [&str; 8] = [
-    "sweep.csv",
-    "pareto.csv",
-    "best.csv",
-    "pareto.svg",
-    "efficiency.svg",
-    "report.html",
-    "README.md",
-    "config.toml",
-];
+pub const RESULT_FILES: [&str; 8] = {
+    let r = tractor_sweep::report::RESULT_FILES;
+    [r[0], r[1], r[2], r[3], r[4], r[5], r[6], "config.toml"]
+};
 
 pub fn results(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     let mut f = files(dir);
