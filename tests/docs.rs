@@ -15,7 +15,13 @@ fn needle() -> String {
 }
 
 /// Single files that are checked.
-const FILES: &[&str] = &["README.md", "cycles/README.md", ".ci/run", "pyproject.toml"];
+const FILES: &[&str] = &[
+    "README.md",
+    "BENCHMARKS.md",
+    "cycles/README.md",
+    ".ci/run",
+    "pyproject.toml",
+];
 
 /// Folders walked recursively.
 const DIRS: &[&str] = &[
