@@ -31,8 +31,10 @@ pub enum Error {
     /// An output folder, shard or checkpoint that cannot be used as asked.
     #[error("{path}: {reason}")]
     Output { path: PathBuf, reason: String },
+    /// The GPU backend failed; the cause is shown once (no `#[source]`, so a
+    /// cause-chain printer does not repeat it).
     #[error("GPU: {0}")]
-    Gpu(String),
+    Gpu(crate::gpu::GpuError),
     /// A run larger than the documented size (lane-steps), refused before it starts.
     #[error("{what}: value '{value}': {reason}")]
     Size {

@@ -6,7 +6,8 @@
 //! `sweep::run::select` decides between a software adapter and the CPU.
 //! `WGPU_BACKEND` (e.g. `gl`, `vulkan`) narrows the backends searched.
 
-use super::GpuParams;
+use super::error::GpuResult;
+use super::{GpuError, GpuParams};
 use crate::error::{Error, Result};
 use std::sync::{Arc, Mutex};
 use wgpu::{Backend, DeviceType};
@@ -67,20 +68,81 @@ impl std::fmt::Display for AdapterSummary {
     }
 }
 
+/// What the device reported since the last look, by kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Reported {
+    // In the order that names a batch of reports: errors after a device loss,
+    // an allocation or a driver failure often only follow from it.
+    Lost,
+    OutOfMemory,
+    Internal,
+    Validation,
+}
+
 /// Errors the device reported since the last look (uncaptured errors and device loss).
 #[derive(Default)]
 pub(crate) struct ErrorSink {
-    pub messages: Mutex<Vec<String>>,
+    reports: Mutex<Vec<(Reported, String)>>,
 }
 
 impl ErrorSink {
-    pub fn take(&self) -> Option<String> {
-        let mut m = self.messages.lock().unwrap_or_else(|p| p.into_inner());
-        if m.is_empty() {
-            None
-        } else {
-            Some(std::mem::take(&mut *m).join("; "))
-        }
+    fn push(&self, kind: Reported, text: String) {
+        let mut r = self.reports.lock().unwrap_or_else(|p| p.into_inner());
+        r.push((kind, text));
+    }
+
+    /// The reports as one error on `adapter` while `doing`, every text kept.
+    pub fn take(&self, adapter: &str, doing: &str) -> Option<GpuError> {
+        let reports = {
+            let mut r = self.reports.lock().unwrap_or_else(|p| p.into_inner());
+            std::mem::take(&mut *r)
+        };
+        let kind = reports.iter().map(|r| r.0).min()?;
+        let texts: Vec<String> = reports.into_iter().map(|r| r.1).collect();
+        let (adapter, doing, text) = (adapter.to_string(), doing.to_string(), texts.join("; "));
+        Some(match kind {
+            Reported::Lost => GpuError::DeviceLost {
+                adapter,
+                doing,
+                reason: text,
+            },
+            Reported::OutOfMemory => GpuError::OutOfMemory {
+                adapter,
+                doing,
+                text,
+            },
+            Reported::Internal => GpuError::Internal {
+                adapter,
+                doing,
+                text,
+            },
+            Reported::Validation => GpuError::Validation {
+                adapter,
+                doing,
+                text,
+            },
+        })
+    }
+
+    /// A sink that records `device`'s uncaptured errors and its loss.
+    fn install(device: &wgpu::Device) -> Arc<Self> {
+        let errors = Arc::new(ErrorSink::default());
+        let sink = errors.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            let kind = match &e {
+                wgpu::Error::OutOfMemory { .. } => Reported::OutOfMemory,
+                wgpu::Error::Validation { .. } => Reported::Validation,
+                wgpu::Error::Internal { .. } => Reported::Internal,
+            };
+            sink.push(kind, e.to_string());
+        }));
+        let sink = errors.clone();
+        device.set_device_lost_callback(move |reason, msg| {
+            if reason != wgpu::DeviceLostReason::Destroyed {
+                sink.push(Reported::Lost, format!("{reason:?}: {msg}"));
+            }
+        });
+        errors
     }
 }
 
@@ -272,31 +334,22 @@ impl GpuContext {
             found.retain(|(_, s)| s.name.to_lowercase().contains(&f));
         }
         found.sort_by_key(|(_, s)| rank(s));
-        let listed = if all.is_empty() {
-            "none found".to_string()
-        } else {
-            all.join(" | ")
-        };
-        let mut reasons = Vec::new();
+        let mut tried = Vec::new();
         for (a, s) in found {
-            match Self::with_adapter(a, s.clone(), params) {
+            match Self::with_adapter(a, s, params) {
                 Ok(ctx) => return Ok(ctx),
-                Err(e) => reasons.push(format!("{s}: {e}")),
+                Err(e) => tried.push(e),
             }
         }
-        let tried = searched(backends);
-        Err(Error::Gpu(match (name_filter, reasons.is_empty()) {
-            (Some(f), true) => {
-                format!("no adapter name contains '{f}' (adapters: {listed}; {tried})")
-            }
-            (None, true) => format!(
-                "no adapter found ({tried}); a GPU driver, or Mesa's lavapipe \
-                 (mesa-vulkan-drivers) or llvmpipe (WGPU_BACKEND=gl), provides one"
-            ),
-            _ => format!(
-                "no adapter can run the kernel ({tried}): {}",
-                reasons.join("; ")
-            ),
+        let searched = searched(backends);
+        Err(Error::Gpu(match (name_filter, tried.is_empty()) {
+            (Some(name), true) => GpuError::AdapterNotFound {
+                name: name.to_string(),
+                adapters: all,
+                searched,
+            },
+            (None, true) => GpuError::NoAdapter { searched },
+            _ => GpuError::NoUsableAdapter { searched, tried },
         }))
     }
 
@@ -304,46 +357,9 @@ impl GpuContext {
         adapter: wgpu::Adapter,
         summary: AdapterSummary,
         params: &GpuParams,
-    ) -> Result<Self> {
-        let caps = adapter.get_downlevel_capabilities();
-        if !caps.flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS) {
-            return Err(Error::Gpu("no compute shader support".into()));
-        }
-        let limits = adapter.limits();
-        let need = |what: &str, have: u64, want: u64| -> Result<()> {
-            if have < want {
-                Err(Error::Gpu(format!(
-                    "{what} is {have}, the kernel needs {want}"
-                )))
-            } else {
-                Ok(())
-            }
-        };
-        need(
-            "max_storage_buffers_per_shader_stage",
-            limits.max_storage_buffers_per_shader_stage.into(),
-            8,
-        )?;
-        need(
-            "max_compute_workgroup_size_x",
-            limits.max_compute_workgroup_size_x.into(),
-            params.workgroup_size.into(),
-        )?;
-        need(
-            "max_compute_invocations_per_workgroup",
-            limits.max_compute_invocations_per_workgroup.into(),
-            params.workgroup_size.into(),
-        )?;
-        need(
-            "max_texture_array_layers",
-            limits.max_texture_array_layers.into(),
-            super::layout::texture_layers().into(),
-        )?;
-        need(
-            "max_uniform_buffer_binding_size",
-            limits.max_uniform_buffer_binding_size,
-            std::mem::size_of::<super::layout::GpuGlobals>() as u64,
-        )?;
+    ) -> GpuResult<Self> {
+        let name = summary.to_string();
+        let limits = kernel_limits(&adapter, &name, params)?;
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("tractor-sweep"),
             required_features: wgpu::Features::empty(),
@@ -352,33 +368,11 @@ impl GpuContext {
             memory_hints: wgpu::MemoryHints::Performance,
             trace: wgpu::Trace::Off,
         }))
-        .map_err(|e| Error::Gpu(format!("request_device: {e}")))?;
-
-        let errors = Arc::new(ErrorSink::default());
-        {
-            let sink = errors.clone();
-            device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
-                let kind = match &e {
-                    wgpu::Error::OutOfMemory { .. } => "out of memory",
-                    wgpu::Error::Validation { .. } => "validation error",
-                    wgpu::Error::Internal { .. } => "internal error",
-                };
-                sink.messages
-                    .lock()
-                    .unwrap_or_else(|p| p.into_inner())
-                    .push(format!("{kind}: {e}"));
-            }));
-            let sink = errors.clone();
-            device.set_device_lost_callback(move |reason, msg| {
-                if reason != wgpu::DeviceLostReason::Destroyed {
-                    sink.messages
-                        .lock()
-                        .unwrap_or_else(|p| p.into_inner())
-                        .push(format!("device lost ({reason:?}): {msg}"));
-                }
-            });
-        }
-
+        .map_err(|e| GpuError::DeviceRequest {
+            adapter: name.clone(),
+            reason: e.to_string(),
+        })?;
+        let errors = ErrorSink::install(&device);
         let layout = super::dispatch::bind_group_layout(&device);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("lane.wgsl"),
@@ -393,12 +387,7 @@ impl GpuContext {
             |entry: &str| make_pipeline(&device, &pipeline_layout, &module, entry, params);
         let init_pipeline = pipeline("lane_init");
         let main_pipeline = pipeline("lane_main");
-        device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| Error::Gpu(format!("poll: {e}")))?;
-        if let Some(e) = errors.take() {
-            return Err(Error::Gpu(format!("building the kernel: {e}")));
-        }
+        settle(&device, &errors, &name, "building the kernel")?;
         Ok(Self {
             adapter: summary,
             params: params.clone(),
@@ -419,7 +408,7 @@ impl GpuContext {
     /// `hybrid_init` and `hybrid_main`, built the first time a hybrid batch runs.
     pub(crate) fn hybrid_pipelines(
         &self,
-    ) -> Result<&(wgpu::ComputePipeline, wgpu::ComputePipeline)> {
+    ) -> GpuResult<&(wgpu::ComputePipeline, wgpu::ComputePipeline)> {
         if let Some(p) = self.hybrid_pipelines.get() {
             return Ok(p);
         }
@@ -433,12 +422,8 @@ impl GpuContext {
             )
         };
         let pair = (make("hybrid_init"), make("hybrid_main"));
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| Error::Gpu(format!("poll: {e}")))?;
-        if let Some(e) = self.errors.take() {
-            return Err(Error::Gpu(format!("building the hybrid kernel: {e}")));
-        }
+        let doing = "building the hybrid kernel";
+        settle(&self.device, &self.errors, &self.adapter.name, doing)?;
         Ok(self.hybrid_pipelines.get_or_init(|| pair))
     }
 
@@ -460,12 +445,83 @@ impl GpuContext {
         cap.max(1) as usize
     }
 
-    /// The error the device reported, if any, as `Error::Gpu`.
-    pub(crate) fn check_errors(&self) -> Result<()> {
-        match self.errors.take() {
-            Some(e) => Err(Error::Gpu(e)),
+    /// The error the device reported while `doing`, if any.
+    pub(crate) fn check_errors(&self, doing: &str) -> GpuResult<()> {
+        match self.errors.take(&self.adapter.name, doing) {
+            Some(e) => Err(e),
             None => Ok(()),
         }
+    }
+}
+
+/// The adapter's limits, after checking it has what the kernel needs
+/// (compute shaders, storage buffers, workgroup size, texture layers, globals).
+fn kernel_limits(
+    adapter: &wgpu::Adapter,
+    name: &str,
+    params: &GpuParams,
+) -> GpuResult<wgpu::Limits> {
+    let caps = adapter.get_downlevel_capabilities();
+    if !caps.flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS) {
+        return Err(GpuError::MissingFeature {
+            adapter: name.to_string(),
+            feature: "compute shader".into(),
+        });
+    }
+    let limits = adapter.limits();
+    let wg = u64::from(params.workgroup_size);
+    for (limit, offered, needed) in [
+        (
+            "max_storage_buffers_per_shader_stage",
+            limits.max_storage_buffers_per_shader_stage.into(),
+            8,
+        ),
+        (
+            "max_compute_workgroup_size_x",
+            limits.max_compute_workgroup_size_x.into(),
+            wg,
+        ),
+        (
+            "max_compute_invocations_per_workgroup",
+            limits.max_compute_invocations_per_workgroup.into(),
+            wg,
+        ),
+        (
+            "max_texture_array_layers",
+            limits.max_texture_array_layers.into(),
+            super::layout::texture_layers().into(),
+        ),
+        (
+            "max_uniform_buffer_binding_size",
+            limits.max_uniform_buffer_binding_size,
+            std::mem::size_of::<super::layout::GpuGlobals>() as u64,
+        ),
+    ] {
+        if offered < needed {
+            return Err(GpuError::MissingLimit {
+                adapter: name.to_string(),
+                limit: limit.into(),
+                needed,
+                offered,
+                needed_by: "the kernel".into(),
+            });
+        }
+    }
+    Ok(limits)
+}
+
+/// Waits for the device, then returns what it reported while `doing`.
+fn settle(device: &wgpu::Device, errors: &ErrorSink, adapter: &str, doing: &str) -> GpuResult<()> {
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| GpuError::Other {
+            adapter: adapter.to_string(),
+            doing: format!("waiting for the device while {doing}"),
+            reason: e.to_string(),
+        })?;
+    match errors.take(adapter, doing) {
+        Some(e) => Err(e),
+        None => Ok(()),
     }
 }
 

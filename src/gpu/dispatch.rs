@@ -8,10 +8,11 @@
 //! read the same cycle and finish at about the same time.
 
 use super::context::GpuContext;
+use super::error::{GpuError, GpuResult};
 use super::layout::{self, GpuBatch, GpuCycle, GpuDrivetrain, GpuGlobals, GpuGrid, GpuHybrid};
 use super::state::{self, ReadBack};
 use crate::batch::LaneBatch;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::maps::{Library, MachineMaps, MachineType};
 use crate::model::hybrid::lane::finish_hybrid;
 use crate::model::lane::Vehicle;
@@ -24,7 +25,7 @@ use std::sync::{Arc, Mutex};
 pub struct GpuFailure {
     /// (lane index, metrics) of every lane finished before the failure.
     pub done: Vec<(usize, LaneMetrics)>,
-    pub error: Error,
+    pub error: GpuError,
 }
 
 impl std::fmt::Display for GpuFailure {
@@ -33,11 +34,9 @@ impl std::fmt::Display for GpuFailure {
     }
 }
 
-impl std::error::Error for GpuFailure {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        Some(&self.error)
-    }
-}
+// No `source()`: the message already holds the error, and a cause-chain
+// printer would show it twice.
+impl std::error::Error for GpuFailure {}
 
 fn storage(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
@@ -174,7 +173,7 @@ struct JobBuffers {
 }
 
 /// All maps of one machine on one grid (the CPU computes one cell for all of them).
-fn machine_grid(m: &MachineMaps, t: MachineType) -> Result<GpuGrid> {
+fn machine_grid(m: &MachineMaps, t: MachineType) -> GpuResult<GpuGrid> {
     let g = m.motor.grid;
     for (name, map) in [
         ("inverter", &m.inverter),
@@ -182,21 +181,26 @@ fn machine_grid(m: &MachineMaps, t: MachineType) -> Result<GpuGrid> {
         ("gearbox 2", &m.gearbox[1]),
     ] {
         if map.grid != g {
-            return Err(Error::Gpu(format!(
-                "{t} {name} map grid {:?} differs from the motor map grid {g:?}",
-                map.grid
-            )));
+            return Err(GpuError::MapGrid {
+                map: format!("{t} {name}"),
+                reason: format!(
+                    "grid {:?} differs from the motor map grid {g:?} (one texel holds a \
+                     machine's four maps)",
+                    map.grid
+                ),
+            });
         }
     }
-    gpu_grid(g, &format!("{t} map"))
+    gpu_grid(g, &t.to_string())
 }
 
 /// A map grid as the kernel's block; a grid needs 2 points each way.
-fn gpu_grid(g: crate::maps::grid::Grid, what: &str) -> Result<GpuGrid> {
+fn gpu_grid(g: crate::maps::grid::Grid, map: &str) -> GpuResult<GpuGrid> {
     if g.n_speed < 2 || g.n_torque < 2 {
-        return Err(Error::Gpu(format!(
-            "{what} grid {g:?} has fewer than 2 points"
-        )));
+        return Err(GpuError::MapGrid {
+            map: map.to_string(),
+            reason: format!("grid {g:?} has fewer than 2 points"),
+        });
     }
     Ok(GpuGrid {
         n_speed: g.n_speed as u32,
@@ -206,48 +210,35 @@ fn gpu_grid(g: crate::maps::grid::Grid, what: &str) -> Result<GpuGrid> {
     })
 }
 
-/// The maps as one Rgba32Float 2-D array texture (see `layout::LAYER_*`): one
-/// fetch reads the four maps of a machine at a grid point.
-fn engine_grid(e: &crate::maps::engine::EngineMap) -> Result<GpuGrid> {
-    gpu_grid(e.grid, "engine map")
+fn engine_grid(e: &crate::maps::engine::EngineMap) -> GpuResult<GpuGrid> {
+    gpu_grid(e.grid, "engine")
 }
 
-fn maps_texture_view(
-    device: &wgpu::Device,
-    queue: &wgpu::Queue,
-    lib: &Library,
-    limits: &wgpu::Limits,
-) -> Result<(wgpu::TextureView, [GpuGrid; layout::MAP_SETS])> {
+/// The grids of the three map sets (psm, im, engine), each within the
+/// adapter's texture size (a device limit: the CPU takes any grid).
+fn map_grids(ctx: &GpuContext, lib: &Library) -> GpuResult<[GpuGrid; layout::MAP_SETS]> {
     let grids = [
         machine_grid(&lib.psm, MachineType::Psm)?,
         machine_grid(&lib.im, MachineType::Im)?,
         engine_grid(&lib.engine)?,
     ];
-    let width = grids.iter().map(|g| g.n_speed).max().unwrap_or(2);
-    let height = grids.iter().map(|g| g.n_torque).max().unwrap_or(2);
-    if width.max(height) > limits.max_texture_dimension_2d {
-        return Err(Error::Gpu(format!(
-            "map grid {width}×{height} exceeds max_texture_dimension_2d {}",
-            limits.max_texture_dimension_2d
-        )));
+    let offered = ctx.limits.max_texture_dimension_2d;
+    for (g, map) in grids.iter().zip(["psm", "im", "engine"]) {
+        if g.n_speed.max(g.n_torque) > offered {
+            return Err(GpuError::MissingLimit {
+                adapter: ctx.adapter.name.clone(),
+                limit: "max_texture_dimension_2d".into(),
+                needed: g.n_speed.max(g.n_torque).into(),
+                offered: offered.into(),
+                needed_by: format!("the {map} map grid {}×{}", g.n_speed, g.n_torque),
+            });
+        }
     }
-    let layers = layout::texture_layers();
-    let size = wgpu::Extent3d {
-        width,
-        height,
-        depth_or_array_layers: layers,
-    };
-    let texture = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("maps"),
-        size,
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rgba32Float,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-        view_formats: &[],
-    });
-    let (w, h) = (width as usize, height as usize);
+    Ok(grids)
+}
+
+/// The texels of the maps texture, `w` × `h` per layer (see `layout::LAYER_*`).
+fn map_texels(lib: &Library, w: usize, h: usize, layers: u32) -> Vec<[f32; 4]> {
     let mut texels = vec![[0.0f32; 4]; w * h * layers as usize];
     for t in MachineType::ALL {
         let m = lib.machine(t);
@@ -286,7 +277,36 @@ fn maps_texture_view(
     for (i, &t) in e.torque_max_nm.iter().enumerate() {
         plane[i][0] = t as f32;
     }
-    queue.write_texture(
+    texels
+}
+
+/// The maps as one Rgba32Float 2-D array texture (see `layout::LAYER_*`): one
+/// fetch reads the four maps of a machine at a grid point.
+fn maps_texture_view(
+    ctx: &GpuContext,
+    lib: &Library,
+) -> GpuResult<(wgpu::TextureView, [GpuGrid; layout::MAP_SETS])> {
+    let grids = map_grids(ctx, lib)?;
+    let width = grids.iter().map(|g| g.n_speed).max().unwrap_or(2);
+    let height = grids.iter().map(|g| g.n_torque).max().unwrap_or(2);
+    let layers = layout::texture_layers();
+    let size = wgpu::Extent3d {
+        width,
+        height,
+        depth_or_array_layers: layers,
+    };
+    let texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("maps"),
+        size,
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba32Float,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    let texels = map_texels(lib, width as usize, height as usize, layers);
+    ctx.queue.write_texture(
         wgpu::TexelCopyTextureInfo {
             texture: &texture,
             mip_level: 0,
@@ -315,8 +335,8 @@ pub(crate) fn constants(
     lib: &Library,
     vehicle: &Vehicle,
     sim: &SimParams,
-) -> Result<(wgpu::Buffer, wgpu::TextureView)> {
-    let (view, grids) = maps_texture_view(&ctx.device, &ctx.queue, lib, &ctx.limits)?;
+) -> GpuResult<(wgpu::Buffer, wgpu::TextureView)> {
+    let (view, grids) = maps_texture_view(ctx, lib)?;
     let g = GpuGlobals::new(vehicle, sim, grids);
     let globals = ctx.upload(
         "globals",
@@ -347,7 +367,7 @@ impl GpuContext {
         b
     }
 
-    fn job_buffers(&self, job: &LaneBatch) -> Result<JobBuffers> {
+    fn job_buffers(&self, job: &LaneBatch) -> GpuResult<JobBuffers> {
         let (globals, maps_view) = constants(self, job.lib, &job.vehicle, &job.sim)?;
         let trains: Vec<_> = job
             .candidates
@@ -370,11 +390,13 @@ impl GpuContext {
         let mut points: Vec<[f32; 4]> = Vec::new();
         for c in job.cycles {
             if c.points.len() < 2 {
-                return Err(Error::Gpu(format!(
-                    "cycle '{}' has {} demand points, the kernel needs 2",
-                    c.name,
-                    c.points.len()
-                )));
+                return Err(GpuError::Job {
+                    reason: format!(
+                        "cycle '{}' has {} demand points, the kernel needs 2",
+                        c.name,
+                        c.points.len()
+                    ),
+                });
             }
             cycle_params.push(GpuCycle::new(c, offset, &job.sim));
             offset += c.points.len() as u32;
@@ -387,9 +409,13 @@ impl GpuContext {
             ("cycle points", std::mem::size_of_val(points.as_slice())),
         ] {
             if bytes as u64 > max_binding {
-                return Err(Error::Gpu(format!(
-                    "{what} take {bytes} bytes, over max_storage_buffer_binding_size {max_binding}"
-                )));
+                return Err(GpuError::BufferTooLarge {
+                    adapter: self.adapter.name.clone(),
+                    what: what.into(),
+                    bytes: bytes as u64,
+                    limit: "max_storage_buffer_binding_size".into(),
+                    max: max_binding,
+                });
             }
         }
         use wgpu::BufferUsages as U;
@@ -409,7 +435,12 @@ impl GpuContext {
     }
 
     /// Maps `size` bytes of a MAP_READ buffer, copies them out, unmaps.
-    pub(crate) fn read_back(&self, staging: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
+    pub(crate) fn read_back(&self, staging: &wgpu::Buffer, size: u64) -> GpuResult<Vec<u8>> {
+        let other = |doing: &str, reason: String| GpuError::Other {
+            adapter: self.adapter.name.clone(),
+            doing: doing.to_string(),
+            reason,
+        };
         let slice = staging.slice(..size);
         let status: Arc<Mutex<Option<std::result::Result<(), wgpu::BufferAsyncError>>>> =
             Arc::default();
@@ -419,20 +450,21 @@ impl GpuContext {
         });
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| Error::Gpu(format!("waiting for the device: {e}")))?;
-        self.check_errors()?;
+            .map_err(|e| other("waiting for the device", e.to_string()))?;
+        self.check_errors("running lanes")?;
         match status.lock().unwrap_or_else(|p| p.into_inner()).take() {
             Some(Ok(())) => {}
-            Some(Err(e)) => return Err(Error::Gpu(format!("mapping a result buffer: {e}"))),
+            Some(Err(e)) => return Err(other("mapping a result buffer", e.to_string())),
             None => {
-                return Err(Error::Gpu(
-                    "result buffer was not mapped after waiting".into(),
+                return Err(other(
+                    "mapping a result buffer",
+                    "not mapped after waiting".into(),
                 ))
             }
         }
         let bytes = slice
             .get_mapped_range()
-            .map_err(|e| Error::Gpu(format!("reading a result buffer: {e}")))?
+            .map_err(|e| other("reading a result buffer", e.to_string()))?
             .to_vec();
         staging.unmap();
         Ok(bytes)
@@ -450,61 +482,31 @@ impl GpuContext {
     ) -> std::result::Result<Vec<LaneMetrics>, Box<GpuFailure>> {
         let mut done: Vec<(usize, LaneMetrics)> = Vec::with_capacity(lanes.len());
         let fail =
-            |done: Vec<(usize, LaneMetrics)>, error: Error| Box::new(GpuFailure { done, error });
+            |done: Vec<(usize, LaneMetrics)>, error: GpuError| Box::new(GpuFailure { done, error });
         if lanes.is_empty() {
             return Ok(Vec::new());
         }
         if let Some(&bad) = lanes.iter().find(|&&l| l >= job.n_lanes()) {
-            return Err(fail(
-                done,
-                Error::Gpu(format!(
-                    "lane {bad} is not in the job ({} lanes)",
-                    job.n_lanes()
-                )),
-            ));
+            let reason = format!("lane {bad} is not in the job ({} lanes)", job.n_lanes());
+            return Err(fail(done, GpuError::Job { reason }));
         }
         let jb = match self.job_buffers(job) {
             Ok(j) => j,
             Err(e) => return Err(fail(done, e)),
         };
-        let n_cycles = job.cycles.len();
-        let mut order: Vec<usize> = (0..lanes.len()).collect();
-        order.sort_by_key(|&k| (lanes[k] % n_cycles, lanes[k] / n_cycles, k));
         let capacity = self.batch_capacity().min(lanes.len());
-
         let mut cached = self.state.lock().unwrap_or_else(|p| p.into_inner());
         if cached.as_ref().is_none_or(|s| s.capacity < capacity) {
             *cached = Some(StateBuffers::new(&self.device, capacity));
         }
         let sb = cached.as_ref().expect("state buffers were just made");
-        let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("lane"),
-            layout: &self.layout,
-            entries: &[
-                entry(0, &jb.globals),
-                entry(1, &sb.batch),
-                entry(2, &jb.candidates),
-                entry(3, &jb.cycles),
-                entry(4, &sb.lanes),
-                entry(5, &jb.points),
-                wgpu::BindGroupEntry {
-                    binding: 6,
-                    resource: wgpu::BindingResource::TextureView(&jb.maps_view),
-                },
-                entry(7, &sb.state_f),
-                entry(8, &sb.state_u),
-                entry(9, &sb.done),
-                entry(10, &jb.hybrids),
-            ],
-        });
-        if let Err(e) = self.check_errors() {
+        let bind_group = self.lane_bind_group(&jb, sb);
+        if let Err(e) = self.check_errors("binding the job's buffers") {
             return Err(fail(done, e));
         }
         let mut results = vec![LaneMetrics::default(); lanes.len()];
+        let (electric, hybrid) = lane_order(job, lanes, &jb);
         // Hybrid lanes run their own entry points: batches hold one kind only.
-        let (hybrid, electric): (Vec<usize>, Vec<usize>) = order
-            .iter()
-            .partition(|&&k| jb.trains[job.lane(lanes[k]).0].is_some());
         let chunks = electric
             .chunks(capacity)
             .map(|c| (c, false))
@@ -530,25 +532,41 @@ impl GpuContext {
         Ok(results)
     }
 
-    fn run_batch(
-        &self,
-        sb: &StateBuffers,
-        bind_group: &wgpu::BindGroup,
-        jb: &JobBuffers,
-        ids: &[[u32; 2]],
-        hybrid: bool,
-        progress: &(dyn Fn(usize) + Sync),
-    ) -> Result<Vec<LaneMetrics>> {
-        let n = ids.len() as u32;
-        // llvmpipe caps the loop iterations of one invocation at 65,535, inner
-        // loops included: the iterative tire inverses (LuGre, a Magic Formula
-        // with E ≠ 1) take up to ~100 per step, so their dispatches are shorter.
+    /// The bind group of `@group(0)` for a job's buffers and the lane state.
+    fn lane_bind_group(&self, jb: &JobBuffers, sb: &StateBuffers) -> wgpu::BindGroup {
+        self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("lane"),
+            layout: &self.layout,
+            entries: &[
+                entry(0, &jb.globals),
+                entry(1, &sb.batch),
+                entry(2, &jb.candidates),
+                entry(3, &jb.cycles),
+                entry(4, &sb.lanes),
+                entry(5, &jb.points),
+                wgpu::BindGroupEntry {
+                    binding: 6,
+                    resource: wgpu::BindingResource::TextureView(&jb.maps_view),
+                },
+                entry(7, &sb.state_f),
+                entry(8, &sb.state_u),
+                entry(9, &sb.done),
+                entry(10, &jb.hybrids),
+            ],
+        })
+    }
+
+    /// Steps per dispatch for a batch: llvmpipe caps the loop iterations of
+    /// one invocation at 65,535, inner loops included, so lanes with an
+    /// iterative tire inverse (LuGre, a Magic Formula with E ≠ 1: up to ~100
+    /// per step) and hybrid lanes (the engine's speed grid, the CVT's ratios)
+    /// get shorter dispatches.
+    fn batch_steps(&self, jb: &JobBuffers, ids: &[[u32; 2]], hybrid: bool) -> u32 {
         let iterative = ids.iter().any(|id| {
             let c = &jb.cycle_params[id[1] as usize];
             c.tire_model == 2 || (c.tire_model == 1 && c.tire.e != 1.0)
         });
-        // A hybrid step searches the engine's speed grid and the CVT's ratios.
-        let steps = if hybrid {
+        if hybrid {
             self.params
                 .steps_per_dispatch
                 .min(HYBRID_STEPS_PER_DISPATCH)
@@ -558,7 +576,20 @@ impl GpuContext {
                 .min(ITERATIVE_TIRE_STEPS_PER_DISPATCH)
         } else {
             self.params.steps_per_dispatch
-        };
+        }
+    }
+
+    fn run_batch(
+        &self,
+        sb: &StateBuffers,
+        bind_group: &wgpu::BindGroup,
+        jb: &JobBuffers,
+        ids: &[[u32; 2]],
+        hybrid: bool,
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> GpuResult<Vec<LaneMetrics>> {
+        let n = ids.len() as u32;
+        let steps = self.batch_steps(jb, ids, hybrid);
         let (init, main) = if hybrid {
             let (i, m) = self.hybrid_pipelines()?;
             (i, m)
@@ -575,13 +606,29 @@ impl GpuContext {
         };
         self.queue
             .write_buffer(&sb.batch, 0, bytemuck::bytes_of(&batch));
-        let groups = n.div_ceil(self.params.workgroup_size);
         let longest = ids
             .iter()
             .map(|id| jb.cycle_params[id[1] as usize].max_steps)
             .max()
             .unwrap_or(0);
-        let max_dispatches = u64::from(longest.div_ceil(steps)) + 2;
+        let pass = Passes {
+            sb,
+            bind_group,
+            init,
+            main,
+            n,
+            steps,
+            longest,
+        };
+        self.step_until_done(&pass, progress)?;
+        self.read_lanes(sb, jb, ids)
+    }
+
+    /// Dispatches until the done-counter reaches the batch's lanes, or fails
+    /// as `Stalled` after more dispatches than its longest lane needs.
+    fn step_until_done(&self, p: &Passes, progress: &(dyn Fn(usize) + Sync)) -> GpuResult<()> {
+        let groups = p.n.div_ceil(self.params.workgroup_size);
+        let max_dispatches = u64::from(p.longest.div_ceil(p.steps)) + 2;
         let mut dispatched = 0u64;
         let mut reported = 0u32;
         let mut first = true;
@@ -596,43 +643,54 @@ impl GpuContext {
                     label: Some("lane_init"),
                     timestamp_writes: None,
                 });
-                pass.set_pipeline(init);
-                pass.set_bind_group(0, bind_group, &[]);
+                pass.set_pipeline(p.init);
+                pass.set_bind_group(0, p.bind_group, &[]);
                 pass.dispatch_workgroups(groups, 1, 1);
                 first = false;
             }
             for _ in 0..self.params.dispatches_per_check {
-                enc.clear_buffer(&sb.done, 0, None);
+                enc.clear_buffer(&p.sb.done, 0, None);
                 let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
                     label: Some("lane_main"),
                     timestamp_writes: None,
                 });
-                pass.set_pipeline(main);
-                pass.set_bind_group(0, bind_group, &[]);
+                pass.set_pipeline(p.main);
+                pass.set_bind_group(0, p.bind_group, &[]);
                 pass.dispatch_workgroups(groups, 1, 1);
                 dispatched += 1;
             }
-            enc.copy_buffer_to_buffer(&sb.done, 0, &sb.done_staging, 0, 4);
+            enc.copy_buffer_to_buffer(&p.sb.done, 0, &p.sb.done_staging, 0, 4);
             self.queue.submit(Some(enc.finish()));
-            let bytes = self.read_back(&sb.done_staging, 4)?;
+            let bytes = self.read_back(&p.sb.done_staging, 4)?;
             let count = u32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]);
             if count > reported {
                 progress((count - reported) as usize);
                 reported = count;
             }
-            if count >= n {
-                break;
+            if count >= p.n {
+                return Ok(());
             }
             if dispatched > max_dispatches {
-                return Err(Error::Gpu(format!(
-                    "{} of {n} lanes still running after {dispatched} dispatches of {steps} steps \
-                     (the longest lane may take {longest} steps); software adapters have been \
-                     seen to cut long dispatches short: try a smaller --steps-per-dispatch \
-                     (e.g. 500)",
-                    n - count
-                )));
+                return Err(GpuError::Stalled {
+                    adapter: self.adapter.name.clone(),
+                    remaining: p.n - count,
+                    lanes: p.n,
+                    dispatches: dispatched,
+                    steps: p.steps,
+                    longest: p.longest,
+                });
             }
         }
+    }
+
+    /// The batch's lane state read back and finished in f64.
+    fn read_lanes(
+        &self,
+        sb: &StateBuffers,
+        jb: &JobBuffers,
+        ids: &[[u32; 2]],
+    ) -> GpuResult<Vec<LaneMetrics>> {
+        let n = ids.len() as u32;
         let f_bytes = u64::from(n) * 4 * u64::from(state::f32_count());
         let u_bytes = u64::from(n) * 4 * u64::from(state::u32_count());
         let mut enc = self
@@ -663,6 +721,30 @@ impl GpuContext {
             })
             .collect())
     }
+}
+
+/// A batch's pipelines, buffers and sizes, for `step_until_done`.
+struct Passes<'a> {
+    sb: &'a StateBuffers,
+    bind_group: &'a wgpu::BindGroup,
+    init: &'a wgpu::ComputePipeline,
+    main: &'a wgpu::ComputePipeline,
+    n: u32,
+    steps: u32,
+    longest: u32,
+}
+
+/// The positions in `lanes` of the battery-electric and of the hybrid lanes,
+/// each sorted by (cycle, candidate) so a workgroup's invocations read the
+/// same cycle and finish at about the same time.
+fn lane_order(job: &LaneBatch, lanes: &[usize], jb: &JobBuffers) -> (Vec<usize>, Vec<usize>) {
+    let n_cycles = job.cycles.len();
+    let mut order: Vec<usize> = (0..lanes.len()).collect();
+    order.sort_by_key(|&k| (lanes[k] % n_cycles, lanes[k] / n_cycles, k));
+    let (hybrid, electric): (Vec<usize>, Vec<usize>) = order
+        .iter()
+        .partition(|&&k| jb.trains[job.lane(lanes[k]).0].is_some());
+    (electric, hybrid)
 }
 
 fn entry(binding: u32, b: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
@@ -954,7 +1036,7 @@ impl GpuContext {
             bytemuck::cast_slice(&blocks),
             wgpu::BufferUsages::STORAGE,
         );
-        self.check_errors()?;
+        self.check_errors("building the test kernel")?;
         Ok(TestKernel {
             pipeline,
             globals,
