@@ -11,7 +11,7 @@ use common::cli::*;
 use tractor_sweep::gpu::{BackendChoice, GpuContext};
 use tractor_sweep::space::{Candidate, Topology};
 use tractor_sweep::study::{Collect, Quiet, RunSettings, Study};
-use tractor_sweep::sweep::run::Backend;
+use tractor_sweep::sweep::run::{Backend, OnGpuFailure};
 use tractor_sweep::sweep::Sources;
 
 fn tiny_study(dir: &std::path::Path, extra: &str) -> Study {
@@ -224,7 +224,7 @@ fn candidates_evaluate_on_the_gpu_as_on_the_cpu() {
     let study = tiny_study(&dir, "");
     let cands = some_candidates(&study);
     let cpu = study.evaluate(&cands, &Backend::Cpu, &Quiet).unwrap();
-    let gpu = Backend::Gpu(Box::new(ctx));
+    let gpu = Backend::Gpu(Box::new(ctx), OnGpuFailure::Fail);
     let on_gpu = study.evaluate(&cands, &gpu, &Quiet).unwrap();
     let job = study.inputs.job(&cands, &study.prepared);
     let lanes: Vec<usize> = (0..job.n_lanes()).collect();

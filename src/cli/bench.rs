@@ -152,7 +152,7 @@ pub fn bench(a: BenchArgs) -> Result<()> {
         }
         let t = match &sel.backend {
             Backend::Cpu => tractor_sweep::sweep::bench::time_cpu(&job, &lanes).0,
-            Backend::Gpu(ctx) => tractor_sweep::sweep::bench::time_gpu(ctx, &job, &lanes)?.0,
+            Backend::Gpu(ctx, _) => tractor_sweep::sweep::bench::time_gpu(ctx, &job, &lanes)?.0,
         };
         println!("{t}");
         return Ok(());

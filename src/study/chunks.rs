@@ -2,25 +2,27 @@
 //! folder writes each finished chunk to its checkpoint (`crate::checkpoint`);
 //! `--resume` takes the chunks an interrupted run of the same identity
 //! finished, after refusing a checkpoint of another run or backend. `auto`
-//! takes the checkpoint's backend so the chunks agree. A GPU that fails part
-//! way keeps the lanes it finished, the CPU finishes the rest and runs the
-//! chunks after it, and the outcome says so.
+//! takes the checkpoint's backend so the chunks agree. Under `auto` a GPU
+//! that fails part way (for a cause `gpu::falls_back` allows) keeps the lanes
+//! it finished, the CPU finishes the rest and runs the chunks after it, and
+//! the outcome says so; any other failure, and any under `gpu`, ends the run.
 
 use super::{Plan, Progress};
 use crate::checkpoint::{chunk_key, Checkpoint, CheckpointId};
 use crate::error::{Error, Result};
-use crate::gpu::BackendChoice;
+use crate::gpu::{BackendChoice, GpuError};
 use crate::lanes::LaneRow;
 use crate::manifest::RunInfo;
-use crate::sweep::run::{select, Backend};
+use crate::sweep::run::{select, Backend, OnGpuFailure};
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-/// The GPU failed part way; the CPU finished the run.
+/// The GPU failed part way under `auto` for a cause that lets the CPU take
+/// over (`gpu::falls_back`); the CPU finished the run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GpuFallback {
     /// The GPU's error.
-    pub error: String,
+    pub error: GpuError,
     /// Lanes the CPU ran after it.
     pub finished_on_cpu: usize,
 }
@@ -54,7 +56,7 @@ pub(super) struct Simulated {
 pub fn default_chunk(backend: &Backend, candidates: usize, cycles: usize) -> usize {
     let min_lanes: usize = match backend {
         Backend::Cpu => 256,
-        Backend::Gpu(_) => 65_536,
+        Backend::Gpu(..) => 65_536,
     };
     candidates
         .div_ceil(32)
@@ -66,7 +68,7 @@ pub fn default_chunk(backend: &Backend, candidates: usize, cycles: usize) -> usi
 pub fn backend_key(b: &Backend) -> String {
     match b {
         Backend::Cpu => "cpu".into(),
-        Backend::Gpu(ctx) => format!("gpu on {}", ctx.adapter.name),
+        Backend::Gpu(ctx, _) => format!("gpu on {}", ctx.adapter.name),
     }
 }
 
@@ -175,7 +177,14 @@ impl Plan<'_> {
             None => (self.settings.backend, self.settings.adapter.clone(), None),
         };
         let gpu = &self.study.inputs.config.gpu;
-        let sel = select(choice, adapter.as_deref(), gpu, &job)?;
+        let mut sel = select(choice, adapter.as_deref(), gpu, &job)?;
+        // A resumed `auto` run asks for the checkpoint's adapter as `gpu`
+        // does, but keeps auto's fallback to the CPU.
+        if let (BackendChoice::Auto, Backend::Gpu(_, on_failure)) =
+            (self.settings.backend, &mut sel.backend)
+        {
+            *on_failure = OnGpuFailure::Cpu;
+        }
         if let Some(n) = &sel.notice {
             progress.note(n);
         }
@@ -248,8 +257,29 @@ impl Plan<'_> {
         Ok(())
     }
 
-    /// Runs every chunk not finished yet, checkpointing each; on a GPU
-    /// failure the rest run on the CPU.
+    /// The rows of `lanes` of `job` with their metrics.
+    fn lane_rows(
+        &self,
+        job: &crate::batch::LaneBatch,
+        lanes: &[usize],
+        metrics: Vec<crate::model::metrics::LaneMetrics>,
+    ) -> Vec<LaneRow> {
+        lanes
+            .iter()
+            .zip(metrics)
+            .map(|(&l, metrics)| {
+                let (ci, yi) = job.lane(l);
+                LaneRow {
+                    candidate_id: self.candidates[ci].id,
+                    cycle: self.prepared.cycles[yi].name.clone(),
+                    metrics,
+                }
+            })
+            .collect()
+    }
+
+    /// Runs every chunk not finished yet, checkpointing each; after a GPU
+    /// failure the CPU took over (`Backend::run`) the rest run on the CPU.
     pub(super) fn simulate(
         &self,
         chunks: &mut Chunks,
@@ -280,7 +310,7 @@ impl Plan<'_> {
                 (k * chunks.per_chunk * n_cycles..c1 * n_cycles).collect();
             let outcome = chunks
                 .backend
-                .run(&job, &chunk_lanes, &|n| progress.advance(n));
+                .run(&job, &chunk_lanes, &|n| progress.advance(n))?;
             if let Some(e) = outcome.gpu_error {
                 progress.note(&format!(
                     "error: the GPU failed ({e}); {} lanes were finished on the CPU, the rest run there",
@@ -296,18 +326,7 @@ impl Plan<'_> {
                 f.finished_on_cpu += chunk_lanes.len();
             }
             steps += crate::sweep::bench::lane_steps(&outcome.metrics, job.sim.dt_s) as f64;
-            let rows: Vec<LaneRow> = chunk_lanes
-                .iter()
-                .zip(outcome.metrics)
-                .map(|(&l, metrics)| {
-                    let (ci, yi) = job.lane(l);
-                    LaneRow {
-                        candidate_id: self.candidates[ci].id,
-                        cycle: self.prepared.cycles[yi].name.clone(),
-                        metrics,
-                    }
-                })
-                .collect();
+            let rows = self.lane_rows(&job, &chunk_lanes, outcome.metrics);
             if let Some((checkpoint, key)) = &chunks.checkpoint {
                 checkpoint.write_chunk(k, &rows, key)?;
             }

@@ -49,7 +49,8 @@ impl Study {
     /// returns them in the order given. Each candidate is checked first
     /// (`Candidate::validate`), so one that is not of the enumerated space
     /// runs as it is or is refused naming its field. A GPU that fails part
-    /// way leaves the rest to the CPU, with a note.
+    /// way leaves the rest to the CPU, with a note, where the backend's
+    /// `OnGpuFailure` and the cause allow (`Backend::run`); else the error.
     pub fn evaluate(
         &self,
         candidates: &[Candidate],
@@ -61,7 +62,7 @@ impl Study {
         }
         let job = self.inputs.job(candidates, &self.prepared);
         let lanes: Vec<usize> = (0..job.n_lanes()).collect();
-        let out = backend.run(&job, &lanes, &|n| progress.advance(n));
+        let out = backend.run(&job, &lanes, &|n| progress.advance(n))?;
         if let Some(e) = &out.gpu_error {
             progress.note(&format!(
                 "the GPU failed ({e}); {} lanes were finished on the CPU",

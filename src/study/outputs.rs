@@ -69,7 +69,7 @@ pub(super) fn run_info(
 ) -> RunInfo {
     let (kind, adapter, driver) = match backend {
         Backend::Cpu => ("cpu", String::new(), String::new()),
-        Backend::Gpu(ctx) => ("gpu", ctx.adapter.name.clone(), ctx.adapter.driver.clone()),
+        Backend::Gpu(ctx, _) => ("gpu", ctx.adapter.name.clone(), ctx.adapter.driver.clone()),
     };
     RunInfo {
         backend: kind.into(),

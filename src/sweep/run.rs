@@ -1,11 +1,12 @@
 //! Which backend runs the lanes, and running them there: `auto` (the default)
 //! takes a hardware GPU when one can build the kernel; with only a software
 //! adapter it measures both on the job's own lanes and takes the faster; with
-//! none, the CPU. A GPU that fails part way keeps the lanes it finished and the
-//! rest run on the CPU.
+//! none, the CPU. Under `auto` a GPU that fails part way keeps the lanes it
+//! finished and the rest run on the CPU, where the cause allows it
+//! (`gpu::falls_back`); `gpu` never falls back.
 
 use crate::batch::LaneBatch;
-use crate::gpu::{AdapterSummary, BackendChoice, GpuContext, GpuParams};
+use crate::gpu::{falls_back, AdapterSummary, BackendChoice, GpuContext, GpuError, GpuParams};
 use crate::model::lane::PreparedCycle;
 use crate::model::metrics::LaneMetrics;
 use std::time::Instant;
@@ -153,7 +154,7 @@ pub fn expected_rate(adapter: Option<&AdapterSummary>, measured: Option<f64>) ->
 pub fn estimate_text(lane_steps: f64, backend: &Backend, measured: Option<f64>) -> String {
     let adapter = match backend {
         Backend::Cpu => None,
-        Backend::Gpu(ctx) => Some(&ctx.adapter),
+        Backend::Gpu(ctx, _) => Some(&ctx.adapter),
     };
     estimate_text_for(lane_steps, &backend.describe(), adapter, measured)
 }
@@ -199,10 +200,20 @@ pub fn fmt_duration(s: f64) -> String {
     }
 }
 
+/// What a GPU failure part way through a run does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OnGpuFailure {
+    /// `--backend auto`: the CPU runs the lanes the GPU did not finish where
+    /// [`falls_back`] allows it; on any other cause the run fails.
+    Cpu,
+    /// `--backend gpu`: the run fails with the cause.
+    Fail,
+}
+
 /// A backend ready to run lanes.
 pub enum Backend {
     Cpu,
-    Gpu(Box<GpuContext>),
+    Gpu(Box<GpuContext>, OnGpuFailure),
 }
 
 impl Backend {
@@ -213,64 +224,85 @@ impl Backend {
                 "cpu (f64 reference, {} threads)",
                 rayon::current_num_threads()
             ),
-            Backend::Gpu(ctx) => format!("gpu on {}", ctx.adapter),
+            Backend::Gpu(ctx, _) => format!("gpu on {}", ctx.adapter),
         }
     }
 
-    /// Runs `lanes` of `job`; `progress` gets the number of lanes just finished.
+    /// Runs `lanes` of `job`; `progress` gets the number of lanes just
+    /// finished. A GPU failure fails the run unless the backend's
+    /// [`OnGpuFailure`] and the cause let the CPU finish it.
     pub fn run(
         &self,
         job: &LaneBatch,
         lanes: &[usize],
         progress: &(dyn Fn(usize) + Sync),
-    ) -> RunOutcome {
+    ) -> crate::Result<RunOutcome> {
         match self {
-            Backend::Cpu => RunOutcome {
+            Backend::Cpu => Ok(RunOutcome {
                 metrics: job.run_cpu(lanes, progress),
                 gpu_error: None,
                 finished_on_cpu: 0,
-            },
-            Backend::Gpu(ctx) => run_gpu(ctx, job, lanes, progress),
+            }),
+            Backend::Gpu(ctx, on_failure) => run_gpu(ctx, *on_failure, job, lanes, progress),
         }
     }
 }
 
-/// Runs lanes on the GPU; lanes it could not finish run on the CPU.
+/// Runs lanes on the GPU; lanes it could not finish run on the CPU where
+/// `on_failure` and the cause allow.
 fn run_gpu(
     ctx: &GpuContext,
+    on_failure: OnGpuFailure,
     job: &LaneBatch,
     lanes: &[usize],
     progress: &(dyn Fn(usize) + Sync),
-) -> RunOutcome {
-    match ctx.run_lanes(job, lanes, progress) {
-        Ok(metrics) => RunOutcome {
-            metrics,
-            gpu_error: None,
-            finished_on_cpu: 0,
-        },
-        Err(failure) => {
-            let failure = *failure;
-            let mut out: Vec<Option<LaneMetrics>> = vec![None; job.n_lanes()];
-            for (l, m) in failure.done {
-                out[l] = Some(m);
-            }
-            let missing: Vec<usize> = lanes
-                .iter()
-                .copied()
-                .filter(|&l| out[l].is_none())
-                .collect();
-            for (l, m) in missing.iter().zip(job.run_cpu(&missing, progress)) {
-                out[*l] = Some(m);
-            }
-            RunOutcome {
-                metrics: lanes
-                    .iter()
-                    .map(|&l| out[l].expect("every lane ran"))
-                    .collect(),
-                gpu_error: Some(failure.error.to_string()),
-                finished_on_cpu: missing.len(),
-            }
+) -> crate::Result<RunOutcome> {
+    let failure = match ctx.run_lanes(job, lanes, progress) {
+        Ok(metrics) => {
+            return Ok(RunOutcome {
+                metrics,
+                gpu_error: None,
+                finished_on_cpu: 0,
+            })
         }
+        Err(failure) => *failure,
+    };
+    match on_failure {
+        OnGpuFailure::Fail => return Err(crate::Error::Gpu(failure.error)),
+        OnGpuFailure::Cpu if !falls_back(&failure.error) => {
+            return Err(auto_refuses(failure.error))
+        }
+        OnGpuFailure::Cpu => {}
+    }
+    let mut out: Vec<Option<LaneMetrics>> = vec![None; job.n_lanes()];
+    for (l, m) in failure.done {
+        out[l] = Some(m);
+    }
+    let missing: Vec<usize> = lanes
+        .iter()
+        .copied()
+        .filter(|&l| out[l].is_none())
+        .collect();
+    for (l, m) in missing.iter().zip(job.run_cpu(&missing, progress)) {
+        out[*l] = Some(m);
+    }
+    Ok(RunOutcome {
+        metrics: lanes
+            .iter()
+            .map(|&l| out[l].expect("every lane ran"))
+            .collect(),
+        gpu_error: Some(failure.error),
+        finished_on_cpu: missing.len(),
+    })
+}
+
+/// `auto`'s refusal of a cause [`falls_back`] keeps on the GPU, saying why.
+fn auto_refuses(e: GpuError) -> crate::Error {
+    crate::Error::During {
+        doing: "--backend auto: the GPU failed for a reason a CPU run would hide (a bug or bad \
+                input), so the CPU does not take over; --backend cpu runs without the GPU"
+            .into(),
+        source: Box::new(crate::Error::Gpu(e)),
     }
 }
 
@@ -278,7 +310,7 @@ fn run_gpu(
 pub struct RunOutcome {
     pub metrics: Vec<LaneMetrics>,
     /// The GPU's error when it failed part way (the results are still complete).
-    pub gpu_error: Option<String>,
+    pub gpu_error: Option<GpuError>,
     /// Lanes the CPU finished after the GPU failed.
     pub finished_on_cpu: usize,
 }
@@ -296,7 +328,15 @@ impl Selection {
     pub fn adapter(&self) -> Option<&AdapterSummary> {
         match &self.backend {
             Backend::Cpu => None,
-            Backend::Gpu(ctx) => Some(&ctx.adapter),
+            Backend::Gpu(ctx, _) => Some(&ctx.adapter),
+        }
+    }
+
+    fn cpu(notice: Option<String>) -> Self {
+        Self {
+            backend: Backend::Cpu,
+            notice,
+            measured_rate: None,
         }
     }
 }
@@ -305,6 +345,11 @@ impl Selection {
 /// adapter, else the faster of a software adapter and the CPU measured on
 /// `job` (see [`calibrate`]), else the CPU. `adapter` keeps adapters whose
 /// name contains it.
+///
+/// `auto` falls back to the CPU, with a notice naming the cause, only where
+/// [`falls_back`] says so (no adapter, a missing limit or feature, a device
+/// lost or stalled, …); a validation error or a map grid the texture cannot
+/// hold is refused with the message, as under `gpu`, which never falls back.
 pub fn select(
     choice: BackendChoice,
     adapter: Option<&str>,
@@ -317,77 +362,94 @@ pub fn select(
         crate::gpu::context::search_backends()?;
     }
     match choice {
-        BackendChoice::Cpu => Ok(Selection {
-            backend: Backend::Cpu,
-            notice: None,
-            measured_rate: None,
-        }),
+        BackendChoice::Cpu => Ok(Selection::cpu(None)),
         BackendChoice::Gpu => Ok(Selection {
-            backend: Backend::Gpu(Box::new(GpuContext::new(adapter, params)?)),
+            backend: Backend::Gpu(
+                Box::new(GpuContext::new(adapter, params)?),
+                OnGpuFailure::Fail,
+            ),
             notice: None,
             measured_rate: None,
         }),
-        BackendChoice::Auto => {
-            let ctx = match GpuContext::new(adapter, params) {
-                Ok(c) => c,
-                Err(e) => {
-                    return Ok(Selection {
-                        backend: Backend::Cpu,
-                        notice: Some(format!("auto: no usable GPU adapter ({e}); the CPU runs")),
-                        measured_rate: None,
-                    })
-                }
-            };
-            if !ctx.adapter.is_software() {
-                return Ok(Selection {
-                    notice: Some(format!("auto: hardware adapter {}", ctx.adapter.name)),
-                    backend: Backend::Gpu(Box::new(ctx)),
-                    measured_rate: None,
-                });
-            }
-            let lanes: Vec<usize> = (0..job.n_lanes()).collect();
-            let est = job.estimated_lane_steps(&lanes);
-            if est < AUTO_SOFTWARE_MIN_LANE_STEPS {
-                return Ok(Selection {
-                    backend: Backend::Cpu,
-                    notice: Some(format!(
-                        "auto: only a software adapter ({}) and a small job ({est:.1e} lane-steps \
-                         < {AUTO_SOFTWARE_MIN_LANE_STEPS:.0e}); the CPU runs",
-                        ctx.adapter.name
-                    )),
-                    measured_rate: None,
-                });
-            }
-            let c = calibrate(&ctx, job)?;
-            let notice = Some(format!(
-                "auto: only a software adapter; calibration on {} lanes × {} steps: {} {:.2e} \
-                 lane-steps/s, CPU {:.2e} → {}",
-                c.lanes,
-                CALIBRATION_STEPS,
-                ctx.adapter.name,
-                c.gpu_lane_steps_per_s,
-                c.cpu_lane_steps_per_s,
-                if c.gpu_faster() {
-                    "the software adapter runs"
-                } else {
-                    "the CPU runs"
-                }
-            ));
-            Ok(Selection {
-                measured_rate: Some(if c.gpu_faster() {
-                    c.gpu_lane_steps_per_s
-                } else {
-                    c.cpu_lane_steps_per_s
-                }),
-                backend: if c.gpu_faster() {
-                    Backend::Gpu(Box::new(ctx))
-                } else {
-                    Backend::Cpu
-                },
-                notice,
-            })
-        }
+        BackendChoice::Auto => select_auto(adapter, params, job),
     }
+}
+
+/// `auto`: a hardware adapter, else [`software_or_cpu`], else the CPU.
+fn select_auto(
+    adapter: Option<&str>,
+    params: &GpuParams,
+    job: &LaneBatch,
+) -> crate::Result<Selection> {
+    let ctx = match GpuContext::new(adapter, params) {
+        Ok(c) => c,
+        Err(crate::Error::Gpu(e)) if falls_back(&e) => {
+            return Ok(Selection::cpu(Some(format!(
+                "auto: no usable GPU adapter ({e}); the CPU runs"
+            ))))
+        }
+        Err(crate::Error::Gpu(e)) => return Err(auto_refuses(e)),
+        Err(e) => return Err(e),
+    };
+    if !ctx.adapter.is_software() {
+        return Ok(Selection {
+            notice: Some(format!("auto: hardware adapter {}", ctx.adapter.name)),
+            backend: Backend::Gpu(Box::new(ctx), OnGpuFailure::Cpu),
+            measured_rate: None,
+        });
+    }
+    software_or_cpu(ctx, job)
+}
+
+/// `auto` with only a software adapter: the CPU for a small job, else the
+/// faster of the two on the job's own lanes.
+fn software_or_cpu(ctx: GpuContext, job: &LaneBatch) -> crate::Result<Selection> {
+    let lanes: Vec<usize> = (0..job.n_lanes()).collect();
+    let est = job.estimated_lane_steps(&lanes);
+    if est < AUTO_SOFTWARE_MIN_LANE_STEPS {
+        return Ok(Selection::cpu(Some(format!(
+            "auto: only a software adapter ({}) and a small job ({est:.1e} lane-steps \
+             < {AUTO_SOFTWARE_MIN_LANE_STEPS:.0e}); the CPU runs",
+            ctx.adapter.name
+        ))));
+    }
+    let c = match calibrate(&ctx, job) {
+        Ok(c) => c,
+        Err(crate::Error::Gpu(e)) if falls_back(&e) => {
+            return Ok(Selection::cpu(Some(format!(
+                "auto: the software adapter failed its calibration ({e}); the CPU runs"
+            ))))
+        }
+        Err(crate::Error::Gpu(e)) => return Err(auto_refuses(e)),
+        Err(e) => return Err(e),
+    };
+    let notice = Some(format!(
+        "auto: only a software adapter; calibration on {} lanes × {} steps: {} {:.2e} \
+         lane-steps/s, CPU {:.2e} → {}",
+        c.lanes,
+        CALIBRATION_STEPS,
+        ctx.adapter.name,
+        c.gpu_lane_steps_per_s,
+        c.cpu_lane_steps_per_s,
+        if c.gpu_faster() {
+            "the software adapter runs"
+        } else {
+            "the CPU runs"
+        }
+    ));
+    Ok(Selection {
+        measured_rate: Some(if c.gpu_faster() {
+            c.gpu_lane_steps_per_s
+        } else {
+            c.cpu_lane_steps_per_s
+        }),
+        backend: if c.gpu_faster() {
+            Backend::Gpu(Box::new(ctx), OnGpuFailure::Cpu)
+        } else {
+            Backend::Cpu
+        },
+        notice,
+    })
 }
 
 /// Throughput of both backends on the same short workload.
