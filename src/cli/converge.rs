@@ -123,8 +123,9 @@ pub fn converge(a: ConvergeArgs) -> Result<()> {
 }
 
 /// The GPU context `--backend` asks for: none for `cpu`; for `both` none
-/// when no adapter can run the kernel (a notice), but a `WGPU_BACKEND` typo
-/// is an error, not a quiet CPU-only table.
+/// when no adapter can run the kernel for a cause `auto` falls back on (a
+/// notice), but a `WGPU_BACKEND` typo or a kernel that fails validation is
+/// an error, not a quiet CPU-only table.
 fn gpu_context(a: &ConvergeArgs, study: &Study) -> Result<Option<GpuContext>> {
     let gpu = &study.inputs.config.gpu;
     Ok(match a.backend {
@@ -134,11 +135,12 @@ fn gpu_context(a: &ConvergeArgs, study: &Study) -> Result<Option<GpuContext>> {
         ),
         ConvergeBackend::Both => match GpuContext::new(a.adapter.as_deref(), gpu) {
             Ok(c) => Some(c),
-            Err(e @ tractor_sweep::Error::Env { .. }) => return Err(e.into()),
-            Err(e) => {
+            // as `sweep --backend auto`: a bug or bad input is not a notice
+            Err(tractor_sweep::Error::Gpu(e)) if tractor_sweep::gpu::falls_back(&e) => {
                 eprintln!("notice: no usable GPU adapter ({e}); the CPU only");
                 None
             }
+            Err(e) => return Err(e.into()),
         },
     })
 }

@@ -175,14 +175,29 @@ mod tests {
         v.to_string()
     }
 
-    /// One of each cause, with the values its message must name.
-    fn each() -> Vec<(GpuError, Vec<&'static str>, bool)> {
-        use GpuError::*;
-        let validation = Validation {
+    type Case = (GpuError, Vec<&'static str>, bool);
+
+    fn validation() -> GpuError {
+        GpuError::Validation {
             adapter: s(A),
             doing: s("building the kernel"),
             text: s("Shader 'lane.wgsl' parsing error"),
-        };
+        }
+    }
+
+    /// One of each cause, with the values its message must name and whether
+    /// `auto` falls back on it.
+    fn each() -> Vec<Case> {
+        let mut all = adapter_causes();
+        all.extend(run_causes());
+        all.extend(limit_and_input_causes());
+        all
+    }
+
+    /// The causes of finding no adapter that can run the kernel.
+    fn adapter_causes() -> Vec<Case> {
+        use GpuError::*;
+        let validation = validation();
         let limit = MissingLimit {
             adapter: s(A),
             limit: s("max_storage_buffers_per_shader_stage"),
@@ -244,6 +259,14 @@ mod tests {
                 vec![A, "request_device", "limits exceeded"],
                 true,
             ),
+        ]
+    }
+
+    /// The causes of a device that fails while building or running.
+    fn run_causes() -> Vec<Case> {
+        use GpuError::*;
+        let validation = validation();
+        vec![
             (
                 DeviceLost {
                     adapter: s(A),
@@ -276,6 +299,14 @@ mod tests {
                 vec![A, "out of memory", "state_f"],
                 true,
             ),
+        ]
+    }
+
+    /// The causes of a run that the device's limits, its progress or the
+    /// job's inputs stop.
+    fn limit_and_input_causes() -> Vec<Case> {
+        use GpuError::*;
+        vec![
             (
                 BufferTooLarge {
                     adapter: s(A),

@@ -557,3 +557,22 @@ pub fn estimate_line(size: RunSize, sel: &Selection) -> String {
         estimate_text(steps, &sel.backend, sel.measured_rate)
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn auto_refusal_prints_the_cause_once_after_why() {
+        let cause = GpuError::MapGrid {
+            map: "psm inverter".into(),
+            reason: "grid differs".into(),
+        };
+        assert!(!falls_back(&cause));
+        let chain = format!("{:#}", anyhow::Error::new(auto_refuses(cause.clone())));
+        assert!(chain.starts_with("--backend auto: "), "{chain}");
+        assert!(chain.ends_with(&format!(": GPU: {cause}")), "{chain}");
+        assert_eq!(chain.matches("psm inverter map").count(), 1, "{chain}");
+        assert_eq!(chain.matches("GPU:").count(), 1, "{chain}");
+    }
+}
