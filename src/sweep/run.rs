@@ -300,7 +300,7 @@ fn run_gpu(
 fn auto_refuses(e: GpuError) -> crate::Error {
     crate::Error::During {
         doing: "--backend auto: the GPU failed for a reason a CPU run would hide (a bug or bad \
-                input), so the CPU does not take over; --backend cpu runs without the GPU"
+                input), so the CPU does not take over (--backend cpu runs without the GPU)"
             .into(),
         source: Box::new(crate::Error::Gpu(e)),
     }
