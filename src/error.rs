@@ -2,6 +2,10 @@
 
 use std::path::PathBuf;
 
+// Here rather than in `gpu`: `Error` holds it, and `gpu` imports this module,
+// so a `gpu` module would close an import circle (tests/modules.rs).
+pub mod gpu;
+
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A value in a data file that is missing, malformed or out of range.
@@ -34,7 +38,7 @@ pub enum Error {
     /// The GPU backend failed; the cause is shown once (no `#[source]`, so a
     /// cause-chain printer does not repeat it).
     #[error("GPU: {0}")]
-    Gpu(crate::gpu::GpuError),
+    Gpu(gpu::GpuError),
     /// A run larger than the documented size (lane-steps), refused before it starts.
     #[error("{what}: value '{value}': {reason}")]
     Size {

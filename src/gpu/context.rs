@@ -6,8 +6,7 @@
 //! `sweep::run::select` decides between a software adapter and the CPU.
 //! `WGPU_BACKEND` (e.g. `gl`, `vulkan`) narrows the backends searched.
 
-use super::error::GpuResult;
-use super::{GpuError, GpuParams};
+use super::{GpuError, GpuParams, GpuResult};
 use crate::error::{Error, Result};
 use std::sync::{Arc, Mutex};
 use wgpu::{Backend, DeviceType};

@@ -8,9 +8,9 @@
 //! read the same cycle and finish at about the same time.
 
 use super::context::GpuContext;
-use super::error::{GpuError, GpuResult};
 use super::layout::{self, GpuBatch, GpuCycle, GpuDrivetrain, GpuGlobals, GpuGrid, GpuHybrid};
 use super::state::{self, ReadBack};
+use super::{GpuError, GpuResult};
 use crate::batch::LaneBatch;
 use crate::error::Result;
 use crate::maps::{Library, MachineMaps, MachineType};

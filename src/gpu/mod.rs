@@ -7,20 +7,19 @@
 //!   its field table (tests/shaders.rs compares them with the WGSL structs).
 //! - `state`: the lane-state field table, the source of
 //!   `shaders/generated/state.wgsl` and of the read-back offsets.
-//! - `error`: [`GpuError`], one variant per cause, and [`falls_back`], the
-//!   policy of `--backend auto`.
+//! - [`GpuError`] (one variant per cause) and [`falls_back`] (the policy of
+//!   `--backend auto`) are defined in `crate::error::gpu` and re-exported here.
 //! - `dispatch`: lanes in batches, each batch in dispatches of a bounded number of
 //!   steps until a done-counter says every lane of the batch has finished.
 
 pub mod context;
 pub mod dispatch;
-pub mod error;
 pub mod layout;
 pub mod state;
 
+pub use crate::error::gpu::{falls_back, GpuError, GpuResult};
 pub use context::{AdapterSummary, BackendChoice, GpuContext};
 pub use dispatch::GpuFailure;
-pub use error::{falls_back, GpuError};
 
 use serde::{Deserialize, Serialize};
 
