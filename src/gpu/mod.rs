@@ -7,6 +7,8 @@
 //!   its field table (tests/shaders.rs compares them with the WGSL structs).
 //! - `state`: the lane-state field table, the source of
 //!   `shaders/generated/state.wgsl` and of the read-back offsets.
+//! - [`GpuError`] (one variant per cause) and [`falls_back`] (the policy of
+//!   `--backend auto`) are defined in `crate::error::gpu` and re-exported here.
 //! - `dispatch`: lanes in batches, each batch in dispatches of a bounded number of
 //!   steps until a done-counter says every lane of the batch has finished.
 
@@ -15,6 +17,7 @@ pub mod dispatch;
 pub mod layout;
 pub mod state;
 
+pub use crate::error::gpu::{falls_back, GpuError, GpuResult};
 pub use context::{AdapterSummary, BackendChoice, GpuContext};
 pub use dispatch::GpuFailure;
 
