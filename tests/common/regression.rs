@@ -6,7 +6,7 @@ use tractor_sweep::config::Config;
 use tractor_sweep::cycle::Demand;
 use tractor_sweep::maps::{Library, MachineType};
 use tractor_sweep::model::metrics::LaneMetrics;
-use tractor_sweep::params::G;
+use tractor_sweep::params::{TireModelKind, G};
 use tractor_sweep::space::{Candidate, Topology};
 use tractor_sweep::sweep::Inputs;
 
@@ -305,6 +305,112 @@ pub fn run_fixture(designs: Vec<(Candidate, f64)>, demands: &[Demand]) -> Vec<Fi
                 dt_s: dt,
                 values: metric_values(m),
             });
+        }
+    }
+    rows
+}
+
+/// The lane kinds beyond the battery-electric Brixius lanes of the first
+/// fixture: (label, candidate, tire model, slip control).
+pub fn kind_cases() -> Vec<(String, Candidate, TireModelKind, bool)> {
+    use TireModelKind::{Brixius, Lugre, MagicFormula};
+    let blank = parse_design("ai psm/psm 2 front 60 rear 85 central 0 step 1.6");
+    let ai = blank;
+    let cm = Candidate {
+        topology: Topology::CentralMotor,
+        machine_front: MachineType::Im,
+        machine_rear: MachineType::Im,
+        power_front_kw: 0.0,
+        power_rear_kw: 0.0,
+        power_central_kw: 140.0,
+        gear_step: 1.4,
+        ..blank
+    };
+    let wid = Candidate {
+        topology: Topology::FourWheelIndividual,
+        gears: 1,
+        power_front_kw: 0.0,
+        power_rear_kw: 0.0,
+        power_wheel_kw: 40.0,
+        gear_step: 1.0,
+        ..blank
+    };
+    let mut cases = Vec::new();
+    for (name, c) in [("ai", ai), ("cm", cm), ("4wid", wid)] {
+        for tire in [Brixius, MagicFormula, Lugre] {
+            for slip in [false, true] {
+                let skip = name == "cm" && tire == Lugre;
+                if !skip && !(tire == Brixius && !slip && name != "4wid") {
+                    cases.push((name.to_string(), c, tire, slip));
+                }
+            }
+        }
+    }
+    let mut space = Config::default().space;
+    space.topologies = vec![
+        Topology::SeriesAmt,
+        Topology::SeriesCvt,
+        Topology::PowerSplit1pg,
+        Topology::PowerSplit2pg,
+    ];
+    for c in tractor_sweep::space::enumerate_with(&space, &Config::default().hybrid) {
+        cases.push((c.topology.as_str().to_string(), c, Brixius, false));
+    }
+    cases
+}
+
+/// Every `LaneMetrics` figure of a lane, named: the first fixture's, the four
+/// wheels' slips, slip control and the hybrid sums.
+pub fn all_metric_values(m: &LaneMetrics) -> Vec<(String, f64)> {
+    let mut v: Vec<(String, f64)> = COLUMNS[3..]
+        .iter()
+        .map(|c| c.to_string())
+        .zip(metric_values(m))
+        .collect();
+    for (w, s) in ["fl", "fr", "rl", "rr"].iter().zip(m.mean_slip) {
+        v.push((format!("mean_slip_{w}"), s));
+    }
+    v.push(("slip_control_s".into(), m.slip_control_s));
+    v.push(("slip_control_kwh".into(), m.slip_control_kwh));
+    v.extend(m.hybrid.fields().iter().map(|(k, x)| (k.to_string(), *x)));
+    v
+}
+
+/// The kind cases over the fixture demands at 10 ms on the CPU: (key, figures).
+pub fn run_kind_cases() -> Vec<(String, Vec<(String, f64)>)> {
+    let lib = Library::embedded().expect("embedded maps");
+    let demands = fixture_demands();
+    let mut rows = Vec::new();
+    for (label, c, tire, slip) in kind_cases() {
+        let mut config = Config::default();
+        config.sim.dt_s = 0.01;
+        config.sim.tire.model = tire;
+        config.sim.tire.cycles.clear();
+        config.sim.slip_control.enabled = slip;
+        let inputs = Inputs {
+            config,
+            demands: demands.clone(),
+            lib: lib.clone(),
+            candidates: vec![c],
+            relaxed_limits: Vec::new(),
+        };
+        let prepared = inputs.prepare();
+        let cands = [c];
+        let job = inputs.job(&cands, &prepared);
+        let lanes: Vec<usize> = (0..job.n_lanes()).collect();
+        for (l, m) in job.run_cpu(&lanes, &|_| {}).iter().enumerate() {
+            let key = format!(
+                "{label} {} wheel {} engine {} generator {} pack {} | {} slip control {} | {}",
+                design_key(&c),
+                c.power_wheel_kw,
+                c.power_engine_kw,
+                c.power_generator_kw,
+                c.battery_kwh,
+                tire.as_str(),
+                if slip { "on" } else { "off" },
+                demands[job.lane(l).1].name
+            );
+            rows.push((key, all_metric_values(m)));
         }
     }
     rows
