@@ -339,8 +339,10 @@ pub fn kind_cases() -> Vec<(String, Candidate, TireModelKind, bool)> {
     for (name, c) in [("ai", ai), ("cm", cm), ("4wid", wid)] {
         for tire in [Brixius, MagicFormula, Lugre] {
             for slip in [false, true] {
-                let skip = name == "cm" && tire == Lugre;
-                if !skip && !(tire == Brixius && !slip && name != "4wid") {
+                // CM under LuGre adds no path; AI and CM on Brixius without
+                // slip control are the first fixture's.
+                let in_first = tire == Brixius && !slip && name != "4wid";
+                if !(in_first || name == "cm" && tire == Lugre) {
                     cases.push((name.to_string(), c, tire, slip));
                 }
             }
