@@ -594,6 +594,8 @@ fn hybrid_bus(h: HybridTrain, d: DemandAt, motor_mech_w: f32, motor_el_w: f32, g
     let p_load = motor_el_w + d.pto_w + h.aux_w - gen.y;
     let b = battery_current_for_power(h.pack, (*hs).soc.x, p_load);
     let short = p_load - b.power_w;
+    // 1e-5, not the CPU's 1e-6: the f32 solve is good to a few 1e-7 relative,
+    // and a false 'unserved' step counts as full throttle (feasibility).
     let unserved = short > 1e-5 * max(abs(p_load), 1.0);
     (*hs).soc = kahan_add((*hs).soc, -b.current_a * w / (3600.0 * h.pack.capacity_ah));
     var fuel = 0.0;

@@ -422,6 +422,9 @@ fn hybrid_bus(
     let p_load = p_motor_el + d.pto_w + aux_w - p_gen_el;
     let b = h.pack.current_for_power(hs.soc, p_load);
     let short = p_load - b.power_w;
+    // A relative margin for the pack's solve round-off only (f64: ~1e-12).
+    // The WGSL twin uses 1e-5: its f32 solve is good to a few 1e-7, and a
+    // false 'unserved' step would count as full throttle (feasibility).
     let unserved = short > 1e-6 * p_load.abs().max(1.0);
     hs.soc = h.pack.soc_step(hs.soc, b.current_a, w);
     let fuel = if engine_on {
