@@ -400,6 +400,8 @@ fn motor_torque_for_wheel(force_n: f32, radius_m: f32, ratio: f32, eta_mech: f32
 
 const HYBRID_SERIES_AMT: u32 = 0u;
 const HYBRID_SERIES_CVT: u32 = 1u;
+const HYBRID_POWER_SPLIT_1: u32 = 2u;
+const HYBRID_POWER_SPLIT_2: u32 = 3u;
 const RPM: f32 = 30.0 / PI;
 
 struct HybridTrain {      // GpuHybrid (HybridTrain), 208 bytes
@@ -457,7 +459,7 @@ struct HybridLaneState {
 }
 
 fn is_split(h: HybridTrain) -> bool {
-    return h.kind >= 2u;
+    return h.kind == HYBRID_POWER_SPLIT_1 || h.kind == HYBRID_POWER_SPLIT_2;
 }
 
 // engine_stage: the supervisor's mode and power, the engine's point (in a

@@ -211,3 +211,113 @@ fn test_function_ids_agree() {
         "every TF_ constant has a TestFn"
     );
 }
+
+/// Every `const` of the production kernel (`LANE_WGSL`), as text: (name, value).
+fn wgsl_consts(src: &str) -> Vec<(String, String)> {
+    src.lines()
+        .filter_map(|l| l.strip_prefix("const "))
+        .map(|l| {
+            let (name, rest) = l.split_once(':').unwrap();
+            let v = rest.split_once('=').unwrap().1.trim().trim_end_matches(';');
+            (name.trim().to_string(), v.trim_end_matches('u').to_string())
+        })
+        .collect()
+}
+
+/// The census of the kernel's constants: each is a mirror of a Rust value
+/// (checked here, as f32 where the kernel computes in f32) or is the kernel's
+/// own, with the reason. A new WGSL constant fails until it is listed.
+#[test]
+fn every_kernel_constant_is_mirrored_or_reasoned() {
+    use tractor_sweep::gpu::layout::*;
+    use tractor_sweep::model::drivetrain::{
+        ETA_FLOOR, ETA_GENERATING_FLOOR, MAX_GROUPS, MAX_UNITS,
+    };
+    use tractor_sweep::model::hybrid::lane::HybridKind;
+    use tractor_sweep::model::hybrid::supervisor::Mode;
+    use tractor_sweep::model::tire::{TireCurve, ILLINOIS_STEPS, LUGRE_PEAK_POINTS};
+    let mirrored: Vec<(&str, f64)> = vec![
+        ("ETA_FLOOR", ETA_FLOOR),
+        ("ETA_GENERATING_FLOOR", ETA_GENERATING_FLOOR),
+        ("PI", std::f64::consts::PI),
+        ("MAX_UNITS", MAX_UNITS as f64),
+        ("MAX_GROUPS", MAX_GROUPS as f64),
+        (
+            "GEARBOX_CONSTANT",
+            tractor_sweep::model::drivetrain::GearboxMap::Constant as u32 as f64,
+        ),
+        ("GROUP_MIXED", f64::from(GROUP_MIXED)),
+        ("LAYERS_PER_MACHINE", f64::from(LAYERS_PER_MACHINE)),
+        ("LAYER_MAPS", f64::from(LAYER_MAPS)),
+        ("LAYER_ENVELOPE", f64::from(LAYER_ENVELOPE)),
+        ("CHANNEL_MOTOR", f64::from(CHANNEL_MOTOR)),
+        ("CHANNEL_INVERTER", f64::from(CHANNEL_INVERTER)),
+        ("CHANNEL_GEARBOX", f64::from(CHANNEL_GEARBOX)),
+        ("ENGINE_MAP", f64::from(ENGINE_MAP)),
+        ("TIRE_BRIXIUS", f64::from(TireCurve::ID_BRIXIUS)),
+        ("TIRE_MAGIC_FORMULA", f64::from(TireCurve::ID_MAGIC_FORMULA)),
+        ("TIRE_LUGRE", f64::from(TireCurve::ID_LUGRE)),
+        ("ILLINOIS_STEPS", ILLINOIS_STEPS as f64),
+        ("LUGRE_PEAK_POINTS", LUGRE_PEAK_POINTS as f64),
+        (
+            "RATIO_SLIP_STEP",
+            tractor_sweep::model::lane::step::RATIO_SLIP_STEP,
+        ),
+        (
+            "CVT_STEPS",
+            tractor_sweep::model::hybrid::transmission::CVT_STEPS as f64,
+        ),
+        ("MODE_BATTERY", f64::from(Mode::Battery as u8)),
+        ("MODE_HYBRID", f64::from(Mode::Hybrid as u8)),
+        ("MODE_MAX", f64::from(Mode::Max as u8)),
+        ("HYBRID_SERIES_AMT", HybridKind::SeriesAmt as u32 as f64),
+        ("HYBRID_SERIES_CVT", HybridKind::SeriesCvt as u32 as f64),
+        (
+            "HYBRID_POWER_SPLIT_1",
+            HybridKind::PowerSplit1 as u32 as f64,
+        ),
+        (
+            "HYBRID_POWER_SPLIT_2",
+            HybridKind::PowerSplit2 as u32 as f64,
+        ),
+        (
+            "STATE_F32_COUNT",
+            f64::from(tractor_sweep::gpu::state::f32_count()),
+        ),
+        (
+            "STATE_U32_COUNT",
+            f64::from(tractor_sweep::gpu::state::u32_count()),
+        ),
+    ];
+    let own: [(&str, &str); 3] = [
+        (
+            "ENVELOPE_TOLERANCE",
+            "f32's margin for 'above the envelope' (the f64 twin uses 1e-9)",
+        ),
+        (
+            "NO_RELEASE",
+            "a sentinel: no release point this step (f32 near-max)",
+        ),
+        ("RPM", "30/π, derived from PI in the kernel"),
+    ];
+    let consts = wgsl_consts(LANE_WGSL);
+    let mut unlisted = Vec::new();
+    for (name, text) in &consts {
+        if let Some((_, rust)) = mirrored.iter().find(|(n, _)| n == name) {
+            let v: f64 = text.parse().unwrap_or_else(|_| panic!("{name} = {text}"));
+            assert_eq!(v as f32, *rust as f32, "{name}: WGSL {text}, Rust {rust}");
+        } else if !own.iter().any(|(n, _)| n == name) {
+            unlisted.push(name.as_str());
+        }
+    }
+    assert!(
+        unlisted.is_empty(),
+        "WGSL constants neither mirrored nor reasoned: {unlisted:?}"
+    );
+    for name in mirrored.iter().map(|m| m.0).chain(own.iter().map(|o| o.0)) {
+        assert!(
+            consts.iter().any(|(n, _)| n == name),
+            "{name} is listed but not in the kernel"
+        );
+    }
+}

@@ -160,11 +160,16 @@ impl TireCurve {
         }
     }
     /// 0 Brixius, 1 Magic Formula, 2 LuGre (the GPU's `Cycle.tire_model`).
+    /// The kernel's tire ids (`TIRE_*` in lane.wgsl; tests/shaders.rs).
+    pub const ID_BRIXIUS: u32 = 0;
+    pub const ID_MAGIC_FORMULA: u32 = 1;
+    pub const ID_LUGRE: u32 = 2;
+
     pub fn id(&self) -> u32 {
         match self {
-            TireCurve::Brixius => 0,
-            TireCurve::MagicFormula { .. } => 1,
-            TireCurve::LuGre(_) => 2,
+            TireCurve::Brixius => Self::ID_BRIXIUS,
+            TireCurve::MagicFormula { .. } => Self::ID_MAGIC_FORMULA,
+            TireCurve::LuGre(_) => Self::ID_LUGRE,
         }
     }
 }

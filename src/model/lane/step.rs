@@ -676,7 +676,7 @@ pub fn brixius_slip_per_n(y: f64, weighted_n: f64, shape_limit: f64, c: &SoilCoe
 }
 
 /// Slip step of [`curve_slope`].
-const RATIO_SLIP_STEP: f64 = 1e-3;
+pub const RATIO_SLIP_STEP: f64 = 1e-3;
 
 /// dy/ds of a ratio curve (LuGre) at |s|, a forward difference.
 #[inline(always)]
