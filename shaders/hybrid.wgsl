@@ -98,11 +98,6 @@ fn battery_current_for_power(b: ShepherdPack, soc: f32, power_w: f32) -> Battery
     return BatteryPoint(i, e, e - r * i, p, r * i * i, p != power_w);
 }
 
-// ShepherdPack::soc_step: SOC − i·dt/(3600·Q_pack).
-fn soc_step(b: ShepherdPack, soc: f32, current_a: f32, dt_s: f32) -> f32 {
-    return soc - current_a * dt_s / (3600.0 * b.capacity_ah);
-}
-
 // ---- engine.rs --------------------------------------------------------------
 
 // torque_step: T + (T_cmd − T)·(1 − e^(−dt/τ)).
@@ -247,10 +242,6 @@ fn stage_input_torque(torque_out_nm: f32, ratio: f32, eta: f32) -> f32 {
         return torque_out_nm / (ratio * eta);
     }
     return torque_out_nm * eta / ratio;
-}
-
-fn couple(torque_1_nm: f32, ratio_1: f32, torque_2_nm: f32, ratio_2: f32, eta: f32) -> f32 {
-    return stage_output_torque(torque_1_nm, ratio_1, eta) + stage_output_torque(torque_2_nm, ratio_2, eta);
 }
 
 // Amt::gear (0-based), with hysteresis between the two thresholds.

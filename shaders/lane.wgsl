@@ -237,14 +237,6 @@ struct Cell {
     b: f32,
 }
 
-// Grid::cell of machine m's grid.
-fn cell(m: u32, speed_rpm: f32, torque_nm: f32) -> Cell {
-    let g = globals.grids[m];
-    let s = grid_cell(speed_rpm, g.speed_step_rpm, g.n_speed);
-    let t = grid_cell(torque_nm, g.torque_step_nm, g.n_torque);
-    return Cell(s.i, t.i, s.w, t.w);
-}
-
 fn texel(layer: u32, i: u32, j: u32) -> vec4<f32> {
     return textureLoad(maps, vec2<i32>(i32(i), i32(j)), i32(layer), 0);
 }
@@ -286,15 +278,6 @@ fn multipass_cone_index(ci_pa: f32, bn_front: f32, c: Soil) -> f32 {
 
 fn traction_amplitude(bn: f32, c: Soil) -> f32 {
     return c.gt_a * (1.0 - exp(-c.gt_b * bn));
-}
-
-fn gross_traction_ratio(bn: f32, slip: f32, c: Soil) -> f32 {
-    let a = traction_amplitude(bn, c);
-    return a * signum(slip) * (1.0 - exp(-c.gt_c * abs(slip))) + c.gt_d;
-}
-
-fn slip_for_traction(bn: f32, gt: f32, c: Soil) -> f32 {
-    return slip_for_traction_amplitude(traction_amplitude(bn, c), gt, c);
 }
 
 fn slip_for_traction_amplitude(amplitude: f32, gt: f32, c: Soil) -> f32 {
@@ -465,11 +448,6 @@ fn wheel_speed_for_slip(slip: f32, v: f32, v_min: f32) -> f32 {
 
 // ---- src/model/vehicle.rs --------------------------------------------------
 
-// (front, rear) vertical load per tire.
-fn tire_loads(t: Tractor, slope_rad: f32, draft_n: f32, air_n: f32, accel_mps2: f32) -> vec2<f32> {
-    return tire_loads_sin_cos(t, sin(slope_rad), cos(slope_rad), draft_n, air_n, accel_mps2);
-}
-
 fn tire_loads_sin_cos(
     t: Tractor,
     s: f32,
@@ -534,11 +512,6 @@ fn at_speed(m: u32, speed_rpm: f32) -> SpeedPoint {
     return SpeedPoint(c.i, c.w, (1.0 - c.w) * lo + c.w * hi, (hi - lo) / g.speed_step_rpm);
 }
 
-// DriveUnit::torque_max: k·T_max,ref(|n|).
-fn torque_max(u: Unit, speed_rpm: f32) -> f32 {
-    return u.k * at_speed(u.machine, speed_rpm).torque_max_ref_nm;
-}
-
 // ChainEta: the electric (inverter·motor) and mechanical (gearbox·fixed) parts.
 struct ChainEta {
     electric: f32,
@@ -548,11 +521,6 @@ struct ChainEta {
 struct EtaClamp {
     eta: ChainEta,
     clamped: bool,
-}
-
-// DriveUnit::chain_efficiency: η_chain(T, n) with |T| clamped to the envelope.
-fn chain_efficiency(u: Unit, speed_rpm: f32, torque_nm: f32) -> EtaClamp {
-    return chain_efficiency_at(u, at_speed(u.machine, speed_rpm), torque_nm);
 }
 
 // DriveUnit::chain_efficiency_at a known speed cell.

@@ -540,3 +540,49 @@ fn test_main(@builtin(global_invocation_id) gid: vec3<u32>) {
         test_out[i * 8u + k] = o[k];
     }
 }
+
+// ---- kernel functions only the per-function tests call ----------------------
+// The lane runs fused or cheaper forms of these (e.g. tire_loads_sin_cos,
+// the Kahan SOC update); each is kept to test its Rust twin against, outside
+// the production kernel (tests/shaders.rs: every kernel function is reachable).
+
+// Grid::cell of machine m's grid.
+fn cell(m: u32, speed_rpm: f32, torque_nm: f32) -> Cell {
+    let g = globals.grids[m];
+    let s = grid_cell(speed_rpm, g.speed_step_rpm, g.n_speed);
+    let t = grid_cell(torque_nm, g.torque_step_nm, g.n_torque);
+    return Cell(s.i, t.i, s.w, t.w);
+}
+
+// DriveUnit::chain_efficiency: η_chain(T, n) with |T| clamped to the envelope.
+fn chain_efficiency(u: Unit, speed_rpm: f32, torque_nm: f32) -> EtaClamp {
+    return chain_efficiency_at(u, at_speed(u.machine, speed_rpm), torque_nm);
+}
+
+fn gross_traction_ratio(bn: f32, slip: f32, c: Soil) -> f32 {
+    let a = traction_amplitude(bn, c);
+    return a * signum(slip) * (1.0 - exp(-c.gt_c * abs(slip))) + c.gt_d;
+}
+
+fn slip_for_traction(bn: f32, gt: f32, c: Soil) -> f32 {
+    return slip_for_traction_amplitude(traction_amplitude(bn, c), gt, c);
+}
+
+// (front, rear) vertical load per tire.
+fn tire_loads(t: Tractor, slope_rad: f32, draft_n: f32, air_n: f32, accel_mps2: f32) -> vec2<f32> {
+    return tire_loads_sin_cos(t, sin(slope_rad), cos(slope_rad), draft_n, air_n, accel_mps2);
+}
+
+// DriveUnit::torque_max: k·T_max,ref(|n|).
+fn torque_max(u: Unit, speed_rpm: f32) -> f32 {
+    return u.k * at_speed(u.machine, speed_rpm).torque_max_ref_nm;
+}
+
+fn couple(torque_1_nm: f32, ratio_1: f32, torque_2_nm: f32, ratio_2: f32, eta: f32) -> f32 {
+    return stage_output_torque(torque_1_nm, ratio_1, eta) + stage_output_torque(torque_2_nm, ratio_2, eta);
+}
+
+// ShepherdPack::soc_step: SOC − i·dt/(3600·Q_pack).
+fn soc_step(b: ShepherdPack, soc: f32, current_a: f32, dt_s: f32) -> f32 {
+    return soc - current_a * dt_s / (3600.0 * b.capacity_ah);
+}

@@ -321,3 +321,73 @@ fn every_kernel_constant_is_mirrored_or_reasoned() {
         );
     }
 }
+
+/// The functions a WGSL source defines, each with the names it calls
+/// (comments stripped; a call is a defined name followed by `(`).
+fn wgsl_call_graph(src: &str) -> std::collections::BTreeMap<String, Vec<String>> {
+    let code: String = src
+        .lines()
+        .map(|l| l.split("//").next().unwrap())
+        .collect::<Vec<_>>()
+        .join("\n");
+    let starts: Vec<(usize, String)> = code
+        .match_indices("fn ")
+        .filter(|(i, _)| *i == 0 || !code.as_bytes()[i - 1].is_ascii_alphanumeric())
+        .filter_map(|(i, _)| {
+            let name: String = code[i + 3..]
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .collect();
+            (!name.is_empty()).then_some((i, name))
+        })
+        .collect();
+    let names: std::collections::BTreeSet<&str> = starts.iter().map(|(_, n)| n.as_str()).collect();
+    let mut graph = std::collections::BTreeMap::new();
+    for (k, (start, name)) in starts.iter().enumerate() {
+        let end = starts.get(k + 1).map_or(code.len(), |s| s.0);
+        let body = &code[start + 3 + name.len()..end];
+        let mut calls = Vec::new();
+        let mut word = String::new();
+        for c in body.chars() {
+            if c.is_alphanumeric() || c == '_' {
+                word.push(c);
+                continue;
+            }
+            if c == '(' && names.contains(word.as_str()) && word != *name {
+                calls.push(word.clone());
+            }
+            word.clear();
+        }
+        graph.insert(name.clone(), calls);
+    }
+    graph
+}
+
+/// Test-only WGSL is not in the production kernel: every function of
+/// `LANE_WGSL` is reached from an entry point; the functions only the
+/// per-function tests call live in shaders/test_functions.wgsl.
+#[test]
+fn every_kernel_function_is_reached_from_an_entry_point() {
+    let g = wgsl_call_graph(LANE_WGSL);
+    let entries = ["lane_init", "lane_main", "hybrid_init", "hybrid_main"];
+    let mut seen = std::collections::BTreeSet::new();
+    let mut stack: Vec<&str> = entries.to_vec();
+    while let Some(f) = stack.pop() {
+        if seen.insert(f) {
+            stack.extend(g[f].iter().map(String::as_str));
+        }
+    }
+    let unused: Vec<&str> = g
+        .keys()
+        .map(String::as_str)
+        .filter(|f| !seen.contains(f))
+        .collect();
+    assert!(
+        unused.is_empty(),
+        "kernel functions no entry point calls: {unused:?}"
+    );
+    // The reader sees calls: the test-only functions call kernel ones.
+    let t = wgsl_call_graph(&format!("{LANE_WGSL}\n{TEST_FUNCTIONS_WGSL}"));
+    assert!(t["tire_loads"].contains(&"tire_loads_sin_cos".to_string()));
+    assert!(g["lane_main"].len() > 3, "{:?}", g["lane_main"]);
+}
