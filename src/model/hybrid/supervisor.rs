@@ -1,6 +1,7 @@
 //! Rule-based supervisor of the hybrid paper (docs/model.md §9): battery, hybrid and
 //! max modes from the SOC, the bus power demand and the last step's mode, and
-//! the engine's operating point for the power decided.
+//! the generator's planned power; the lane's engine stage (`lane::engine_stage`)
+//! finds the engine's operating point for it.
 //!
 //! All powers are at the DC bus (W, battery discharge > 0); the engine–generator
 //! gives the bus η_g·P_e for an engine power P_e (η_g = `generator_efficiency`,
@@ -28,9 +29,7 @@
 //!
 //! The engine then runs at `best_operating_point(P_g/η_g)`.
 
-use super::engine::{best_operating_point, EngineSize, OperatingPoint};
 use super::params::SupervisorParams;
-use crate::maps::engine::EngineMap;
 
 /// Supervisor mode, stored per lane as a u32.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -53,17 +52,6 @@ pub struct Supervisor {
     pub eta_gen: f64,
     /// Most bus power of the engine–generator: min(P_gen, η_g·P_e,max).
     pub p_gen_max_w: f64,
-}
-
-/// What the supervisor decided for one step.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Decision {
-    pub mode: Mode,
-    pub engine: OperatingPoint,
-    /// Planned generator power at the bus.
-    pub generator_w: f64,
-    /// Planned battery power P_d − P_g (the battery's limits apply after).
-    pub battery_w: f64,
 }
 
 impl Supervisor {
@@ -112,31 +100,13 @@ impl Supervisor {
             Mode::Max => self.p_gen_max_w.min(demand_w),
         }
     }
-
-    /// One step: mode, engine point and the planned split.
-    pub fn decide(
-        &self,
-        map: &EngineMap,
-        size: &EngineSize,
-        soc: f64,
-        demand_w: f64,
-        last: Mode,
-    ) -> Decision {
-        let mode = self.mode(soc, demand_w, last);
-        let generator_w = self.generator_power(mode, soc, demand_w);
-        Decision {
-            mode,
-            engine: best_operating_point(map, size, generator_w / self.eta_gen),
-            generator_w,
-            battery_w: demand_w - generator_w,
-        }
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::maps::engine::project_engine_map;
+    use crate::model::hybrid::engine::{best_operating_point, EngineSize};
 
     fn sup() -> Supervisor {
         // defaults: P_d,min 30 kW, P_d,opt 110 kW, SOC 0.4–0.8, P_b,max 80 kW, η_g 0.93;
@@ -213,20 +183,24 @@ mod tests {
         assert!((eta - 0.93).abs() < 0.01, "{eta}");
     }
 
+    /// What the lane's engine stage asks of the supervisor (`mode`, then
+    /// `generator_power`): the engine's shaft power, the battery the rest.
     #[test]
-    fn decision_runs_the_engine_at_its_best_point_for_the_power() {
+    fn the_lanes_supervisor_plans_the_engine_power_and_the_battery_rest() {
         let s = sup();
         let m = project_engine_map();
         let size = EngineSize::new(&m, 157.0);
-        let d = s.decide(&m, &size, 0.6, 60e3, Mode::Hybrid);
-        assert_eq!(d.mode, Mode::Hybrid);
+        let mode = s.mode(0.6, 60e3, Mode::Hybrid);
+        assert_eq!(mode, Mode::Hybrid);
         // engine 110 kW shaft, planned battery 60 − 102.3 = −42.3 kW (charging)
-        assert!((d.engine.power_w - 110e3).abs() < 1e-6);
-        assert!((d.battery_w + 42.3e3).abs() < 1e-6);
-        assert_eq!(d.engine, best_operating_point(&m, &size, 110e3));
-        assert!(d.engine.speed_rpm >= 800.0 && d.engine.speed_rpm <= 2300.0);
-        let off = s.decide(&m, &size, 0.6, 20e3, Mode::Battery);
-        assert_eq!((off.mode, off.engine), (Mode::Battery, OperatingPoint::OFF));
-        assert_eq!(off.battery_w, 20e3);
+        let generator_w = s.generator_power(mode, 0.6, 60e3);
+        assert!((generator_w / s.eta_gen - 110e3).abs() < 1e-6);
+        assert!((60e3 - generator_w + 42.3e3).abs() < 1e-6);
+        let op = best_operating_point(&m, &size, generator_w / s.eta_gen);
+        assert!((op.power_w - 110e3).abs() < 1e-6);
+        assert!(op.speed_rpm >= 800.0 && op.speed_rpm <= 2300.0);
+        let off = s.mode(0.6, 20e3, Mode::Battery);
+        assert_eq!(off, Mode::Battery);
+        assert_eq!(s.generator_power(off, 0.6, 20e3), 0.0);
     }
 }
