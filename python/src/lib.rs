@@ -12,12 +12,14 @@ use serde::Deserialize;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use tractor_sweep::gpu::BackendChoice;
 use tractor_sweep::maps::MachineType;
 use tractor_sweep::params::TireModelKind;
 use tractor_sweep::report::{self, trace, Cell, Table};
 use tractor_sweep::space::{Candidate, Topology};
 use tractor_sweep::study::{Progress, Study};
+use tractor_sweep::sweep::run::Backend;
 use tractor_sweep::sweep::Sources;
 
 pyo3::create_exception!(
@@ -88,6 +90,33 @@ impl Inputs {
 #[pyclass(name = "Study", module = "tractor_sweep._native", frozen)]
 struct PyStudy {
     study: Study,
+    /// The backend each (choice, adapter) gave on its first `evaluate`, kept
+    /// for the next batches (an optimiser's loop probes adapters once).
+    backends: Mutex<Vec<(BackendKey, Arc<Backend>)>>,
+}
+
+type BackendKey = (BackendChoice, Option<String>);
+
+impl PyStudy {
+    fn backend_for(
+        &self,
+        choice: BackendChoice,
+        adapter: Option<String>,
+        candidates: &[Candidate],
+        progress: &dyn Progress,
+    ) -> tractor_sweep::Result<Arc<Backend>> {
+        let mut kept = self.backends.lock().unwrap_or_else(|p| p.into_inner());
+        let key = (choice, adapter);
+        if let Some((_, b)) = kept.iter().find(|(k, _)| *k == key) {
+            return Ok(b.clone());
+        }
+        let b = Arc::new(
+            self.study
+                .backend(choice, key.1.as_deref(), candidates, progress)?,
+        );
+        kept.push((key, b.clone()));
+        Ok(b)
+    }
 }
 
 #[pymethods]
@@ -96,6 +125,7 @@ impl PyStudy {
     fn new(py: Python<'_>, inputs: Inputs) -> PyResult<Self> {
         Ok(PyStudy {
             study: inputs.study(py)?,
+            backends: Mutex::new(Vec::new()),
         })
     }
     /// The cycles' names, in the order of the per-cycle columns.
@@ -395,10 +425,14 @@ fn evaluate<'py>(
         .enumerate()
         .map(|(i, d)| design(i, d))
         .collect::<PyResult<Vec<_>>>()?;
+    let py_study = study;
     let study = &study.study;
     let bar = Bar::new(progress);
     let table = py
-        .detach(|| study.evaluate_table(&cands, choice, adapter.as_deref(), &bar))
+        .detach(|| {
+            let backend = py_study.backend_for(choice, adapter, &cands, &bar)?;
+            study.evaluate_table(&cands, &backend, &bar)
+        })
         .map_err(refused)?;
     let mut header = vec!["design".to_string()];
     header.extend(table.header());
@@ -482,6 +516,10 @@ fn cell_value<'py>(py: Python<'py>, c: &Cell) -> PyResult<Bound<'py, PyAny>> {
 
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // As the CLI does: Mesa's adapters complain on every probe without it.
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir());
+    }
     m.add("TractorSweepError", m.py().get_type::<TractorSweepError>())?;
     m.add("VERSION", env!("CARGO_PKG_VERSION"))?;
     m.add("DESIGN_VARIABLES", design_names())?;

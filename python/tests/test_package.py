@@ -160,3 +160,18 @@ def test_the_gpu_backend_agrees_with_the_cpu_reference(study):
     for name in ("mix_energy_kwh_per_h", "tillage_energy_kwh", "transport_energy_kwh"):
         for x, y in zip(g.column(name).to_pylist(), c.column(name).to_pylist()):
             assert abs(x - y) <= 5e-3 * abs(y) + 1e-6, (name, x, y)  # check's per-lane tolerance
+
+
+def test_a_study_keeps_the_backend_auto_chose(small, capfd):
+    s = ts.Study(small)
+    designs = s.space().take([2, 30])
+    a = s.evaluate(designs, backend="auto", progress=True)
+    first = capfd.readouterr().err
+    b = s.evaluate(designs, backend="auto", progress=True)
+    second = capfd.readouterr().err
+    assert a.equals(b)
+    chose = [l for l in first.splitlines() if l.startswith("auto:")]
+    if gpu_required():  # CI has lavapipe: auto says what it chose
+        assert chose, first
+    if chose:
+        assert not [l for l in second.splitlines() if l.startswith("auto:")], second

@@ -104,7 +104,9 @@ class Study:
         ``design`` (the batch row) first; ``candidate_id`` is the design-space
         id where a design is one of the config's candidates, else null.
         Pareto rank and crowding are among the batch. A refused design is
-        named by its row ("candidate 3: …")."""
+        named by its row ("candidate 3: …"). The backend ``auto`` (or
+        ``adapter``) picks on a Study's first evaluate is kept for its next
+        ones, so a loop probes the adapters once."""
         rows = _records(designs)
         return _out(_native.evaluate(self._s, rows, backend, adapter, bool(progress)), to)
 

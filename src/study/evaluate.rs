@@ -173,22 +173,19 @@ impl Study {
 }
 
 impl Study {
-    /// `candidates` (in any order, ids their own) evaluated on `choice` as
+    /// `candidates` (in any order, ids their own) evaluated on `backend` as
     /// the rows of a result table: feasibility, the mix, and Pareto rank and
     /// crowding among themselves on the config's objectives (rows by id).
+    /// A caller that evaluates batch after batch keeps the backend
+    /// ([`Study::backend`]) rather than choosing it again each time.
     pub fn evaluate_table(
         &self,
         candidates: &[Candidate],
-        choice: BackendChoice,
-        adapter: Option<&str>,
+        backend: &Backend,
         progress: &dyn Progress,
     ) -> Result<Table> {
-        for c in candidates {
-            c.validate()?;
-        }
-        let backend = self.backend(choice, adapter, candidates, progress)?;
         progress.start(candidates.len() * self.prepared.cycles.len(), 0, 0.0);
-        let evals = self.evaluate(candidates, &backend, progress)?;
+        let evals = self.evaluate(candidates, backend, progress)?;
         progress.finish();
         let results = evals
             .into_iter()
