@@ -450,15 +450,7 @@ fn fill_engine_eta(
 }
 
 fn parse_engine_meta(text: &str, path: &Path) -> Result<EngineMeta> {
-    toml::from_str::<EngineMeta>(text).map_err(|e| {
-        let t = crate::tomlerr::TomlError::new(text, &e);
-        let snippet = e
-            .span()
-            .and_then(|s| text.get(s.start..s.end))
-            .unwrap_or_default()
-            .to_string();
-        Error::input(path, t.line, "toml", snippet, t.message)
-    })
+    super::format::parse_map_toml(text, path)
 }
 
 fn check_engine_meta(m: &EngineMeta, grid: &Grid, path: &Path) -> Result<()> {

@@ -178,7 +178,13 @@ fn fill_eta(
 }
 
 fn parse_meta(text: &str, path: &Path) -> Result<MapMeta> {
-    toml::from_str::<MapMeta>(text).map_err(|e| {
+    parse_map_toml(text, path)
+}
+
+/// A map's TOML metadata (machine or engine); a parse error names the line,
+/// the offending text and the parser's message.
+pub(crate) fn parse_map_toml<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Result<T> {
+    toml::from_str::<T>(text).map_err(|e| {
         let t = crate::tomlerr::TomlError::new(text, &e);
         let snippet = e
             .span()
