@@ -364,13 +364,29 @@ fn text(row: usize, d: &Bound<'_, PyDict>, key: &str) -> PyResult<Option<String>
     }
 }
 
-/// A design from a dict of design variables (row `row` of the batch: its id).
+/// The columns of the study's result tables (and `design`): a row of a sweep
+/// or an evaluation passes as a design, its results ignored.
+fn result_columns(study: &Study) -> std::collections::BTreeSet<String> {
+    let mut c: std::collections::BTreeSet<String> =
+        report::header_for(&study.inputs.cycle_infos(), true, true)
+            .into_iter()
+            .collect();
+    c.insert("design".into());
+    c
+}
+
+/// A design from a dict of design variables (row `row` of the batch: its id);
+/// other columns of a result table are ignored, any other key refused.
 /// Missing powers are 0, a missing gear step 1, gears 1, the rear machine the
 /// front's.
-fn design(row: usize, d: &Bound<'_, PyDict>) -> PyResult<Candidate> {
+fn design(
+    row: usize,
+    d: &Bound<'_, PyDict>,
+    results: &std::collections::BTreeSet<String>,
+) -> PyResult<Candidate> {
     for k in d.keys() {
         let k: String = k.extract()?;
-        if k != "candidate_id" && !design_names().contains(&k.as_str()) {
+        if !design_names().contains(&k.as_str()) && !results.contains(&k) {
             return Err(fail(format!(
                 "designs: column '{k}': not a design variable (they are {})",
                 design_names().join(", ")
@@ -420,13 +436,14 @@ fn evaluate<'py>(
     progress: bool,
 ) -> PyResult<Bound<'py, PyList>> {
     let choice = backend(backend_name)?;
+    let py_study = study;
+    let study = &study.study;
+    let results = result_columns(study);
     let cands = designs
         .iter()
         .enumerate()
-        .map(|(i, d)| design(i, d))
+        .map(|(i, d)| design(i, d, &results))
         .collect::<PyResult<Vec<_>>>()?;
-    let py_study = study;
-    let study = &study.study;
     let bar = Bar::new(progress);
     let table = py
         .detach(|| {
@@ -470,9 +487,9 @@ fn simulate<'py>(
     cycle: &str,
     every_s: f64,
 ) -> PyResult<(Bound<'py, PyList>, Bound<'py, PyDict>)> {
-    let mut cand = design(0, &design_vars)?;
-    cand.id = usize::MAX;
     let study = &study.study;
+    let mut cand = design(0, &design_vars, &result_columns(study))?;
+    cand.id = usize::MAX;
     let cand = study.with_space_id(cand);
     let yi = study.cycle_index("cycle", cycle).map_err(refused)?;
     let traced = py

@@ -175,3 +175,13 @@ def test_a_study_keeps_the_backend_auto_chose(small, capfd):
         assert chose, first
     if chose:
         assert not [l for l in second.splitlines() if l.startswith("auto:")], second
+
+
+def test_a_result_row_passes_as_a_design(study):
+    rows = study.sweep(backend="cpu", progress=False).take([5, 17])
+    a = study.evaluate(rows, backend="cpu")
+    b = study.evaluate(study.space().take([5, 17]), backend="cpu")
+    assert a.equals(b)
+    assert study.evaluate(a, backend="cpu").equals(a)  # an evaluation's rows too
+    trace = study.simulate(rows.slice(0, 1), "mowing")
+    assert trace.num_rows > 0

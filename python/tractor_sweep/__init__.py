@@ -99,7 +99,8 @@ class Study:
 
     def evaluate(self, designs, backend="auto", *, adapter=None, progress=False, to="arrow"):
         """A batch of designs of your choosing (a pyarrow Table, a DataFrame,
-        a dict of columns or a list of dicts of ``DESIGN_VARIABLES``) run as
+        a dict of columns or a list of dicts of ``DESIGN_VARIABLES``; rows of
+        a sweep or an evaluation pass as they are, their results ignored) run as
         lanes on the backend: their sweep.csv columns in the order given, with
         ``design`` (the batch row) first; ``candidate_id`` is the design-space
         id where a design is one of the config's candidates, else null.
