@@ -903,7 +903,7 @@ mod tests {
     }
 
     #[test]
-    fn hybrid_inputs_that_cannot_work_are_refused() {
+    fn hybrid_soc_bounds_and_planetary_ratios_that_cannot_work_are_refused() {
         // SOC bounds out of order
         refused(
             |c| c.hybrid.supervisor.soc_upp = 0.3,
@@ -941,6 +941,10 @@ mod tests {
             "hybrid.planetary.second_ring_sun_ratio",
             "0.8",
         );
+    }
+
+    #[test]
+    fn speed_factors_and_draft_coefficients_out_of_range_are_refused() {
         // speed factors ≤ 0, above 3, twice; a negative draft coefficient
         refused(
             |c| c.space.speed_factors = vec![1.0, 0.0],
@@ -969,6 +973,10 @@ mod tests {
             "space.draft_c_over_a.tillage",
             "-0.1",
         );
+    }
+
+    #[test]
+    fn hybrid_spaces_whose_pack_cannot_carry_the_motor_are_refused() {
         // a space whose smallest pack and generator cannot carry its largest motor:
         // 158·5/15 + 141 = 193.7 < 264
         refused(
@@ -995,6 +1003,10 @@ mod tests {
             "space.hybrid_motor_kw.max_kw",
             "320",
         );
+    }
+
+    #[test]
+    fn hybrid_batteries_and_supervisors_beyond_the_pack_are_refused() {
         // a battery that with the generator cannot carry the motor: 100 + 141 < 264
         refused(
             |c| c.hybrid.battery.discharge_power_kw = 100.0,
@@ -1029,6 +1041,10 @@ mod tests {
             "hybrid.battery.pack_energy_kwh",
             "5",
         );
+    }
+
+    #[test]
+    fn hybrid_transmissions_and_engine_lag_that_cannot_work_are_refused() {
         // AMT gears the wrong way round, shift speeds without a gap
         refused(
             |c| c.hybrid.amt.gear_2_ratio = 1.6,
