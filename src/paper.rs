@@ -528,17 +528,7 @@ fn is_paper_design(c: &Candidate) -> bool {
 /// Feasible rows by mix energy (then installed power, then id), as `best`.
 fn feasible_by_energy(table: &Table) -> Vec<&Row> {
     let mut f: Vec<&Row> = table.rows.iter().filter(|r| r.feasible).collect();
-    f.sort_by(|a, b| {
-        a.mix
-            .energy_kwh_per_h
-            .total_cmp(&b.mix.energy_kwh_per_h)
-            .then(
-                a.candidate
-                    .installed_power_kw()
-                    .total_cmp(&b.candidate.installed_power_kw()),
-            )
-            .then(a.candidate.id.cmp(&b.candidate.id))
-    });
+    f.sort_by(|a, b| crate::report::better_design(a, b));
     f
 }
 

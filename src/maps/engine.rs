@@ -383,70 +383,17 @@ pub fn load_engine_map_from_str(
     check_engine_meta(&meta, &grid, &meta_path)?;
 
     let cells = place_points(&points, &grid, csv_path)?;
-    let eta = fill_engine_eta(&cells, &grid, &torque_max_nm, csv_path)?;
+    let bound = super::format::EtaBound {
+        max: ETA_ENGINE_MAX,
+        what: "brake efficiency",
+    };
+    let eta = super::format::fill_eta(&cells, &grid, &torque_max_nm, csv_path, &bound)?;
     Ok(EngineMap {
         meta,
         grid,
         eta,
         torque_max_nm,
     })
-}
-
-/// The brake efficiency grid, column by column (as the electric loader, with
-/// the engine's bound).
-fn fill_engine_eta(
-    cells: &[Option<(f64, usize)>],
-    grid: &Grid,
-    torque_max_nm: &[f64],
-    csv_path: &Path,
-) -> Result<Vec<f64>> {
-    let (n_speed, n_torque, torque_step) = (grid.n_speed, grid.n_torque, grid.torque_step_nm);
-    let mut eta = vec![0.0; n_speed * n_torque];
-    for i in 0..n_speed {
-        let tmax = torque_max_nm[i] + GRID_TOL * torque_step;
-        let mut last_row = 0;
-        for j in 0..n_torque {
-            let (n, t) = (grid.speed_rpm(i), grid.torque_nm(j));
-            let inside = t <= tmax;
-            match cells[j * n_speed + i] {
-                Some((e, row)) => {
-                    let power = inside && i > 0 && j > 0;
-                    let ok = if power {
-                        e > 0.0 && e <= ETA_ENGINE_MAX
-                    } else {
-                        (0.0..=ETA_ENGINE_MAX).contains(&e)
-                    };
-                    if !ok {
-                        let range = if power { "(0, 0.5]" } else { "[0, 0.5]" };
-                        return Err(Error::input(
-                            csv_path,
-                            row,
-                            "efficiency",
-                            e,
-                            format!("brake efficiency at ({n} rpm, {t} N·m) must be in {range}"),
-                        ));
-                    }
-                    eta[j * n_speed + i] = e;
-                    last_row = row;
-                }
-                None if inside => {
-                    return Err(Error::input(
-                        csv_path,
-                        last_row,
-                        "torque_nm",
-                        t,
-                        format!(
-                            "hole inside the envelope: grid point ({n} rpm, {t} N·m) is missing \
-                             (after row {last_row}; T_max = {} N·m)",
-                            torque_max_nm[i]
-                        ),
-                    ));
-                }
-                None => eta[j * n_speed + i] = eta[(j - 1) * n_speed + i],
-            }
-        }
-    }
-    Ok(eta)
 }
 
 fn parse_engine_meta(text: &str, path: &Path) -> Result<EngineMeta> {

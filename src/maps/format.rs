@@ -77,7 +77,7 @@ pub fn load_map_from_str(csv: &str, fullload: &str, meta: &str, csv_path: &Path)
     check_meta(&meta, &grid, &meta_path)?;
 
     let cells = place_points(&points, &grid, csv_path)?;
-    let eta = fill_eta(&cells, &grid, &torque_max_nm, csv_path)?;
+    let eta = fill_eta(&cells, &grid, &torque_max_nm, csv_path, &MACHINE_ETA)?;
     Ok(EffMap {
         meta,
         grid,
@@ -114,14 +114,29 @@ pub(crate) fn place_points(
     Ok(cells)
 }
 
-/// The efficiency grid, column by column: each given value checked, a hole
-/// inside the envelope refused, the values above it filled in.
-fn fill_eta(
+/// The efficiency a map's grid may hold, and its name in messages.
+pub(crate) struct EtaBound {
+    pub max: f64,
+    pub what: &'static str,
+}
+
+/// A machine map's efficiency: up to 1.
+const MACHINE_ETA: EtaBound = EtaBound {
+    max: 1.0,
+    what: "efficiency",
+};
+
+/// The efficiency grid, column by column: each given value checked against
+/// `bound`, a hole inside the envelope refused, the values above it filled in
+/// (machine maps and the engine's brake efficiency alike).
+pub(crate) fn fill_eta(
     cells: &[Option<(f64, usize)>],
     grid: &Grid,
     torque_max_nm: &[f64],
     csv_path: &Path,
+    bound: &EtaBound,
 ) -> Result<Vec<f64>> {
+    let max = bound.max;
     let (n_speed, n_torque, torque_step) = (grid.n_speed, grid.n_torque, grid.torque_step_nm);
     let mut eta = vec![0.0; n_speed * n_torque];
     for i in 0..n_speed {
@@ -135,22 +150,21 @@ fn fill_eta(
                 Some((e, row)) => {
                     let zero_power = i == 0 || j == 0;
                     let ok = if inside && !zero_power {
-                        e > 0.0 && e <= 1.0
+                        e > 0.0 && e <= max
                     } else {
-                        (0.0..=1.0).contains(&e)
+                        (0.0..=max).contains(&e)
                     };
                     if !ok {
-                        let range = if inside && !zero_power {
-                            "(0, 1]"
-                        } else {
-                            "[0, 1]"
-                        };
+                        let open = if inside && !zero_power { "(" } else { "[" };
                         return Err(Error::input(
                             csv_path,
                             row,
                             "efficiency",
                             e,
-                            format!("efficiency at ({n} rpm, {t} N·m) must be in {range}"),
+                            format!(
+                                "{} at ({n} rpm, {t} N·m) must be in {open}0, {max}]",
+                                bound.what
+                            ),
                         ));
                     }
                     eta[j * n_speed + i] = e;

@@ -308,7 +308,8 @@ pub fn build_table_with(
     Ok(table)
 }
 
-fn better_design(a: &Row, b: &Row) -> Ordering {
+/// The order of `best`: lower mix energy, then lower installed power, then id.
+pub fn better_design(a: &Row, b: &Row) -> Ordering {
     a.mix
         .energy_kwh_per_h
         .total_cmp(&b.mix.energy_kwh_per_h)
